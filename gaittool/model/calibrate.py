@@ -1,0 +1,351 @@
+"""Static calibration of the HBM-Gait model (manual §3.1 and §4).
+
+From a static trial (canonical frame, HBM marker names) and the subject's data, build the
+segment frames of manual §4, the joint centres, the local marker coordinates and the
+mass properties, and return a :class:`~gaittool.model.skeleton.Model`.
+
+Joint centres: hip by Harrington et al. (2007) or a functional sphere fit; knee and ankle
+as the midpoint of the lateral and medial markers, or half the measured width plus the
+marker radius medial to the lateral marker (medial = the horizontal RASIS->LASIS direction);
+subtalar joint 12 mm x (tibia length / 0.375) along -X of the foot (van den Bogert et al. 1994);
+S1/L5 from Reynolds et al. (1982) as the manual gives it; T10/T11 at 26 % from T10 to XIPH
+(Bruno et al. 2015). The static pose is the per-coordinate median of the static frames.
+"""
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from gaittool.errors import GaitWarning, InputError
+from gaittool.io.trial import Trial
+from gaittool.kinematics.fk import forward_kinematics, joint_centres, marker_positions
+from gaittool.model.dofs import DOF, N_DOF, SEGMENT_NAMES, TRUNK_DOFS
+from gaittool.model.markerset import (EXTRA_MARKER_WEIGHT, HBM, PELVIS_MARKERS, REQUIRED_STATIC,
+                                      TRUNK_MARKERS)
+from gaittool.model.rotations import euler_yxz, euler_zxy, frame_from_axes
+from gaittool.model.skeleton import Model, SkeletonGeometry, build_model
+
+#: Harrington et al. (2007) J Biomech 40:595-602, regression on pelvic width PW and depth PD
+#: only (mm), right hip in the pelvis frame (x anterior, y superior, z right in the paper):
+#: x = -0.24 PD - 9.9, y = -0.30 PW - 10.9, z = 0.33 PW + 7.3.
+HARRINGTON = {"x": (-0.24, "PD", -9.9), "up": (-0.30, "PW", -10.9), "lat": (0.33, "PW", 7.3)}
+
+#: Reynolds et al. (1982) S1/L5 as in the manual §4.5: (depth factor, width factor).
+REYNOLDS = {"male": (0.498888, 0.111790), "female": (0.543004, 0.102756)}
+
+STJ_REFERENCE_TIBIA = 0.375  # m, van den Bogert et al. (1994) scaling of the 12 mm subtalar offset
+STJ_BASE_OFFSET = 0.012      # m
+
+
+@dataclass(frozen=True)
+class FunctionalCentres:
+    """Results of functional calibration to feed the static one (manual §3: functional first).
+
+    hip : dict side -> (3,) hip centre in the pelvis frame (m);
+    knee_axis : dict side -> ((3,) point, (3,) unit direction) in the thigh technical frame is not
+    portable, so knee axes are given in the pelvis-independent form the static trial needs:
+    the axis direction in world coordinates of the static pose and a point on it.
+    """
+
+    hip: dict
+    knee_axis: dict
+    report: dict
+
+
+def static_pose(trial: Trial, *, min_valid: float = 0.5) -> tuple[dict[str, np.ndarray], dict[str, float]]:
+    """Robust static marker positions: per-coordinate median over frames, and the spread (m).
+
+    The spread is the median absolute distance of the frames from that median (per marker).
+    Markers valid in fewer than ``min_valid`` of the frames are dropped.
+    """
+    pos, spread = {}, {}
+    for name, xyz in trial.markers.items():
+        valid = np.all(np.isfinite(xyz), axis=1)
+        if valid.mean() < min_valid or valid.sum() == 0:
+            continue
+        med = np.median(xyz[valid], axis=0)
+        pos[name] = med
+        spread[name] = float(np.median(np.linalg.norm(xyz[valid] - med, axis=1)))
+    return pos, spread
+
+
+def pelvis_frame(m: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Pelvis rotation (3, 3) and origin (3,) from the ASIS/PSIS markers (manual §4.4)."""
+    mid_asis = 0.5 * (m["LASIS"] + m["RASIS"])
+    mid_psis = 0.5 * (m["LPSIS"] + m["RPSIS"])
+    R = frame_from_axes(y=m["LASIS"] - m["RASIS"], x=mid_asis - mid_psis, primary="y", secondary="x")
+    return R, mid_asis
+
+
+def harrington_hip(pw: float, pd: float) -> dict[str, np.ndarray]:
+    """Hip centres in the pelvis frame (m) from pelvic width and depth (m), Harrington 2007."""
+    PW, PD = pw * 1000.0, pd * 1000.0
+    x = (HARRINGTON["x"][0] * PD + HARRINGTON["x"][2]) / 1000.0
+    z = (HARRINGTON["up"][0] * PW + HARRINGTON["up"][2]) / 1000.0
+    lat = (HARRINGTON["lat"][0] * PW + HARRINGTON["lat"][2]) / 1000.0
+    return {"R": np.array([x, -lat, z]), "L": np.array([x, lat, z])}
+
+
+def _sex_key(sex: str) -> str:
+    return "female" if str(sex).lower().startswith("f") else "male"
+
+
+def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentres | None = None,
+                     extra_segments: dict[str, str] | None = None, use_medial: bool = True) -> Model:
+    """Build the subject's Model from a static trial.
+
+    Parameters
+    ----------
+    trial : Trial
+        Static trial, canonical frame, HBM marker names.
+    subject : dict
+        ``mass`` kg, ``height`` m, ``sex``; ``marker_diameter`` m (default 0.014);
+        ``left_knee_width`` ... ``right_ankle_width`` m, needed only without medial markers.
+    functional : FunctionalCentres, optional
+        Functional hip centres / knee axes, used instead of Harrington / the static knee axis.
+    extra_segments : dict marker -> segment name, optional
+        Segment of tracking markers beyond the HBM set (default: assigned automatically).
+    use_medial : bool
+        Use the medial knee/ankle markers where present (else the widths).
+    """
+    m, spread = static_pose(trial)
+    src = trial.source or "static trial"
+    missing = [n for n in REQUIRED_STATIC if n not in m]
+    if missing:
+        raise InputError(src, f"lacks the marker(s) {', '.join(missing)} that static calibration needs",
+                         "check the label map in session.toml or re-label the static trial")
+    sex = _sex_key(subject.get("sex", "male"))
+    radius = 0.5 * float(subject.get("marker_diameter") or 0.014)
+    warn: list[str] = []
+    methods: dict[str, str] = {}
+
+    Rp, op = pelvis_frame(m)
+    up = Rp[:, 2]
+    to_p = lambda x: Rp.T @ (x - op)  # world -> pelvis frame
+    pw = float(np.linalg.norm(m["LASIS"] - m["RASIS"]))
+    pd = float(np.linalg.norm(0.5 * (m["LASIS"] + m["RASIS"]) - 0.5 * (m["LPSIS"] + m["RPSIS"])))
+    if functional is not None and functional.hip:
+        hip_p = {s: functional.hip.get(s, harrington_hip(pw, pd)[s]) for s in "RL"}
+        methods["hip"] = "functional (Halvorsen 2003)" if len(functional.hip) == 2 else "functional + Harrington"
+    else:
+        hip_p = harrington_hip(pw, pd)
+        methods["hip"] = "Harrington 2007"
+    hjc = {s: op + Rp @ hip_p[s] for s in "RL"}
+
+    # medial direction: horizontal projection of RASIS -> LASIS (manual §4.1, §4.2)
+    left = m["LASIS"] - m["RASIS"]
+    left_h = left - (left @ np.array([0, 0, 1.0])) * np.array([0, 0, 1.0])
+    left_h /= np.linalg.norm(left_h)
+    kjc, ajc, knee_y, ankle_y = {}, {}, {}, {}
+    for s in "RL":
+        medial = left_h if s == "R" else -left_h
+        lek, mek = m[f"{s}LEK"], m.get(f"{s}MEK")
+        if use_medial and mek is not None:
+            kjc[s] = 0.5 * (lek + mek)
+            methods[f"{s}knee"] = "medial marker"
+        else:
+            width = subject.get(f"{'right' if s == 'R' else 'left'}_knee_width")
+            if not width:
+                raise InputError(src, f"has no medial knee marker {s}MEK and the subject has no knee width",
+                                 f"add {'right' if s == 'R' else 'left'}_knee_width (m) to session.toml [subject]")
+            kjc[s] = lek + (0.5 * float(width) + radius) * medial
+            methods[f"{s}knee"] = "knee width"
+        if functional is not None and s in functional.knee_axis:
+            point, direction = functional.knee_axis[s]
+            direction = direction / np.linalg.norm(direction)
+            kjc[s] = point + ((kjc[s] - point) @ direction) * direction
+            methods[f"{s}knee"] = "functional axis (Gamage & Lasenby 2002)"
+            knee_y[s] = direction if direction @ left_h > 0 else -direction
+        else:
+            knee_y[s] = (kjc[s] - lek) if s == "R" else (lek - kjc[s])
+        lm, mm = m[f"{s}LM"], m.get(f"{s}MM")
+        if use_medial and mm is not None:
+            ajc[s] = 0.5 * (lm + mm)
+            methods[f"{s}ankle"] = "medial marker"
+            ankle_y[s] = (mm - lm) if s == "R" else (lm - mm)
+        else:
+            width = subject.get(f"{'right' if s == 'R' else 'left'}_ankle_width")
+            if not width:
+                raise InputError(src, f"has no medial ankle marker {s}MM and the subject has no ankle width",
+                                 f"add {'right' if s == 'R' else 'left'}_ankle_width (m) to session.toml [subject]")
+            ajc[s] = lm + (0.5 * float(width) + radius) * medial
+            methods[f"{s}ankle"] = "ankle width"
+            ankle_y[s] = left_h.copy()
+        if use_medial and mek is not None and subject.get(f"{'right' if s == 'R' else 'left'}_knee_width"):
+            measured = float(np.linalg.norm(lek - mek)) - 2 * radius
+            given = float(subject[f"{'right' if s == 'R' else 'left'}_knee_width"])
+            if abs(measured - given) > 0.02:
+                warn.append(f"{s} knee width {given * 1000:.0f} mm differs from the medial-marker distance "
+                            f"{measured * 1000:.0f} mm")
+
+    # segment frames (manual §4.1-4.3)
+    Rf, Rs, Rft, stj, d_stj = {}, {}, {}, {}, {}
+    for s in "RL":
+        Rf[s] = frame_from_axes(z=hjc[s] - kjc[s], y=knee_y[s], primary="z", secondary="y")
+        Rs[s] = frame_from_axes(z=kjc[s] - ajc[s], y=ankle_y[s], primary="z", secondary="y")
+        foot_y = ankle_y[s] if (use_medial and f"{s}MM" in m) else left_h
+        Rft[s] = frame_from_axes(z=m[f"{s}HEE"] - m[f"{s}MT2"], y=foot_y, primary="z", secondary="y")
+        tibia = float(np.linalg.norm(m[f"{s}LEK"] - m[f"{s}LM"]))
+        d_stj[s] = STJ_BASE_OFFSET * tibia / STJ_REFERENCE_TIBIA
+        stj[s] = ajc[s] - d_stj[s] * Rft[s][:, 0]
+
+    # trunk (manual §4.5)
+    dep, wid = REYNOLDS[sex]
+    s1l5_p = np.array([-dep * pd, 0.0, wid * pw])
+    s1l5 = op + Rp @ s1l5_p
+    has_trunk = all(n in m for n in TRUNK_MARKERS)
+    height = float(subject["height"])
+    if has_trunk:
+        t1011 = m["T10"] + 0.26 * (m["XIPH"] - m["T10"])
+        Ra = frame_from_axes(z=t1011 - s1l5, y=Rp[:, 1], primary="z", secondary="y")
+        mid_low = 0.5 * (m["XIPH"] + m["T10"])
+        mid_up = 0.5 * (m["JN"] + m["C7"])
+        normal = np.cross(m["C7"] - mid_low, m["JN"] - mid_low)
+        if normal @ Rp[:, 1] < 0:
+            normal = -normal
+        Rt = frame_from_axes(z=mid_up - mid_low, y=normal, primary="z", secondary="y")
+        thorax_len = float(np.linalg.norm(mid_up - t1011))
+        methods["trunk"] = "markers"
+    else:
+        # no trunk markers: upright trunk of standard proportions, trunk DOF not solved
+        Ra = frame_from_axes(z=up * 0 + np.array([0, 0, 1.0]), y=Rp[:, 1], primary="z", secondary="y")
+        t1011 = s1l5 + 0.17 * height * Ra[:, 2]
+        Rt = Ra.copy()
+        thorax_len = 0.17 * height
+        methods["trunk"] = "not tracked (no trunk markers): rigid, upright"
+    abd_len = float(np.linalg.norm(t1011 - s1l5))
+
+    # relative rotations in the static pose -> q_static and constant offsets
+    q = np.zeros(N_DOF)
+    q[:3] = op
+    rot, obl, tilt = euler_zxy(Rp)
+    q[DOF["PelvicRot"]], q[DOF["PelvicObl"]], q[DOF["PelvicTilt"]] = rot, obl, tilt
+    knee_off, ankle_off, heel_toe = {}, {}, {}
+    for s in "RL":
+        sign = 1.0 if s == "R" else -1.0
+        a, b, c = euler_yxz(Rp.T @ Rf[s])
+        q[DOF[f"{s}HipFlex"]], q[DOF[f"{s}HipAbAd"]], q[DOF[f"{s}HipRot"]] = a, sign * b, sign * c
+        a, b, c = euler_yxz(Rf[s].T @ Rs[s])
+        q[DOF[f"{s}KneeFlex"]] = a
+        knee_off[s] = _rx(b) @ _rz(c)
+        a, b, c = euler_yxz(Rs[s].T @ Rft[s])
+        q[DOF[f"{s}AnkleFlex"]] = a + np.pi
+        ankle_off[s] = _rx(b) @ _rz(c)
+        heel_toe[s] = np.array([(Rft[s].T @ (m[f"{s}HEE"] - stj[s]))[2], (Rft[s].T @ (m[f"{s}MT2"] - stj[s]))[2]])
+    q[DOF["RAnkleFlex"]] = _wrap(q[DOF["RAnkleFlex"]])
+    q[DOF["LAnkleFlex"]] = _wrap(q[DOF["LAnkleFlex"]])
+    trunk_rel = Rp.T @ Rt
+    qt = euler_yxz(trunk_rel) if has_trunk else np.zeros(3)
+    half = _ryxz(0.5 * qt)
+    abd_off = (Rp.T @ Ra) @ half.T
+    th_off = (Ra.T @ Rt) @ half.T
+    q[list(TRUNK_DOFS)] = qt
+
+    geometry = SkeletonGeometry(
+        hip={s: hip_p[s] for s in "RL"}, s1l5=s1l5_p, abdomen_length=abd_len, thorax_length=thorax_len,
+        thigh_length={s: float(np.linalg.norm(hjc[s] - kjc[s])) for s in "RL"},
+        shank_length={s: float(np.linalg.norm(kjc[s] - ajc[s])) for s in "RL"},
+        stj_offset=d_stj, heel_toe=heel_toe, knee_offset=knee_off, ankle_offset=ankle_off,
+        abdomen_offset=abd_off, thorax_offset=th_off)
+
+    # markers: HBM ones on their segments, extra ones by the map or automatically
+    frames = {"Pelvis": (Rp, op), "Abdomen": (Ra, s1l5), "Thorax": (Rt, t1011)}
+    for s in "RL":
+        frames[f"{s}Femur"] = (Rf[s], hjc[s])
+        frames[f"{s}Shank"] = (Rs[s], kjc[s])
+        frames[f"{s}Foot"] = (Rft[s], stj[s])
+    centres = {"S1L5": s1l5, "T10T11": t1011}
+    for s in "RL":
+        centres.update({f"{s}HJC": hjc[s], f"{s}KJC": kjc[s], f"{s}AJC": ajc[s], f"{s}STJ": stj[s]})
+    assigned = dict(extra_segments or {})
+    markers: dict[str, tuple[str, np.ndarray, float]] = {}
+    for name, pos in m.items():
+        if name in HBM:
+            spec = HBM[name]
+            if spec.role == "trunk" and not has_trunk:
+                continue
+            seg, weight = spec.segment, spec.weight
+        else:
+            seg = assigned.get(name) or _nearest_segment(pos, centres, m)
+            if seg is None:
+                continue
+            weight = EXTRA_MARKER_WEIGHT
+        R, o = frames[seg]
+        markers[name] = (seg, R.T @ (pos - o), weight)
+
+    dof_active = np.ones(N_DOF, bool)
+    if not has_trunk:
+        dof_active[list(TRUNK_DOFS)] = False
+    # warnings the clinician should see
+    legs = {s: geometry.thigh_length[s] + geometry.shank_length[s] for s in "RL"}
+    if abs(legs["R"] - legs["L"]) > 0.02:
+        warn.append(f"leg length differs by {abs(legs['R'] - legs['L']) * 1000:.0f} mm between sides")
+    tilt_deg = np.degrees(np.arccos(np.clip(Rt[:, 2] @ np.array([0, 0, 1.0]), -1, 1))) if has_trunk else 0.0
+    if tilt_deg > 20:
+        warn.append(f"static pose is {tilt_deg:.0f} deg from upright at the thorax")
+    for w in warn:
+        warnings.warn(w, GaitWarning, stacklevel=2)
+    subj = {k: v for k, v in subject.items()}
+    subj["sex"] = sex
+    calib = {"methods": methods, "joint_centres_static": {k: v.tolist() for k, v in centres.items()},
+             "static_spread_mm": {k: round(v * 1000, 2) for k, v in spread.items()},
+             "pelvic_width": pw, "pelvic_depth": pd, "warnings": warn, "trunk": has_trunk,
+             "medial_markers": bool(use_medial and all(f"{s}MEK" in m and f"{s}MM" in m for s in "RL")),
+             "source": trial.source, "source_hash": trial.source_hash}
+    model = build_model(geometry, markers=markers, subject=subj, dof_active=dof_active, q_static=q,
+                        calibration=calib)
+    res = marker_positions(model, q[None])[0] - np.array([m[n] for n in model.marker_names])
+    model.calibration["static_residuals_mm"] = {n: round(float(np.linalg.norm(r)) * 1000, 3)
+                                    for n, r in zip(model.marker_names, res)}
+    return model
+
+
+def _nearest_segment(pos: np.ndarray, c: dict[str, np.ndarray], m: dict[str, np.ndarray]) -> str | None:
+    """Segment of an extra marker from the static pose: nearest bone line, within 15 cm."""
+    lines = {}
+    for s in "RL":
+        lines[f"{s}Femur"] = (c[f"{s}HJC"], c[f"{s}KJC"])
+        lines[f"{s}Shank"] = (c[f"{s}KJC"], c[f"{s}AJC"])
+        lines[f"{s}Foot"] = (m[f"{s}HEE"], m[f"{s}MT2"])
+    lines["Pelvis"] = (0.5 * (m["LASIS"] + m["RASIS"]), 0.5 * (m["LPSIS"] + m["RPSIS"]))
+    lines["Thorax"] = (c["T10T11"], c["T10T11"] + 0.3 * np.array([0, 0, 1.0]))
+    best, dist = None, 0.15
+    for seg, (a, b) in lines.items():
+        ab = b - a
+        t = np.clip((pos - a) @ ab / (ab @ ab), 0, 1)
+        d = float(np.linalg.norm(pos - (a + t * ab)))
+        if seg == "Pelvis":
+            d = min(d, min(float(np.linalg.norm(pos - m[n])) for n in PELVIS_MARKERS))
+        if d < dist:
+            best, dist = seg, d
+    return best
+
+
+def _rx(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _rz(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def _ry(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def _ryxz(a):
+    return _ry(a[0]) @ _rx(a[1]) @ _rz(a[2])
+
+
+def _wrap(a):
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def model_joint_centres_static(model: Model) -> dict[str, np.ndarray]:
+    """Joint centres of the model at its static pose (for checks against the static trial)."""
+    return {k: v[0] for k, v in joint_centres(model, model.q_static[None]).items()}

@@ -1,0 +1,388 @@
+"""Muscle-tendon lengths and moment arms of the 43 gait2392 leg muscles as polynomials of the joint angles.
+
+Length model (HBM-Gait manual §5.3, equation 8; van den Bogert et al. 2013):
+``L(u) = sum_i c_i prod_j u_j^e_ij`` in the joint variables ``u`` that the muscle spans, total degree <= 4;
+moment arms (equation 9, An et al. 1984) are its analytic derivatives. The coefficients were fitted to
+OpenSim's gait2392 model (Delp et al. 2007, CC BY 3.0) by ``tools/fit_muscles.py`` and are read from
+``data/gait2392_polynomials.json``; gaittool itself never needs OpenSim.
+
+Internal variables ``u`` (rad) are clinical-like, one per muscle DOF of a leg (``MUSCLE_DOFS``):
+hip flexion, hip adduction, hip internal rotation, knee flexion, ankle dorsiflexion, pronation, with
+``u = sign * q + offset`` (sign -1, 1, 1, 1, -1, 1; offset pi/2 on the ankle only; docs/muscles.md).
+The left leg uses the same polynomials in its own (mirrored) q, which has the same meaning by
+construction of q (docs/conventions.md).
+
+Axis convention: axis 0 is the frame T. q (T, 21) rad/m in DESIGN's DOF order; lengths (T, 43) m;
+moment arms (T, 6, 43) m, i.e. N·m of generalised force on the 6 muscle DOFs per N of muscle tension,
+``D = -dL/dq`` (virtual work: a tension F does work -F dL), so that ``tau = D @ F``.
+NaN policy: a NaN in any of a leg's 6 muscle DOFs gives NaN lengths and moment arms for that leg's frame.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, replace
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from gaittool.errors import InputError
+from gaittool.model.dofs import MUSCLE_DOFS, N_DOF
+
+#: The polynomial variables in order, with u = sign * q + offset (rad) from the side's MUSCLE_DOFS.
+VARIABLES: tuple[str, ...] = (
+    "HipFlexion", "HipAdduction", "HipInternalRotation", "KneeFlexion", "AnkleDorsiflexion", "Pronation",
+)
+Q_SIGN = np.array([-1.0, 1.0, 1.0, 1.0, -1.0, 1.0])
+Q_OFFSET = np.array([0.0, 0.0, 0.0, 0.0, math.pi / 2, 0.0])
+SCALE_SEGMENTS: tuple[str, ...] = ("pelvis", "thigh", "shank", "foot")
+MAX_DEGREE = 4
+N_MUSCLES = 43
+DEFAULT_PATH = resources.files("gaittool.muscles") / "data" / "gait2392_polynomials.json"
+_CHUNK = 2048
+
+
+def monomial_exponents(n_vars: int, max_degree: int = MAX_DEGREE) -> np.ndarray:
+    """All exponent vectors of ``n_vars`` variables with total degree <= ``max_degree``.
+
+    Returns
+    -------
+    (n_terms, n_vars) int64, graded order (constant first); n_terms = C(n_vars + max_degree, max_degree).
+    """
+    rows: list[tuple[int, ...]] = []
+
+    def rec(prefix: tuple[int, ...], left: int, budget: int) -> None:
+        if left == 0:
+            rows.append(prefix)
+            return
+        for e in range(budget + 1):
+            rec(prefix + (e,), left - 1, budget - e)
+
+    rec((), n_vars, max_degree)
+    out = np.array(rows, dtype=np.int64).reshape(len(rows), n_vars)
+    return out[np.lexsort((*out.T[::-1], out.sum(axis=1)))]
+
+
+def monomials(u: np.ndarray, exponents: np.ndarray, *, derivative: int | None = None) -> np.ndarray:
+    """Values of the monomials prod_j u_j^e_j, or of their derivatives d/du_k, at every row of ``u``.
+
+    Parameters
+    ----------
+    u : (T, n_vars) float64
+    exponents : (n_terms, n_vars) int
+    derivative : int or None
+        Index k of the variable to differentiate by (equation 9), or None for the values (equation 8).
+
+    Returns
+    -------
+    (T, n_terms) float64
+    """
+    u = np.asarray(u, dtype=float)
+    exponents = np.asarray(exponents)
+    deg = int(exponents.max(initial=0))
+    powers = u[:, :, None] ** np.arange(deg + 1)                      # (T, n_vars, deg+1)
+    out = np.ones((u.shape[0], exponents.shape[0]))
+    for j in range(u.shape[1]):
+        e = exponents[:, j]
+        if j == derivative:
+            out *= np.where(e > 0, e * powers[:, j, np.maximum(e - 1, 0)], 0.0)
+        elif e.any():
+            out *= powers[:, j, e]
+    return out
+
+
+@dataclass(frozen=True)
+class MusclePolynomials:
+    """The 43 right-leg gait2392 muscles compiled into flat term arrays (the left leg is the mirror).
+
+    Attributes
+    ----------
+    names : tuple[str, ...]
+        gait2392 names without the side suffix, in file order.
+    spanned : tuple[tuple[str, ...], ...]
+        Per muscle, the VARIABLES its length depends on.
+    max_isometric_force, optimal_fiber_length, tendon_slack_length : (43,) float64, N, m, m
+        gait2392's (generic, unscaled) muscle parameters.
+    volume_weight : (43,) float64
+        V_i = Fmax_i * Lopt_i normalised to mean 1 (manual §5.3: volume proportional to Fmax x fibre length).
+    term_muscle : (n_terms,) int64
+        Muscle index of each polynomial term.
+    term_exponents : (n_terms, 6) int64
+        Exponents of each term in all six VARIABLES (0 for variables the muscle does not span).
+    term_coefficients : (n_terms,) float64, m / rad^degree
+    term_piece : (n_terms, 3) float64
+        (variable index, lower, upper): the term is used where lower <= u[variable] < upper (piecewise fits);
+        (-1, -inf, inf) for terms of a single-piece muscle.
+    length_scale : (43,) float64
+        Factor applied to lengths and moment arms (1 for the generic model; see :func:`load_muscle_model`).
+    scale_weights : (43, 4) float64
+        Per muscle, dL/ds_b / L of each SCALE_SEGMENTS body group b, measured in OpenSim; rows sum to ~1.
+    reference_segment_lengths : dict[str, float], m
+        gait2392's pelvis, thigh, shank and foot lengths (definitions in the file and docs/muscles.md).
+    fit_errors : dict[str, (43,) float64]
+        Held-out RMS errors of the fit (m): ``length_rms``, ``moment_arm_rms`` (fit range),
+        ``length_rms_gait``, ``moment_arm_rms_gait`` (gait range).
+    metadata : dict
+        The file's attribution, ranges, variable map and validation block.
+    """
+
+    names: tuple[str, ...]
+    spanned: tuple[tuple[str, ...], ...]
+    max_isometric_force: np.ndarray
+    optimal_fiber_length: np.ndarray
+    tendon_slack_length: np.ndarray
+    volume_weight: np.ndarray
+    term_muscle: np.ndarray
+    term_exponents: np.ndarray
+    term_coefficients: np.ndarray
+    term_piece: np.ndarray
+    length_scale: np.ndarray
+    scale_weights: np.ndarray
+    reference_segment_lengths: dict
+    fit_errors: dict
+    metadata: dict
+
+    def __post_init__(self) -> None:
+        n = len(self.names)
+        for field in ("max_isometric_force", "optimal_fiber_length", "tendon_slack_length",
+                      "volume_weight", "length_scale"):
+            if np.shape(getattr(self, field)) != (n,):
+                raise InputError(None, f"MusclePolynomials.{field} has shape {np.shape(getattr(self, field))}, "
+                                 f"expected ({n},)", "rebuild it with load_muscle_model")
+        nt = len(self.term_muscle)
+        if (np.shape(self.term_exponents) != (nt, len(VARIABLES)) or np.shape(self.term_coefficients) != (nt,)
+                or np.shape(self.term_piece) != (nt, 3)):
+            raise InputError(None, "MusclePolynomials term arrays have inconsistent shapes",
+                             "rebuild it with load_muscle_model")
+
+    @property
+    def n_muscles(self) -> int:
+        """Number of muscles per leg (43)."""
+        return len(self.names)
+
+
+def _fail(path, problem: str):
+    return InputError(path, problem, "restore gaittool/muscles/data/gait2392_polynomials.json from the "
+                      "repository or regenerate it with tools/fit_muscles.py")
+
+
+def _num(path, value, what: str, *, positive: bool = False) -> float:
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+        raise _fail(path, f"{what} is {value!r}, not a finite number")
+    if positive and value <= 0:
+        raise _fail(path, f"{what} is {value!r}, not positive")
+    return float(value)
+
+
+def _parse(path, doc: dict) -> MusclePolynomials:
+    if not isinstance(doc, dict) or doc.get("format") != "gaittool-muscle-polynomials":
+        raise _fail(path, "is not a gaittool muscle polynomial file (no 'format': 'gaittool-muscle-polynomials')")
+    if tuple(doc.get("variables", {}).get("names", ())) != VARIABLES:
+        raise _fail(path, f"lists variables {doc.get('variables', {}).get('names')!r}, expected {list(VARIABLES)}")
+    muscles = doc.get("muscles")
+    if not isinstance(muscles, list) or len(muscles) != N_MUSCLES:
+        raise _fail(path, f"has {len(muscles) if isinstance(muscles, list) else 'no'} muscles, expected {N_MUSCLES}")
+    ref = doc.get("reference_segment_lengths", {})
+    ref_len = {seg: _num(path, ref.get(seg), f"reference_segment_lengths.{seg}", positive=True)
+               for seg in SCALE_SEGMENTS}
+    names, spanned, props, weights = [], [], [], []
+    t_mus, t_exp, t_coef, t_piece = [], [], [], []
+    errors = {k: [] for k in ("length_rms", "moment_arm_rms", "length_rms_gait", "moment_arm_rms_gait")}
+    for i, m in enumerate(muscles):
+        if not isinstance(m, dict) or not isinstance(m.get("name"), str):
+            raise _fail(path, f"muscle {i} has no name")
+        name = m["name"]
+        dofs = tuple(m.get("dofs", ()))
+        if not dofs or any(d not in VARIABLES for d in dofs) or len(set(dofs)) != len(dofs):
+            raise _fail(path, f"muscle {name} spans unknown or repeated variables {list(dofs)}")
+        cols = [VARIABLES.index(d) for d in dofs]
+        props.append([_num(path, m.get(k), f"{name}.{k}", positive=True) for k in
+                      ("max_isometric_force", "optimal_fiber_length", "tendon_slack_length", "volume_weight")])
+        sw = m.get("scale_weights", {})
+        weights.append([_num(path, sw.get(seg), f"{name}.scale_weights.{seg}") for seg in SCALE_SEGMENTS])
+        for k in errors:
+            errors[k].append(_num(path, m.get("errors", {}).get(k), f"{name}.errors.{k}"))
+        pieces = m.get("pieces")
+        if not isinstance(pieces, list) or not pieces:
+            raise _fail(path, f"muscle {name} has no polynomial pieces")
+        for p in pieces:
+            exps = np.asarray(p.get("exponents"))
+            coef = np.asarray(p.get("coefficients"), dtype=float)
+            if (exps.ndim != 2 or exps.shape[1] != len(dofs) or coef.shape != (exps.shape[0],)
+                    or not np.issubdtype(exps.dtype, np.integer) or exps.min() < 0
+                    or exps.sum(axis=1).max() > MAX_DEGREE or not np.isfinite(coef).all()):
+                raise _fail(path, f"muscle {name} has a malformed piece (exponents must be non-negative integers "
+                            f"of total degree <= {MAX_DEGREE} over {len(dofs)} variables, one finite coefficient each)")
+            dom = p.get("domain")
+            if dom is None:
+                if len(pieces) != 1:
+                    raise _fail(path, f"muscle {name} has several pieces but one without a domain")
+                piece = (-1.0, -np.inf, np.inf)
+            else:
+                var = dom.get("variable")
+                if var not in dofs:
+                    raise _fail(path, f"muscle {name} has a piece on variable {var!r} that it does not span")
+                lo = -np.inf if dom.get("lower") is None else _num(path, dom["lower"], f"{name} piece lower")
+                hi = np.inf if dom.get("upper") is None else _num(path, dom["upper"], f"{name} piece upper")
+                piece = (float(VARIABLES.index(var)), lo, hi)
+            full = np.zeros((exps.shape[0], len(VARIABLES)), dtype=np.int64)
+            full[:, cols] = exps
+            t_mus.append(np.full(len(coef), i))
+            t_exp.append(full)
+            t_coef.append(coef)
+            t_piece.append(np.tile(piece, (len(coef), 1)))
+        names.append(name)
+        spanned.append(dofs)
+    if len(set(names)) != len(names):
+        raise _fail(path, "lists a muscle twice")
+    props = np.array(props)
+    meta = {k: v for k, v in doc.items() if k != "muscles"}
+    return MusclePolynomials(
+        names=tuple(names), spanned=tuple(spanned),
+        max_isometric_force=props[:, 0], optimal_fiber_length=props[:, 1], tendon_slack_length=props[:, 2],
+        volume_weight=props[:, 3], term_muscle=np.concatenate(t_mus), term_exponents=np.concatenate(t_exp),
+        term_coefficients=np.concatenate(t_coef), term_piece=np.concatenate(t_piece),
+        length_scale=np.ones(len(names)), scale_weights=np.array(weights), reference_segment_lengths=ref_len,
+        fit_errors={k: np.array(v) for k, v in errors.items()}, metadata=meta)
+
+
+def read_polynomials(path: str | Path) -> MusclePolynomials:
+    """Read and validate a muscle polynomial file (the generic, unscaled model).
+
+    Raises
+    ------
+    InputError
+        The file is missing, is not JSON, or any field is missing, malformed or non-finite.
+    """
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise _fail(path, f"cannot be read ({exc.strerror})") from None
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise _fail(path, f"is not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    return _parse(path, doc)
+
+
+def load_muscle_model(*, scale: dict[str, float] | None = None, path: str | Path | None = None) -> MusclePolynomials:
+    """The gait2392 muscle polynomials, optionally scaled to a subject.
+
+    Scaling rule: each muscle's length and moment arms are multiplied by
+    ``k_i = sum_b w_ib s_b`` over the body groups b = pelvis, thigh, shank, foot, where ``s_b`` is the
+    subject/generic segment-length ratio and ``w_ib = (dL_i/ds_b) / L_i`` is the muscle's length
+    sensitivity to scaling body group b, measured in OpenSim by ``tools/fit_muscles.py`` (rows sum to 1,
+    so uniform scaling s gives k = s exactly, as OpenSim's own scaling does). This is the first-order
+    expansion of OpenSim's per-body scaling; the remaining error on OpenSim's scaled subject01 is in the
+    file's ``validation`` block and docs/muscles.md.
+
+    Parameters
+    ----------
+    scale : dict[str, float] or None
+        Segment-length ratios subject / generic, keys among "pelvis", "thigh", "shank", "foot"
+        (missing keys are 1). The generic lengths are ``reference_segment_lengths``.
+    path : str or Path or None
+        Polynomial file; default the packaged ``gait2392_polynomials.json``.
+
+    Raises
+    ------
+    InputError
+        Bad file, an unknown segment key or a ratio that is not a positive finite number.
+    """
+    model = read_polynomials(DEFAULT_PATH if path is None else path)
+    if not scale:
+        return model
+    unknown = sorted(set(scale) - set(SCALE_SEGMENTS))
+    if unknown:
+        raise InputError("scale", f"has unknown segment(s) {unknown}", f"use only {list(SCALE_SEGMENTS)}")
+    s = np.ones(len(SCALE_SEGMENTS))
+    for j, seg in enumerate(SCALE_SEGMENTS):
+        if seg in scale:
+            v = scale[seg]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise InputError("scale", f"ratio for {seg} is {v!r}", "give a positive finite subject/generic ratio")
+            s[j] = float(v)
+    k = model.scale_weights @ s + (1.0 - model.scale_weights.sum(axis=1))
+    return replace(model, length_scale=k)
+
+
+def joint_variables(q: np.ndarray, side: str) -> np.ndarray:
+    """The six polynomial variables u (T, 6), rad, of one leg from model q (T, 21): u = sign * q + offset."""
+    q = np.asarray(q, dtype=float)
+    if q.ndim != 2 or q.shape[1] != N_DOF:
+        raise InputError("q", f"has shape {q.shape}, expected (T, {N_DOF})", "pass the kinematics' q array")
+    if side not in MUSCLE_DOFS:
+        raise InputError("side", f"is {side!r}", "use 'R' or 'L'")
+    return q[:, list(MUSCLE_DOFS[side])] * Q_SIGN + Q_OFFSET
+
+
+def _terms(model: MusclePolynomials, u: np.ndarray, derivative: int | None) -> np.ndarray:
+    """(T, n_terms) monomial values (or derivatives) masked to each term's piece domain."""
+    mono = monomials(u, model.term_exponents, derivative=derivative)
+    var = model.term_piece[:, 0].astype(int)
+    piecewise = var >= 0
+    if piecewise.any():
+        uv = u[:, np.maximum(var, 0)]
+        inside = (uv >= model.term_piece[:, 1]) & (uv < model.term_piece[:, 2])
+        mono = np.where(piecewise & ~inside, 0.0, mono)
+    return mono
+
+
+def _sum_matrix(model: MusclePolynomials) -> np.ndarray:
+    """(n_terms, 43) matrix C with C[t, m] = c_t * length_scale_m if term t belongs to muscle m."""
+    C = np.zeros((len(model.term_muscle), model.n_muscles))
+    C[np.arange(len(model.term_muscle)), model.term_muscle] = model.term_coefficients
+    return C * model.length_scale
+
+
+def lengths(model: MusclePolynomials, q: np.ndarray) -> dict[str, np.ndarray]:
+    """Muscle-tendon lengths of both legs, all frames at once (equation 8).
+
+    Parameters
+    ----------
+    model : MusclePolynomials
+    q : (T, 21) float64, rad (model convention, DESIGN DOF order)
+
+    Returns
+    -------
+    {"R": (T, 43), "L": (T, 43)} float64, m; NaN in frames where the leg's muscle DOFs are NaN.
+    """
+    C = _sum_matrix(model)
+    out = {}
+    for side in ("R", "L"):
+        u = joint_variables(q, side)
+        res = np.empty((len(u), model.n_muscles))
+        for a in range(0, len(u), _CHUNK):
+            res[a:a + _CHUNK] = _terms(model, u[a:a + _CHUNK], None) @ C
+        out[side] = res
+    return out
+
+
+def moment_arms(model: MusclePolynomials, q: np.ndarray) -> dict[str, np.ndarray]:
+    """Moment-arm matrices D(q) of both legs on their 6 muscle DOFs, all frames at once (equation 9).
+
+    ``D[t, k, i] = -dL_i/dq_k`` for k over ``MUSCLE_DOFS[side]`` (model q convention, signs included), so that
+    the muscles' generalised forces are ``tau = D @ F`` with F >= 0 the tensions. By the chain rule
+    ``dL/dq_k = sign_k dL/du_k`` (u = sign * q + offset).
+
+    Parameters
+    ----------
+    model : MusclePolynomials
+    q : (T, 21) float64, rad
+
+    Returns
+    -------
+    {"R": (T, 6, 43), "L": (T, 6, 43)} float64, m (N·m per N); NaN where the leg's muscle DOFs are NaN.
+    """
+    C = _sum_matrix(model)
+    out = {}
+    for side in ("R", "L"):
+        u = joint_variables(q, side)
+        res = np.empty((len(u), len(VARIABLES), model.n_muscles))
+        for a in range(0, len(u), _CHUNK):
+            ua = u[a:a + _CHUNK]
+            for k in range(len(VARIABLES)):
+                res[a:a + _CHUNK, k] = -Q_SIGN[k] * (_terms(model, ua, k) @ C)
+        out[side] = res
+    return out

@@ -1,0 +1,238 @@
+"""The data passed between pipeline stages: frozen dataclasses of NumPy arrays.
+
+Every stage returns one of these and never mutates its input; the results writer
+(``results/write.py``, .mox + sidecar) and the report and TUI read them.
+Axis 0 is the frame (T). SI units inside (DESIGN.md §3).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """Output of inverse kinematics + filtering for one trial.
+
+    Attributes
+    ----------
+    q, qd, qdd : (T, 21) float64
+        Generalised coordinates (m, rad), velocities and accelerations, model convention,
+        DESIGN DOF order; NaN where the DOF could not be determined (long gap).
+    rate : float, Hz
+    time : (T,) float64, s
+    q_raw : (T, 21) float64
+        Unfiltered IK solution.
+    marker_labels : tuple[str, ...]
+        Model marker order for ``marker_residuals``.
+    marker_residuals : (T, M) float64, m
+        Distance between measured and model marker per frame; NaN where the marker is missing.
+    frame_rms : (T,) float64, m
+        Per-frame RMS marker residual over the markers present.
+    dof_status : (T, 21) int8
+        0 solved, 1 bridged by the smoother (short gap), 2 missing (long gap, NaN).
+    outliers : tuple[tuple[str, int, int], ...]
+        (marker, first_frame, last_frame) runs down-weighted as jumps/ghosts.
+    iterations : (T,) int
+        LM iterations per frame.
+    cutoff_hz : float
+    filter_mode : str  ("zero-lag" or "causal")
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    rate: float
+    time: np.ndarray
+    q_raw: np.ndarray
+    marker_labels: tuple[str, ...]
+    marker_residuals: np.ndarray
+    frame_rms: np.ndarray
+    dof_status: np.ndarray
+    outliers: tuple = ()
+    iterations: np.ndarray | None = None
+    cutoff_hz: float = 6.0
+    filter_mode: str = "zero-lag"
+
+
+@dataclass(frozen=True)
+class GroundReactions:
+    """Ground reaction loads per plate, resampled to the marker rate and filtered.
+
+    Attributes
+    ----------
+    force : (T, P, 3) float64, N
+        Force of the plate on the body, canonical lab frame.
+    cop : (T, P, 3) float64, m
+        Centre of pressure on the plate surface; NaN below the force threshold.
+    free_moment : (T, P, 3) float64, N·m
+        Free moment about the COP (vertical in practice).
+    plate_names : tuple[str, ...]
+    foot_assignment : (T, P) int8
+        -1 no contact / unassigned, 0 right foot, 1 left foot.
+    invalid_contacts : tuple[tuple[int, str, int, int, str], ...]
+        (plate, side, first_frame, last_frame, reason) of contacts that must not be used for kinetics.
+    """
+
+    force: np.ndarray
+    cop: np.ndarray
+    free_moment: np.ndarray
+    plate_names: tuple[str, ...]
+    foot_assignment: np.ndarray
+    invalid_contacts: tuple = ()
+
+
+@dataclass(frozen=True)
+class Dynamics:
+    """Output of inverse dynamics.
+
+    Attributes
+    ----------
+    tau : (T, 21) float64
+        Generalised forces in model sign convention: N for PelvisX..Z, N·m otherwise;
+        tau[:, :6] is the residual wrench of the outside world on the pelvis, world
+        Cartesian components (force N, moment N·m about the pelvis origin).
+    power : (T, 21) float64, W
+        tau * qd per DOF (the pelvis entries are left NaN: not joint powers).
+    foot_loads : dict[str, (T, 6) float64]
+        Total external wrench applied to each foot ("R", "L"): force N, moment N·m about the lab origin.
+    kinetics_valid : dict[str, (T,) bool]
+        Per side, whether the foot's external load is fully known (clean plate contact or swing).
+    mass : float, kg
+    """
+
+    tau: np.ndarray
+    power: np.ndarray
+    foot_loads: dict
+    kinetics_valid: dict
+    mass: float
+
+
+@dataclass(frozen=True)
+class MuscleResult:
+    """Static-optimisation muscle forces for both legs.
+
+    Attributes
+    ----------
+    names : tuple[str, ...]
+        gait2392 muscle names without side suffix (43), in the polynomial file's order.
+    force : dict[str, (T, 43) float64], N
+        Per side ("R", "L").
+    activation : dict[str, (T, 43) float64]
+        F / Fmax per side.
+    reserve : dict[str, (T, 6) float64], N·m
+        Reserve actuator moments on the side's muscle DOFs (hip flex, ab/ad, rot, knee, ankle flex, pron).
+    muscle_dofs : dict[str, tuple[int, ...]]
+        DOF indices the reserves act on, per side.
+    """
+
+    names: tuple[str, ...]
+    force: dict
+    activation: dict
+    reserve: dict
+    muscle_dofs: dict
+
+
+@dataclass(frozen=True)
+class Cycle:
+    """One gait cycle of one side: heel strike to the next ipsilateral heel strike."""
+
+    side: str
+    start: float          # s
+    end: float            # s
+    foot_off: float       # s, NaN if not detected
+    valid_kinematics: bool
+    valid_kinetics: bool
+    reason: str = ""      # why excluded (kinematics and/or kinetics), empty when valid
+
+
+@dataclass(frozen=True)
+class GaitAnalysis:
+    """Events, cycles and spatio-temporal parameters of one trial.
+
+    ``events`` are :class:`gaittool.io.trial.Event` with their method; ``parameters`` maps a
+    parameter name (see ``gait/parameters.py``) to ``{"L": (mean, sd, n), "R": (...), "": (...)}``
+    in SI units; ``disagreements`` lists (side, label, time, methods, frames) of events whose
+    detectors disagree by more than the tolerance; ``notes`` says what could not be computed.
+    """
+
+    events: tuple
+    cycles: tuple[Cycle, ...]
+    parameters: dict
+    disagreements: tuple = ()
+    notes: tuple[str, ...] = ()
+    per_cycle: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One output signal as it is stored in a results file.
+
+    Attributes
+    ----------
+    label : str
+        GRAIL-style label (``"Rotation LKneeFlex"``, ``"Moment RHipFlex"``, ``"Walking.Speed"``...;
+        the table is ``results/labels.py``).
+    unit : str
+        Engineering unit as written (``"deg"``, ``"Nm/kg"``, ``"W/kg"``, ``"N"``, ``"m/s"``, ``"m"``, ``"s"``...).
+    side : str
+        ``"L"``, ``"R"`` or ``""``.
+    rate : float, Hz
+    data : (T,) float64
+        Time series (NaN where missing); a scalar parameter is a length-1 array.
+    cycles : (n, 101) float64 or None
+        Time-normalised cycles (0..100 % of the gait cycle) of this channel's side.
+    kind : str
+        ``"angle"``, ``"moment"``, ``"power"``, ``"force"``, ``"activation"``, ``"grf"``, ``"speed"``,
+        ``"parameter"``, ``"residual"`` or ``"other"``.
+    """
+
+    label: str
+    unit: str
+    side: str
+    rate: float
+    data: np.ndarray
+    cycles: np.ndarray | None = None
+    kind: str = "other"
+
+    @property
+    def cycles_mean(self) -> np.ndarray | None:
+        """(101,) mean over cycles, or None."""
+        return None if self.cycles is None or len(self.cycles) == 0 else np.nanmean(self.cycles, axis=0)
+
+    @property
+    def cycles_sd(self) -> np.ndarray | None:
+        """(101,) SD over cycles (ddof=1 where n > 1, else zeros), or None."""
+        if self.cycles is None or len(self.cycles) == 0:
+            return None
+        return np.nanstd(self.cycles, axis=0, ddof=1) if len(self.cycles) > 1 else np.zeros(self.cycles.shape[1])
+
+
+@dataclass(frozen=True)
+class TrialResults:
+    """Everything a results file (``TRIAL.mox`` + ``TRIAL.gaittool.json``) holds for one trial.
+
+    Attributes
+    ----------
+    name : str
+        Trial name (file stem).
+    header : dict
+        .mox viewer_header fields: ``patient`` dict (name, id, birth date, ...), ``trial`` dict,
+        ``walking_velocity`` m/s, ``nr_of_samples``.
+    channels : dict[str, Channel]
+        By label, in writing order.
+    sidecar : dict
+        JSON-ready: ``events`` (list of {label, side, time, method}), ``cycles`` (list of Cycle
+        fields), ``parameters`` ({name: {side: [mean, sd, n]}}), ``quality`` (marker residuals,
+        gaps, bridged frames, pelvis residuals, reserves, disagreements, notes), ``subject``
+        (mass, height, sex), ``provenance`` (gaittool version, input hashes, model file, options).
+    path : str
+        Path of the .mox file it was read from or written to ("" in memory).
+    """
+
+    name: str
+    header: dict
+    channels: dict
+    sidecar: dict
+    path: str = ""

@@ -1,0 +1,321 @@
+"""What the browser's panes show, computed from one trial's results as plain rows and arrays.
+
+Nothing here imports textual: the app fills its tables and plot from these functions, and tests
+check them directly. Curves are over the gait cycle (101 points, 0..100 %) where a channel has
+time-normalised cycles, and over time otherwise. Normative reference data come from a
+:class:`gaittool.gait.normative.Normative` (curves keyed ``kind:Base``, parameter ranges by name).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from gaittool.gait.normative import PARAMETER_UNITS, channel_base
+from gaittool.results.data import TrialResults
+from gaittool.tui.channels import ChannelGroup
+
+#: Percent of the gait cycle of the 101 normalised samples.
+PERCENT = np.linspace(0.0, 100.0, 101)
+
+
+@dataclass(frozen=True)
+class SideCurve:
+    """One side's curve as plotted.
+
+    Attributes
+    ----------
+    label : str
+        The channel label (``"Rotation LKneeFlex"``).
+    side : str
+    mean, sd : (N,) float64
+        Mean and SD over the cycles (N = 101) or, in time mode, the time series and zeros.
+    cycles : (n, 101) float64
+        The individual cycles (empty in time mode).
+    foot_off_pct : float
+        Mean foot off of this side's valid cycles, % of the cycle (NaN when unknown).
+    """
+
+    label: str
+    side: str
+    mean: np.ndarray
+    sd: np.ndarray
+    cycles: np.ndarray
+    foot_off_pct: float = math.nan
+
+
+@dataclass(frozen=True)
+class Curve:
+    """The content of the curve pane: one channel group, both sides, the normative band.
+
+    Attributes
+    ----------
+    name : str
+        Group name (``"Rotation KneeFlex"``).
+    unit : str
+    mode : str
+        ``"cycle"`` (x = % gait cycle) or ``"time"`` (x = s).
+    x : (N,) float64
+    sides : tuple of SideCurve
+    normative : tuple of two (101,) arrays (mean, sd) or None
+    normative_name : str
+    """
+
+    name: str
+    unit: str
+    mode: str
+    x: np.ndarray
+    sides: tuple[SideCurve, ...]
+    normative: tuple[np.ndarray, np.ndarray] | None = None
+    normative_name: str = ""
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        """The plotted channel labels, left first."""
+        return tuple(s.label for s in self.sides)
+
+    def side(self, label_or_side: str) -> SideCurve | None:
+        """The curve of a channel label or of a side letter."""
+        for s in self.sides:
+            if label_or_side in (s.label, s.side):
+                return s
+        return None
+
+
+def foot_off_percent(results: TrialResults, side: str) -> float:
+    """Mean foot off of the side's kinematically valid cycles, % of the cycle (NaN when unknown)."""
+    values = []
+    for c in results.sidecar.get("cycles") or ():
+        if c.get("side") != side or not c.get("valid_kinematics", True):
+            continue
+        start, end, off = (_float(c.get(k)) for k in ("start", "end", "foot_off"))
+        if end > start and math.isfinite(off):
+            values.append(100.0 * (off - start) / (end - start))
+    return float(np.mean(values)) if values else math.nan
+
+
+def build_curve(results: TrialResults, group: ChannelGroup, *, normative: Any = None,
+                mode: str = "auto") -> Curve:
+    """The curve pane content of ``group`` in ``results``.
+
+    Parameters
+    ----------
+    results : TrialResults
+    group : ChannelGroup
+    normative : gaittool.gait.normative.Normative or None
+        Reference set; its ``curve(kind, base)`` gives the band (mean +- 1 SD).
+    mode : {"auto", "cycle", "time"}
+        ``"auto"`` plots over the gait cycle where the group has cycles, else over time.
+    """
+    channels = results.channels
+    use_cycles = group.has_cycles(channels) if mode == "auto" else mode == "cycle"
+    sides = []
+    x = PERCENT
+    for side, label in group.labels.items():
+        ch = channels[label]
+        if use_cycles:
+            if ch.cycles is None or len(ch.cycles) == 0:
+                continue
+            cycles = np.asarray(ch.cycles, dtype=float)
+            sides.append(SideCurve(label=label, side=side, mean=ch.cycles_mean, sd=ch.cycles_sd, cycles=cycles,
+                                   foot_off_pct=foot_off_percent(results, side) if side else math.nan))
+        else:
+            data = np.asarray(ch.data, dtype=float)
+            rate = ch.rate if ch.rate and ch.rate > 0 else 1.0
+            x = np.arange(len(data)) / rate
+            sides.append(SideCurve(label=label, side=side, mean=data, sd=np.zeros_like(data),
+                                   cycles=np.empty((0, 101))))
+    band, band_name = None, ""
+    if use_cycles and normative is not None and group.labels:
+        first = channels[next(iter(group.labels.values()))]
+        ref = normative.curve(first.kind, channel_base(first))
+        if ref is not None:
+            band, band_name = (ref.mean, ref.sd), getattr(normative, "name", "")
+    return Curve(name=group.name, unit=group.unit, mode="cycle" if use_cycles else "time", x=x,
+                 sides=tuple(sides), normative=band, normative_name=band_name)
+
+
+def _float(value) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _fmt(value: float, digits: int = 3) -> str:
+    if not math.isfinite(value):
+        return "-"
+    return f"{value:.{digits}g}" if abs(value) < 1000 else f"{value:.0f}"
+
+
+def format_stat(triple) -> str:
+    """``[mean, sd, n]`` -> ``"1.23 ± 0.04 (5)"``; ``"-"`` when absent."""
+    if not triple:
+        return "-"
+    mean = _float(triple[0])
+    sd = _float(triple[1]) if len(triple) > 1 else math.nan
+    n = triple[2] if len(triple) > 2 else None
+    if not math.isfinite(mean):
+        return "-"
+    text = _fmt(mean) + (f" ± {_fmt(sd, 2)}" if math.isfinite(sd) else "")
+    return text + (f" ({int(n)})" if isinstance(n, (int, float)) and math.isfinite(n) else "")
+
+
+def parameter_flag(triple, ref) -> str:
+    """``"high"``/``"low"`` when the mean is outside the reference range ``[low, high]``, else ``""``."""
+    if not triple or ref is None:
+        return ""
+    mean = _float(triple[0])
+    low, high = _float(getattr(ref, "low", math.nan)), _float(getattr(ref, "high", math.nan))
+    if not math.isfinite(mean):
+        return ""
+    if math.isfinite(high) and mean > high:
+        return "high"
+    if math.isfinite(low) and mean < low:
+        return "low"
+    return ""
+
+
+@dataclass(frozen=True)
+class ParameterRow:
+    """One spatio-temporal parameter as the table shows it."""
+
+    name: str
+    unit: str
+    left: str
+    right: str
+    both: str
+    normal: str
+    flags: str
+
+    def cells(self) -> tuple[str, ...]:
+        """Table cells: parameter (unit), L, R, both, normal range, flags."""
+        name = f"{self.name} ({self.unit})" if self.unit else self.name
+        return (name, self.left, self.right, self.both, self.normal, self.flags)
+
+
+PARAMETER_COLUMNS = ("Parameter", "Left", "Right", "Both", "Normal", "Flag")
+
+
+def parameter_rows(results: TrialResults, *, normative: Any = None) -> list[ParameterRow]:
+    """Rows of the spatio-temporal table, in the sidecar's order.
+
+    Flags name each side whose mean is outside the normative range (``"L high"``, ``"R low"``).
+    """
+    units = PARAMETER_UNITS
+    refs = getattr(normative, "parameters", {}) if normative is not None else {}
+    rows = []
+    for name, per_side in (results.sidecar.get("parameters") or {}).items():
+        per_side = per_side or {}
+        ref = refs.get(name)
+        flags = []
+        for side, tag in (("L", "L "), ("R", "R "), ("", "")):
+            flag = parameter_flag(per_side.get(side), ref)
+            if flag:
+                flags.append(tag + flag)
+        normal = "-" if ref is None else f"{_fmt(_float(ref.low))}-{_fmt(_float(ref.high))}"
+        unit = units.get(name, "") or (getattr(ref, "unit", "") if ref is not None else "")
+        rows.append(ParameterRow(name=name, unit=unit, left=format_stat(per_side.get("L")),
+                                 right=format_stat(per_side.get("R")), both=format_stat(per_side.get("")),
+                                 normal=normal, flags=", ".join(flags)))
+    return rows
+
+
+EVENT_COLUMNS = ("Time (s)", "Side", "Event", "Method")
+
+
+def event_rows(results: TrialResults) -> list[tuple[float, str, str, str]]:
+    """(time s, side, label, method) of every event, in time order."""
+    rows = []
+    for e in results.sidecar.get("events") or ():
+        rows.append((_float(e.get("time")), str(e.get("side", "")), str(e.get("label", "")),
+                     str(e.get("method", "")) or "-"))
+    return sorted(rows, key=lambda r: (r[0] if math.isfinite(r[0]) else math.inf, r[1]))
+
+
+CYCLE_COLUMNS = ("Side", "Start", "End", "Off %", "Kin", "Kinet", "Reason")
+
+
+def cycle_rows(results: TrialResults) -> list[tuple[str, ...]]:
+    """One row per gait cycle: side, start s, end s, foot off %, kinematics/kinetics valid, reason."""
+    rows = []
+    for c in results.sidecar.get("cycles") or ():
+        start, end, off = (_float(c.get(k)) for k in ("start", "end", "foot_off"))
+        pct = 100.0 * (off - start) / (end - start) if end > start and math.isfinite(off) else math.nan
+        rows.append((str(c.get("side", "")), f"{start:.2f}", f"{end:.2f}", _fmt(pct),
+                     "yes" if c.get("valid_kinematics", True) else "NO",
+                     "yes" if c.get("valid_kinetics", True) else "NO", str(c.get("reason", "")) or "-"))
+    return rows
+
+
+def excluded_cycles(results: TrialResults) -> list[str]:
+    """``"L 1.23-2.34 s: reason"`` for every cycle excluded from kinematics or kinetics."""
+    out = []
+    for c in results.sidecar.get("cycles") or ():
+        if c.get("valid_kinematics", True) and c.get("valid_kinetics", True):
+            continue
+        what = "kinematics+kinetics" if not c.get("valid_kinematics", True) else "kinetics"
+        out.append(f"{c.get('side', '')} {_float(c.get('start')):.2f}-{_float(c.get('end')):.2f} s "
+                   f"({what}): {c.get('reason', '') or 'no reason given'}")
+    return out
+
+
+def _quality_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, (int, float)):
+        return _fmt(float(value), 4)
+    if isinstance(value, str):
+        return value
+    if isinstance(value, (list, tuple)):
+        if not value:
+            return "none"
+        if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+            arr = np.asarray(value, dtype=float)
+            if len(arr) <= 4:
+                return ", ".join(_fmt(v, 4) for v in arr)
+            return f"{len(arr)} values, mean {_fmt(float(np.nanmean(arr)), 4)}, max {_fmt(float(np.nanmax(arr)), 4)}"
+        return f"{len(value)}: " + "; ".join(_quality_value(v) for v in value[:3]) + (" ..." if len(value) > 3 else "")
+    if isinstance(value, Mapping):
+        return ", ".join(f"{k}={_quality_value(v)}" for k, v in list(value.items())[:4]) + \
+            (" ..." if len(value) > 4 else "")
+    return str(value)
+
+
+def quality_rows(results: TrialResults) -> list[tuple[str, str]]:
+    """(item, value) rows of the quality figures, nested keys joined with ``/``, then the excluded
+    cycles and why."""
+    rows: list[tuple[str, str]] = []
+
+    def walk(prefix: str, value: Any, depth: int) -> None:
+        if isinstance(value, Mapping) and depth < 2 and value:
+            for k, v in value.items():
+                walk(f"{prefix}/{k}" if prefix else str(k), v, depth + 1)
+        else:
+            rows.append((prefix, _quality_value(value)))
+
+    walk("", results.sidecar.get("quality") or {}, 0)
+    for line in excluded_cycles(results):
+        rows.append(("excluded cycle", line))
+    if not rows:
+        rows.append(("quality", "the results file records no quality figures"))
+    return rows
+
+
+def summary_lines(results: TrialResults) -> list[str]:
+    """A few lines about the trial: subject, cycles per side, channels, provenance."""
+    sc = results.sidecar
+    subject = sc.get("subject") or {}
+    cycles = sc.get("cycles") or []
+    n = {s: sum(1 for c in cycles if c.get("side") == s) for s in ("L", "R")}
+    ok = {s: sum(1 for c in cycles if c.get("side") == s and c.get("valid_kinematics", True)) for s in ("L", "R")}
+    lines = [f"{results.name}: {len(results.channels)} channels, cycles L {ok['L']}/{n['L']} R {ok['R']}/{n['R']}"]
+    parts = [f"{k} {_quality_value(v)}" for k, v in subject.items() if k in ("mass", "height", "sex")]
+    if parts:
+        lines.append("subject " + ", ".join(parts))
+    prov = sc.get("provenance") or {}
+    if prov.get("gaittool_version") or prov.get("version"):
+        lines.append(f"gaittool {prov.get('gaittool_version') or prov.get('version')}")
+    return lines
