@@ -4,7 +4,7 @@ Writes ``gaittool/muscles/data/gait2392_polynomials.json`` (HBM-Gait manual §5.
 van den Bogert et al. 2013). Needs the optional ``opensim`` package (``pip install opensim==4.6``,
 the ``tools`` extra); gaittool itself never imports OpenSim.
 
-Usage (from the repository root; about 2-3 minutes on 2 cores)::
+Usage (from the repository root; about 20 s on 2 cores)::
 
     python tools/fit_muscles.py [--model PATH] [--subject PATH] [--out PATH] [--seed 0]
 
@@ -29,8 +29,9 @@ Method
 4. Least-squares fit of the full polynomial of total degree <= 4 in the spanned variables to the lengths
    and their derivatives together. Iliacus and psoas lose a via point (ConditionalPathPoint P3, the pelvic
    brim) above 45 deg hip flexion: they get two pieces, split at u_HipFlexion = 45 deg.
-5. Body-scaling sensitivities: scale each body group (pelvis; femur; tibia; talus+calcn+toes) by 1.1 in
-   OpenSim and record w_b = (dL/ds_b)/L per muscle (median over gait poses); see
+5. Body-scaling sensitivities: scale each body group (pelvis; femur; tibia; talus+calcn+toes) by 1.02 in
+   OpenSim and record w_b = (dL/ds_b)/L per muscle (median over 300 gait poses), rows normalised to sum 1
+   (raw sums 0.996-1.013; scaling the whole model by s scales every length by s exactly); see
    ``gaittool.muscles.polynomial.load_muscle_model``.
 6. Validation against OpenSim's scaled subject01 model: lengths at held-out gait poses, generic
    polynomial vs scaled polynomial.
@@ -71,6 +72,7 @@ PIECEWISE = {"iliacus": ("HipFlexion", 45.0), "psoas": ("HipFlexion", 45.0)}
 BODY_GROUPS = {"pelvis": ("pelvis",), "thigh": ("femur_r",), "shank": ("tibia_r",),
                "foot": ("talus_r", "calcn_r", "toes_r")}
 H = 1e-5
+SCALE_STEP = 0.02
 
 
 class Sampler:
@@ -213,8 +215,8 @@ def main(argv=None) -> int:
     ap.add_argument("--subject", type=Path, default=SUBJECT)
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--n-train", type=int, default=5000)
-    ap.add_argument("--n-test", type=int, default=1500)
+    ap.add_argument("--n-train", type=int, default=8000)
+    ap.add_argument("--n-test", type=int, default=2000)
     args = ap.parse_args(argv)
     import opensim as osim  # the optional 'tools' extra
 
@@ -244,10 +246,11 @@ def main(argv=None) -> int:
     L0 = sp.lengths(u_sc)
     weights = np.zeros((43, len(SCALE_SEGMENTS)))
     for j, group in enumerate(SCALE_SEGMENTS):
-        sg = Sampler(osim, _scaled_model(osim, args.model, group, 1.1))
-        weights[:, j] = np.median((sg.lengths(u_sc) / L0 - 1.0) / 0.1, axis=0)
+        sg = Sampler(osim, _scaled_model(osim, args.model, group, 1.0 + SCALE_STEP))
+        weights[:, j] = np.median((sg.lengths(u_sc) / L0 - 1.0) / SCALE_STEP, axis=0)
     print(f"scaling sensitivities: {time.time() - t0:.0f} s; row sums {weights.sum(1).min():.4f}.."
-          f"{weights.sum(1).max():.4f}", flush=True)
+          f"{weights.sum(1).max():.4f} (normalised to 1)", flush=True)
+    weights /= weights.sum(axis=1, keepdims=True)   # uniform scaling s must give s * L exactly
 
     muscles, fitted = [], []
     for i, name in enumerate(sp.names):
@@ -370,7 +373,7 @@ def main(argv=None) -> int:
         },
         "scale_weights_definition": "w_b = (dL/ds_b) / L: relative length change per relative scaling of body "
                                     "group b (pelvis; femur; tibia; talus+calcn+toes), OpenSim Model.scale by "
-                                    "1.1, median over 300 gait poses",
+                                    "1.02, median over 300 gait poses, each row normalised to sum 1",
         "volume_weight_definition": "Fmax * optimal fibre length, normalised to mean 1 (manual §5.3)",
         "validation": validation,
         "muscles": muscles,

@@ -80,10 +80,18 @@ def monomials(u: np.ndarray, exponents: np.ndarray, *, derivative: int | None = 
     """
     u = np.asarray(u, dtype=float)
     exponents = np.asarray(exponents)
-    deg = int(exponents.max(initial=0))
-    powers = u[:, :, None] ** np.arange(deg + 1)                      # (T, n_vars, deg+1)
-    out = np.ones((u.shape[0], exponents.shape[0]))
-    for j in range(u.shape[1]):
+    return _products(_powers(u, int(exponents.max(initial=0))), exponents, derivative)
+
+
+def _powers(u: np.ndarray, degree: int = MAX_DEGREE) -> np.ndarray:
+    """(T, n_vars, degree + 1) table u_j^e."""
+    return u[:, :, None] ** np.arange(degree + 1)
+
+
+def _products(powers: np.ndarray, exponents: np.ndarray, derivative: int | None) -> np.ndarray:
+    """Monomials (or their derivative by variable ``derivative``) from a power table."""
+    out = np.ones((powers.shape[0], exponents.shape[0]))
+    for j in range(powers.shape[1]):
         e = exponents[:, j]
         if j == derivative:
             out *= np.where(e > 0, e * powers[:, j, np.maximum(e - 1, 0)], 0.0)
@@ -106,18 +114,19 @@ class MusclePolynomials:
         gait2392's (generic, unscaled) muscle parameters.
     volume_weight : (43,) float64
         V_i = Fmax_i * Lopt_i normalised to mean 1 (manual §5.3: volume proportional to Fmax x fibre length).
-    term_muscle : (n_terms,) int64
-        Muscle index of each polynomial term.
-    term_exponents : (n_terms, 6) int64
-        Exponents of each term in all six VARIABLES (0 for variables the muscle does not span).
-    term_coefficients : (n_terms,) float64, m / rad^degree
-    term_piece : (n_terms, 3) float64
-        (variable index, lower, upper): the term is used where lower <= u[variable] < upper (piecewise fits);
-        (-1, -inf, inf) for terms of a single-piece muscle.
+    exponents : (n_mono, 6) int64
+        The distinct monomials used by any muscle, as exponents of all six VARIABLES.
+    coefficients : (n_mono, n_pieces) float64, m / rad^degree
+        Coefficients of each polynomial piece (one column per piece; zero for monomials a piece does not use).
+    piece_muscle : (n_pieces,) int64
+        Muscle index of each piece.
+    piece_domain : (n_pieces, 3) float64
+        (variable index, lower, upper): the piece is used where lower <= u[variable] < upper;
+        (-1, -inf, inf) for a muscle with a single piece.
     length_scale : (43,) float64
         Factor applied to lengths and moment arms (1 for the generic model; see :func:`load_muscle_model`).
     scale_weights : (43, 4) float64
-        Per muscle, dL/ds_b / L of each SCALE_SEGMENTS body group b, measured in OpenSim; rows sum to ~1.
+        Per muscle, dL/ds_b / L of each SCALE_SEGMENTS body group b, measured in OpenSim; rows sum to 1.
     reference_segment_lengths : dict[str, float], m
         gait2392's pelvis, thigh, shank and foot lengths (definitions in the file and docs/muscles.md).
     fit_errors : dict[str, (43,) float64]
@@ -133,10 +142,10 @@ class MusclePolynomials:
     optimal_fiber_length: np.ndarray
     tendon_slack_length: np.ndarray
     volume_weight: np.ndarray
-    term_muscle: np.ndarray
-    term_exponents: np.ndarray
-    term_coefficients: np.ndarray
-    term_piece: np.ndarray
+    exponents: np.ndarray
+    coefficients: np.ndarray
+    piece_muscle: np.ndarray
+    piece_domain: np.ndarray
     length_scale: np.ndarray
     scale_weights: np.ndarray
     reference_segment_lengths: dict
@@ -150,9 +159,9 @@ class MusclePolynomials:
             if np.shape(getattr(self, field)) != (n,):
                 raise InputError(None, f"MusclePolynomials.{field} has shape {np.shape(getattr(self, field))}, "
                                  f"expected ({n},)", "rebuild it with load_muscle_model")
-        nt = len(self.term_muscle)
-        if (np.shape(self.term_exponents) != (nt, len(VARIABLES)) or np.shape(self.term_coefficients) != (nt,)
-                or np.shape(self.term_piece) != (nt, 3)):
+        nm, npc = len(self.exponents), len(self.piece_muscle)
+        if (np.shape(self.exponents) != (nm, len(VARIABLES)) or np.shape(self.coefficients) != (nm, npc)
+                or np.shape(self.piece_domain) != (npc, 3)):
             raise InputError(None, "MusclePolynomials term arrays have inconsistent shapes",
                              "rebuild it with load_muscle_model")
 
@@ -187,7 +196,7 @@ def _parse(path, doc: dict) -> MusclePolynomials:
     ref_len = {seg: _num(path, ref.get(seg), f"reference_segment_lengths.{seg}", positive=True)
                for seg in SCALE_SEGMENTS}
     names, spanned, props, weights = [], [], [], []
-    t_mus, t_exp, t_coef, t_piece = [], [], [], []
+    pieces_out: list[tuple[int, tuple[float, float, float], dict]] = []
     errors = {k: [] for k in ("length_rms", "moment_arm_rms", "length_rms_gait", "moment_arm_rms_gait")}
     for i, m in enumerate(muscles):
         if not isinstance(m, dict) or not isinstance(m.get("name"), str):
@@ -201,6 +210,8 @@ def _parse(path, doc: dict) -> MusclePolynomials:
                       ("max_isometric_force", "optimal_fiber_length", "tendon_slack_length", "volume_weight")])
         sw = m.get("scale_weights", {})
         weights.append([_num(path, sw.get(seg), f"{name}.scale_weights.{seg}") for seg in SCALE_SEGMENTS])
+        if abs(sum(weights[-1]) - 1.0) > 1e-6:
+            raise _fail(path, f"muscle {name} has scale_weights summing to {sum(weights[-1]):.6f}, not 1")
         for k in errors:
             errors[k].append(_num(path, m.get("errors", {}).get(k), f"{name}.errors.{k}"))
         pieces = m.get("pieces")
@@ -228,21 +239,28 @@ def _parse(path, doc: dict) -> MusclePolynomials:
                 piece = (float(VARIABLES.index(var)), lo, hi)
             full = np.zeros((exps.shape[0], len(VARIABLES)), dtype=np.int64)
             full[:, cols] = exps
-            t_mus.append(np.full(len(coef), i))
-            t_exp.append(full)
-            t_coef.append(coef)
-            t_piece.append(np.tile(piece, (len(coef), 1)))
+            terms = {}
+            for e, c in zip(map(tuple, full), coef):
+                terms[e] = terms.get(e, 0.0) + float(c)
+            pieces_out.append((i, piece, terms))
         names.append(name)
         spanned.append(dofs)
     if len(set(names)) != len(names):
         raise _fail(path, "lists a muscle twice")
     props = np.array(props)
+    mono = sorted({e for _, _, terms in pieces_out for e in terms}, key=lambda e: (sum(e), e[::-1]))
+    row = {e: r for r, e in enumerate(mono)}
+    coefficients = np.zeros((len(mono), len(pieces_out)))
+    for col, (_, _, terms) in enumerate(pieces_out):
+        for e, c in terms.items():
+            coefficients[row[e], col] = c
     meta = {k: v for k, v in doc.items() if k != "muscles"}
     return MusclePolynomials(
         names=tuple(names), spanned=tuple(spanned),
         max_isometric_force=props[:, 0], optimal_fiber_length=props[:, 1], tendon_slack_length=props[:, 2],
-        volume_weight=props[:, 3], term_muscle=np.concatenate(t_mus), term_exponents=np.concatenate(t_exp),
-        term_coefficients=np.concatenate(t_coef), term_piece=np.concatenate(t_piece),
+        volume_weight=props[:, 3], exponents=np.array(mono, dtype=np.int64).reshape(-1, len(VARIABLES)),
+        coefficients=coefficients, piece_muscle=np.array([i for i, _, _ in pieces_out], dtype=np.int64),
+        piece_domain=np.array([d for _, d, _ in pieces_out], dtype=float),
         length_scale=np.ones(len(names)), scale_weights=np.array(weights), reference_segment_lengths=ref_len,
         fit_errors={k: np.array(v) for k, v in errors.items()}, metadata=meta)
 
@@ -273,7 +291,7 @@ def load_muscle_model(*, scale: dict[str, float] | None = None, path: str | Path
     ``k_i = sum_b w_ib s_b`` over the body groups b = pelvis, thigh, shank, foot, where ``s_b`` is the
     subject/generic segment-length ratio and ``w_ib = (dL_i/ds_b) / L_i`` is the muscle's length
     sensitivity to scaling body group b, measured in OpenSim by ``tools/fit_muscles.py`` (rows sum to 1,
-    so uniform scaling s gives k = s exactly, as OpenSim's own scaling does). This is the first-order
+    so uniform scaling s gives k = s exactly, as OpenSim's own scaling of the whole model does). This is the first-order
     expansion of OpenSim's per-body scaling; the remaining error on OpenSim's scaled subject01 is in the
     file's ``validation`` block and docs/muscles.md.
 
@@ -303,8 +321,7 @@ def load_muscle_model(*, scale: dict[str, float] | None = None, path: str | Path
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                 raise InputError("scale", f"ratio for {seg} is {v!r}", "give a positive finite subject/generic ratio")
             s[j] = float(v)
-    k = model.scale_weights @ s + (1.0 - model.scale_weights.sum(axis=1))
-    return replace(model, length_scale=k)
+    return replace(model, length_scale=model.scale_weights @ s)
 
 
 def joint_variables(q: np.ndarray, side: str) -> np.ndarray:
@@ -317,23 +334,18 @@ def joint_variables(q: np.ndarray, side: str) -> np.ndarray:
     return q[:, list(MUSCLE_DOFS[side])] * Q_SIGN + Q_OFFSET
 
 
-def _terms(model: MusclePolynomials, u: np.ndarray, derivative: int | None) -> np.ndarray:
-    """(T, n_terms) monomial values (or derivatives) masked to each term's piece domain."""
-    mono = monomials(u, model.term_exponents, derivative=derivative)
-    var = model.term_piece[:, 0].astype(int)
-    piecewise = var >= 0
-    if piecewise.any():
-        uv = u[:, np.maximum(var, 0)]
-        inside = (uv >= model.term_piece[:, 1]) & (uv < model.term_piece[:, 2])
-        mono = np.where(piecewise & ~inside, 0.0, mono)
-    return mono
+def _piece_mask(model: MusclePolynomials, u: np.ndarray) -> np.ndarray:
+    """(T, n_pieces) float: 1 where a piece is used for its muscle at that frame, else 0."""
+    var = model.piece_domain[:, 0].astype(int)
+    uv = u[:, np.maximum(var, 0)]
+    return ((var < 0) | ((uv >= model.piece_domain[:, 1]) & (uv < model.piece_domain[:, 2]))).astype(float)
 
 
-def _sum_matrix(model: MusclePolynomials) -> np.ndarray:
-    """(n_terms, 43) matrix C with C[t, m] = c_t * length_scale_m if term t belongs to muscle m."""
-    C = np.zeros((len(model.term_muscle), model.n_muscles))
-    C[np.arange(len(model.term_muscle)), model.term_muscle] = model.term_coefficients
-    return C * model.length_scale
+def _selection(model: MusclePolynomials) -> np.ndarray:
+    """(n_pieces, 43) matrix summing the pieces of each muscle, times the muscle's length scale."""
+    sel = np.zeros((len(model.piece_muscle), model.n_muscles))
+    sel[np.arange(len(model.piece_muscle)), model.piece_muscle] = model.length_scale[model.piece_muscle]
+    return sel
 
 
 def lengths(model: MusclePolynomials, q: np.ndarray) -> dict[str, np.ndarray]:
@@ -348,13 +360,15 @@ def lengths(model: MusclePolynomials, q: np.ndarray) -> dict[str, np.ndarray]:
     -------
     {"R": (T, 43), "L": (T, 43)} float64, m; NaN in frames where the leg's muscle DOFs are NaN.
     """
-    C = _sum_matrix(model)
+    sel = _selection(model)
     out = {}
     for side in ("R", "L"):
         u = joint_variables(q, side)
         res = np.empty((len(u), model.n_muscles))
         for a in range(0, len(u), _CHUNK):
-            res[a:a + _CHUNK] = _terms(model, u[a:a + _CHUNK], None) @ C
+            ua = u[a:a + _CHUNK]
+            res[a:a + _CHUNK] = ((monomials(ua, model.exponents) @ model.coefficients) * _piece_mask(model, ua)) @ sel
+        res[np.isnan(u).any(axis=1)] = np.nan
         out[side] = res
     return out
 
@@ -375,14 +389,18 @@ def moment_arms(model: MusclePolynomials, q: np.ndarray) -> dict[str, np.ndarray
     -------
     {"R": (T, 6, 43), "L": (T, 6, 43)} float64, m (N·m per N); NaN where the leg's muscle DOFs are NaN.
     """
-    C = _sum_matrix(model)
+    sel = _selection(model)
     out = {}
     for side in ("R", "L"):
         u = joint_variables(q, side)
         res = np.empty((len(u), len(VARIABLES), model.n_muscles))
         for a in range(0, len(u), _CHUNK):
             ua = u[a:a + _CHUNK]
+            mask = _piece_mask(model, ua)
+            powers = _powers(ua)
             for k in range(len(VARIABLES)):
-                res[a:a + _CHUNK, k] = -Q_SIGN[k] * (_terms(model, ua, k) @ C)
+                mono = _products(powers, model.exponents, k)
+                res[a:a + _CHUNK, k] = -Q_SIGN[k] * (((mono @ model.coefficients) * mask) @ sel)
+        res[np.isnan(u).any(axis=1)] = np.nan
         out[side] = res
     return out

@@ -51,7 +51,8 @@ def strip_side(label: str, side: str) -> str:
     """The label with the side letter removed from the first token that starts with it.
 
     ``strip_side("Rotation LKneeFlex", "L") == "Rotation KneeFlex"``,
-    ``strip_side("L.Step.Length", "L") == "Step.Length"``; a label without such a token is
+    ``strip_side("L.Step.Length", "L") == "Step.Length"``,
+    ``strip_side("Force soleus_r", "R") == "Force soleus"``; a label without such a token is
     returned unchanged (the group then holds only this side).
     """
     if side not in ("L", "R"):
@@ -64,15 +65,27 @@ def strip_side(label: str, side: str) -> str:
             return label[:max(a - 1, 0)]
         if len(token) > 1 and token[0] == side and (token[1].isupper() or token[1].isdigit()):
             return label[:a] + label[a + 1:]
+        if len(token) > 2 and token.endswith("_" + side.lower()):  # OpenSim muscle: soleus_r
+            return label[:b - 2] + label[b:]
     return label
 
 
+#: Channel kinds left out of the channel list: scalars, shown in the parameters table instead.
+SCALAR_KINDS = ("parameter",)
+
+
 def group_channels(channels: Mapping[str, Channel]) -> list[ChannelGroup]:
-    """Pair the channels left/right, in the order the first side of each group was written."""
+    """Pair the channels left/right, in the order the first side of each group was written.
+
+    Scalar channels (kind ``"parameter"``) are left out. A side-less time series and its per-side
+    normalised copies (``"Rotation PelvicTil"``, ``"L.Rotation PelvicTil"``) form one group.
+    """
     order: list[str] = []
     members: dict[str, dict[str, str]] = {}
     meta: dict[str, tuple[str, str]] = {}
     for label, channel in channels.items():
+        if channel.kind in SCALAR_KINDS:
+            continue
         name = strip_side(label, channel.side)
         side = channel.side if channel.side in ("L", "R") else ""
         if name not in members:

@@ -13,8 +13,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from gaittool.gait.normative import PARAMETER_UNITS, channel_base
-from gaittool.results.data import TrialResults
+from gaittool.gait.normative import PARAMETER_UNITS
+from gaittool.results.data import Channel, TrialResults
 from gaittool.tui.channels import ChannelGroup
 
 #: Percent of the gait cycle of the 101 normalised samples.
@@ -123,18 +123,48 @@ def build_curve(results: TrialResults, group: ChannelGroup, *, normative: Any = 
                                    foot_off_pct=foot_off_percent(results, side) if side else math.nan))
         else:
             data = np.asarray(ch.data, dtype=float)
+            if data.size < 2 or not np.isfinite(data).any():  # normalised-only copies have no series
+                continue
             rate = ch.rate if ch.rate and ch.rate > 0 else 1.0
             x = np.arange(len(data)) / rate
             sides.append(SideCurve(label=label, side=side, mean=data, sd=np.zeros_like(data),
                                    cycles=np.empty((0, 101))))
     band, band_name = None, ""
     if use_cycles and normative is not None and group.labels:
-        first = channels[next(iter(group.labels.values()))]
-        ref = normative.curve(first.kind, channel_base(first))
+        ref = normative_curve(normative, channels[next(iter(group.labels.values()))])
         if ref is not None:
             band, band_name = (ref.mean, ref.sd), getattr(normative, "name", "")
     return Curve(name=group.name, unit=group.unit, mode="cycle" if use_cycles else "time", x=x,
                  sides=tuple(sides), normative=band, normative_name=band_name)
+
+
+def normative_keys(channel: Channel) -> list[str]:
+    """Bases under which a channel's reference curve may be stored, most specific first.
+
+    ``"Rotation LKneeFlex"`` -> ``["KneeFlex"]``; ``"L.Rotation PelvicTil"`` -> ``["PelvicTilt",
+    "PelvicTil"]`` (the DOF name of the HBM manual, then the GRAIL spelling of the label).
+    """
+    from gaittool.results.labels import dof_of
+
+    label = channel.label[2:] if channel.label[:2] in ("L.", "R.") else channel.label
+    keys = []
+    dof = dof_of(label)
+    if dof is not None:
+        keys.append(dof[1:] if dof[0] in "LR" and dof[1:4] in ("Hip", "Kne", "Ank") else dof)
+    base = label.split(" ", 1)[-1]
+    if channel.side and base.startswith(channel.side) and len(base) > 1 and base[1].isupper():
+        base = base[1:]
+    keys.append(base)
+    return list(dict.fromkeys(keys))
+
+
+def normative_curve(normative: Any, channel: Channel):
+    """The reference curve (``NormCurve``) of a channel in ``normative``, or None."""
+    for base in normative_keys(channel):
+        ref = normative.curve(channel.kind, base)
+        if ref is not None:
+            return ref
+    return None
 
 
 def _float(value) -> float:
@@ -199,25 +229,59 @@ class ParameterRow:
 PARAMETER_COLUMNS = ("Parameter", "Left", "Right", "Both", "Normal", "Flag")
 
 
+def parameter_display(name: str) -> tuple[str, str, float]:
+    """(name as shown, clinical unit, factor from the sidecar's SI value) of a parameter.
+
+    From ``gait/parameters.py``'s table (``"foot_progression"`` -> ``("Foot progression angle",
+    "deg", 57.3)``), else the results label table, else the normative unit table.
+    """
+    from gaittool.gait.parameters import PARAMETERS as GAIT_PARAMETERS
+    from gaittool.results.labels import PARAMETER_SCALE, PARAMETERS as LABEL_PARAMETERS
+
+    if name in GAIT_PARAMETERS:
+        text, _si, unit, factor = GAIT_PARAMETERS[name]
+        return text, unit, float(factor)
+    if name in LABEL_PARAMETERS:
+        return name.replace("_", " "), LABEL_PARAMETERS[name][1], PARAMETER_SCALE.get(name, 1.0)
+    return name.replace("_", " "), PARAMETER_UNITS.get(name, ""), 1.0
+
+
+def _reference(refs: Mapping, name: str):
+    """The normative range of a parameter, allowing ``_percent`` / ``_pct`` spellings."""
+    for key in (name, name.replace("_percent", "_pct"), name.replace("_pct", "_percent")):
+        if key in refs:
+            return refs[key]
+    return None
+
+
+def _scaled(triple, factor: float):
+    if not triple or factor == 1.0:
+        return triple
+    out = list(triple)
+    out[0] = _float(out[0]) * factor
+    if len(out) > 1:
+        out[1] = _float(out[1]) * abs(factor)
+    return out
+
+
 def parameter_rows(results: TrialResults, *, normative: Any = None) -> list[ParameterRow]:
-    """Rows of the spatio-temporal table, in the sidecar's order.
+    """Rows of the spatio-temporal table, in the sidecar's order, in clinical units.
 
     Flags name each side whose mean is outside the normative range (``"L high"``, ``"R low"``).
     """
-    units = PARAMETER_UNITS
     refs = getattr(normative, "parameters", {}) if normative is not None else {}
     rows = []
     for name, per_side in (results.sidecar.get("parameters") or {}).items():
-        per_side = per_side or {}
-        ref = refs.get(name)
+        text, unit, factor = parameter_display(name)
+        per_side = {side: _scaled(v, factor) for side, v in (per_side or {}).items()}
+        ref = _reference(refs, name)
         flags = []
         for side, tag in (("L", "L "), ("R", "R "), ("", "")):
             flag = parameter_flag(per_side.get(side), ref)
             if flag:
                 flags.append(tag + flag)
         normal = "-" if ref is None else f"{_fmt(_float(ref.low))}-{_fmt(_float(ref.high))}"
-        unit = units.get(name, "") or (getattr(ref, "unit", "") if ref is not None else "")
-        rows.append(ParameterRow(name=name, unit=unit, left=format_stat(per_side.get("L")),
+        rows.append(ParameterRow(name=text, unit=unit, left=format_stat(per_side.get("L")),
                                  right=format_stat(per_side.get("R")), both=format_stat(per_side.get("")),
                                  normal=normal, flags=", ".join(flags)))
     return rows

@@ -1,0 +1,129 @@
+"""Inverse dynamics of the 21-DOF skeleton by the recursive Newton-Euler method, all frames at once.
+
+Manual §5.2, eq. 7: tau = M(q) qdd + c(q, qd) + B(q) tau_ext. Forward pass (base to tips) over
+each segment's joint operations in world coordinates: omega' = omega + w c qd,
+alpha' = alpha + w c qdd + omega x w c qd; a point moved by d: a' = a + alpha x d + omega x (omega x d).
+Backward pass (tips to base): the wrench the parent must supply to the subtree of segment s is
+f_s = sum_subtree m_i (a_i - g) - F_ext, n_s(O) = sum_subtree (c_i x m_i (a_i - g) + I_i alpha_i
++ omega_i x I_i omega_i) - M_ext(O); a rotational DOF about the world axis w through P with
+coefficient c carries tau = c w . (n_s(O) - P x f_s), a translational one tau = w . f_s
+(Featherstone 2008, RBDA §5.3, written in world coordinates; Winter 2009 ch. 5).
+
+The first six generalised forces are the residual wrench of the outside world on the pelvis in
+world Cartesian components: tau[:, 0:3] the force (N), tau[:, 3:6] the moment about the pelvis
+origin (N·m), X, Y, Z (manual §5.2). With every external load measured they should be zero.
+q, qd, qdd : (T, 21) in DESIGN's DOF order; foot loads (T, 6): force N and moment N·m about the
+lab origin, applied to each foot.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from gaittool.kinematics.fk import forward_kinematics
+from gaittool.model.dofs import N_DOF, SEGMENT, SEGMENT_NAMES, SEGMENT_PARENT
+from gaittool.model.skeleton import Model
+from gaittool.results.data import Dynamics
+
+GRAVITY = np.array([0.0, 0.0, -9.81])
+
+
+def inverse_dynamics(model: Model, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, *,
+                     foot_loads: dict[str, np.ndarray] | None = None,
+                     kinetics_valid: dict[str, np.ndarray] | None = None,
+                     gravity: np.ndarray = GRAVITY, pelvis_cartesian: bool = True) -> Dynamics:
+    """Generalised forces for all frames (module docstring for the method and conventions).
+
+    Parameters
+    ----------
+    model : Model
+    q, qd, qdd : (T, 21) float64 (rad, rad/s, rad/s²; pelvis translations in m, m/s, m/s²)
+    foot_loads : dict "R"/"L" -> (T, 6), optional
+        External force (N) and moment about the lab origin (N·m) on each foot; absent = no load.
+    kinetics_valid : dict "R"/"L" -> (T,) bool, optional
+        Whether each foot's load is fully known (passed through to the result).
+    gravity : (3,) m/s²
+    pelvis_cartesian : bool
+        True (the manual's convention): tau[:, :6] is the residual wrench in world components.
+        False: the true generalised forces of the pelvis DOFs (for identities such as M = Mᵀ).
+
+    Returns
+    -------
+    Dynamics
+        tau (T, 21), power (T, 21) = tau * qd (NaN for the pelvis DOFs), foot loads, validity.
+        NaN in q/qd/qdd propagates to the frames concerned.
+    """
+    q, qd, qdd = (np.atleast_2d(np.asarray(a, float)) for a in (q, qd, qdd))
+    T = q.shape[0]
+    P = forward_kinematics(model, q)
+    S = len(SEGMENT_NAMES)
+    omega = np.zeros((T, S, 3))
+    alpha = np.zeros((T, S, 3))
+    acc_o = np.zeros((T, S, 3))       # acceleration of each segment origin
+    op_axes = []                       # (segment, dof, coef, kind, w, point) as FK lists them
+    ax_iter = iter(P.axes)
+    for s, parent in enumerate(SEGMENT_PARENT):
+        if parent < 0:
+            om, al, a, pt = (np.zeros((T, 3)) for _ in range(4))
+        else:
+            om, al = omega[:, parent].copy(), alpha[:, parent].copy()
+            pt = P.o[:, parent] + P.R[:, parent] @ model.joint_offset[s]
+            d = pt - P.o[:, parent]
+            a = acc_o[:, parent] + np.cross(al, d) + np.cross(om, np.cross(om, d))
+        for op in model.ops[s]:
+            kind = op[0]
+            if kind == "R":
+                continue
+            if kind == "t":
+                # fixed offset of the moving point: find it from the next axis' point or the origin
+                continue
+            s_, dof, coef, k, w, point = next(ax_iter)
+            op_axes.append((s_, dof, coef, k, w, point))
+            d = point - pt
+            a = a + np.cross(al, d) + np.cross(om, np.cross(om, d))
+            pt = point
+            if k == "t":
+                a = a + 2 * np.cross(om, w * qd[:, dof, None]) + w * qdd[:, dof, None]
+                # the point moves along w; its new position is reached through the next point
+            else:
+                wq = coef * w * qd[:, dof, None]
+                al = al + coef * w * qdd[:, dof, None] + np.cross(om, wq)
+                om = om + wq
+        d = P.o[:, s] - pt
+        a = a + np.cross(al, d) + np.cross(om, np.cross(om, d))
+        omega[:, s], alpha[:, s], acc_o[:, s] = om, al, a
+    # inertial wrench of each segment about the world origin
+    c = P.o + np.einsum("tsij,sj->tsi", P.R, model.com)
+    r_c = c - P.o
+    a_c = acc_o + np.cross(alpha, r_c) + np.cross(omega, np.cross(omega, r_c))
+    F = model.mass[None, :, None] * (a_c - gravity)
+    Iw = P.R @ model.inertia[None] @ np.swapaxes(P.R, 2, 3)
+    Iom = np.einsum("tsij,tsj->tsi", Iw, omega)
+    N = np.einsum("tsij,tsj->tsi", Iw, alpha) + np.cross(omega, Iom) + np.cross(c, F)
+    if foot_loads:
+        for side, load in foot_loads.items():
+            s = SEGMENT[f"{side}Foot"]
+            load = np.nan_to_num(np.asarray(load, float))
+            F[:, s] -= load[:, :3]
+            N[:, s] -= load[:, 3:]
+    # backward pass: subtree sums
+    f = F.copy()
+    n = N.copy()
+    for s in range(S - 1, 0, -1):
+        p = SEGMENT_PARENT[s]
+        f[:, p] += f[:, s]
+        n[:, p] += n[:, s]
+    tau = np.zeros((T, N_DOF))
+    for s, dof, coef, k, w, point in op_axes:
+        if k == "t":
+            tau[:, dof] += np.einsum("ti,ti->t", w, f[:, s])
+        else:
+            tau[:, dof] += coef * np.einsum("ti,ti->t", w, n[:, s] - np.cross(point, f[:, s]))
+    # pelvis: residual wrench in world components, moment about the pelvis origin
+    if pelvis_cartesian:
+        tau[:, 0:3] = f[:, 0]
+        tau[:, 3:6] = n[:, 0] - np.cross(P.o[:, 0], f[:, 0])
+    power = tau * qd
+    power[:, :6] = np.nan
+    valid = kinetics_valid or {s: np.ones(T, bool) for s in "RL"}
+    return Dynamics(tau=tau, power=power, foot_loads=dict(foot_loads or {}), kinetics_valid=valid,
+                    mass=model.body_mass)

@@ -1,0 +1,687 @@
+"""C3D files through ezc3d: read into a canonical :class:`~gaittool.io.trial.Trial`, write one back.
+
+Axis convention: axis 0 is the frame (marker frames T or analog samples Ta).
+Everything leaves this module in SI units in gaittool's canonical frame (Z up,
+X forward, Y left; see :mod:`gaittool.io.frame`); ezc3d dicts never leave it.
+
+Quirks handled on reading (each checked against the files in ../shared/data):
+
+* ``POINT:UNITS`` ``mm``/``cm``/``m`` (missing: mm); ezc3d applies ``POINT:SCALE``
+  to integer files, float files store the values themselves.
+* ``Subject:`` label prefixes are stripped; labels are mapped onto HBM-Gait names
+  (:mod:`gaittool.io.labels`).
+* A point with a negative residual (ezc3d gives NaN) or exactly (0, 0, 0) is missing: NaN.
+* Points listed in ``POINT:ANGLES/FORCES/MOMENTS/POWERS/SCALARS/REACTIONS/MODELED_MARKERS``
+  are model outputs, not markers: they stay out of ``Trial.markers`` and are
+  returned by :func:`read_c3d_model_outputs`. Unlabelled Vicon points (``*12``) are dropped.
+* Analog values: ezc3d returns ``(raw − ANALOG:OFFSET) · ANALOG:SCALE · ANALOG:GEN_SCALE``.
+* ``FORCE_PLATFORM`` types 2, 3 and 4; an all-zero ``CAL_MATRIX`` is None; plates
+  whose corners and channels are all zero (placeholders) are skipped; any other
+  type (5, 6, 7, 11, 12, 21 ...) is an :class:`~gaittool.errors.InputError` naming it.
+  Plate data are made SI: type-2 moment channels in N·m, the moment rows of a
+  type-4 calibration matrix scaled so that ``cal @ channels`` gives N and N·m,
+  corners (canonical frame) and ``ORIGIN`` (plate frame, as stored) in m.
+* ``EVENT`` group: ``CONTEXTS`` Left/Right, labels Foot Strike/Foot Off (and the
+  Visual3D ``LHS/LTO/LON/LOFF`` spellings), times made relative to the first frame.
+* ``PROCESSING`` (Vicon ``Bodymass``, ``Height``, ``LKneeWidth`` ...; Qualisys
+  ``Weight``, ``Knee width left`` ...): subject parameters in SI (kg, m); zeros are absent.
+* Analog channels ``Belt.Speed.Left`` / ``Belt.Speed.Right`` (m/s) become ``Trial.belt_speeds``.
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from gaittool.errors import InputError
+from gaittool.io.atomic import atomic_path
+from gaittool.io.frame import canonical_frame, rotate
+from gaittool.io.labels import apply_label_map, strip_prefix
+from gaittool.io.trial import Event, ForcePlate, Trial, file_hash
+
+SUPPORTED_PLATE_TYPES = (2, 3, 4)
+"""FORCE_PLATFORM:TYPE values this reader converts."""
+MODEL_OUTPUT_GROUPS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS", "MODELED_MARKERS")
+"""POINT parameters that list model outputs (not markers)."""
+COP_MIN_FORCE = 20.0
+"""Vertical force (N) below which the centre of pressure is undefined (NaN)."""
+
+_LENGTH_UNITS = {"mm": 1e-3, "millimeter": 1e-3, "millimetre": 1e-3, "cm": 1e-2, "m": 1.0,
+                 "meter": 1.0, "metre": 1.0, "meters": 1.0, "metres": 1.0}
+_BELT_LABELS = {"BELT.SPEED.LEFT": "left", "BELT.SPEED.RIGHT": "right", "BELT.SPEED": "belt"}
+_CANONICAL_TAG = ("GAITTOOL", "FRAME", "canonical")
+
+# PROCESSING parameter name (upper-cased, no spaces/underscores) -> (subject key, scale to SI or None for mm/m guess)
+_SUBJECT_PARAMS = {
+    "BODYMASS": ("mass", 1.0), "WEIGHT": ("mass", 1.0), "MASS": ("mass", 1.0),
+    "HEIGHT": ("height", None),
+    "LKNEEWIDTH": ("left_knee_width", 1e-3), "LEFTKNEEWIDTH": ("left_knee_width", 1e-3),
+    "KNEEWIDTHLEFT": ("left_knee_width", 1e-3),
+    "RKNEEWIDTH": ("right_knee_width", 1e-3), "RIGHTKNEEWIDTH": ("right_knee_width", 1e-3),
+    "KNEEWIDTHRIGHT": ("right_knee_width", 1e-3),
+    "LANKLEWIDTH": ("left_ankle_width", 1e-3), "LEFTANKLEWIDTH": ("left_ankle_width", 1e-3),
+    "ANKLEWIDTHLEFT": ("left_ankle_width", 1e-3),
+    "RANKLEWIDTH": ("right_ankle_width", 1e-3), "RIGHTANKLEWIDTH": ("right_ankle_width", 1e-3),
+    "ANKLEWIDTHRIGHT": ("right_ankle_width", 1e-3),
+    "LLEGLENGTH": ("left_leg_length", 1e-3), "LEFTLEGLENGTH": ("left_leg_length", 1e-3),
+    "LEGLENGTHLEFT": ("left_leg_length", 1e-3),
+    "RLEGLENGTH": ("right_leg_length", 1e-3), "RIGHTLEGLENGTH": ("right_leg_length", 1e-3),
+    "LEGLENGTHRIGHT": ("right_leg_length", 1e-3),
+    "LEGLENGTH": ("leg_length", 1e-3),
+    "MARKERDIAMETER": ("marker_diameter", 1e-3),
+}
+
+
+# ----------------------------------------------------------------------------------------- helpers
+def _load(path: str | Path):
+    """Open a C3D with ezc3d, turning every ezc3d failure into one InputError."""
+    import ezc3d
+
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(p, "does not exist", "check the file name and folder")
+    with open(p, "rb") as fh:
+        head = fh.read(512)
+    if len(head) < 512 or head[1] != 0x50:  # byte 2 of every C3D header is 0x50
+        raise InputError(p, "is not a C3D file (its header lacks the C3D signature)",
+                         "check that you picked the right file, or re-export it as C3D")
+    try:
+        c = ezc3d.c3d(str(p), extract_forceplat_data=False)
+    except (RuntimeError, ValueError, IndexError, OverflowError, MemoryError, TypeError, OSError) as exc:
+        msg = str(exc).strip().splitlines()[0][:120] if str(exc).strip() else type(exc).__name__
+        raise InputError(p, f"is truncated or corrupt and ezc3d cannot read it ({msg})",
+                         "re-export the trial from the capture software") from None
+    _check_size(p, c)
+    return c
+
+
+def _check_size(p: Path, c) -> None:
+    """ezc3d stops quietly at the end of a file cut inside its data: compare with the frames POINT:FRAMES promises."""
+    params = c["parameters"]
+    hp = c["header"]["points"]
+    have = int(hp["last_frame"]) - int(hp["first_frame"]) + 1
+    promised = _pvalue(params, "POINT", "LONG_FRAMES")
+    if promised is None or np.size(promised) == 0:
+        promised = _pvalue(params, "POINT", "FRAMES")
+    if promised is None or np.size(promised) == 0:
+        return
+    need = int(round(float(np.ravel(promised)[0])))
+    if 0 < have < need or (need > 0 and have <= 0):
+        raise InputError(p, f"is truncated: it holds {max(have, 0)} of the {need} frames its POINT:FRAMES promises",
+                         "copy the file again or re-export the trial from the capture software")
+
+
+def _pvalue(params, group: str, name: str, default=None):
+    g = params[group] if group in params else None
+    if g is None or name not in g:
+        return default
+    return g[name]["value"]
+
+
+def _strings(params, group: str, name: str) -> list[str]:
+    """A CHAR parameter with its continuation parameters (LABELS, LABELS2, ...)."""
+    out: list[str] = []
+    v = _pvalue(params, group, name)
+    if v is None:
+        return out
+    out.extend(str(s) for s in v)
+    k = 2
+    while (v := _pvalue(params, group, f"{name}{k}")) is not None:
+        out.extend(str(s) for s in v)
+        k += 1
+    return out
+
+
+def _length_scale(params, source) -> float:
+    units = _pvalue(params, "POINT", "UNITS")
+    if not units or not str(units[0]).strip():
+        return 1e-3
+    u = str(units[0]).strip().lower()
+    if u not in _LENGTH_UNITS:
+        raise InputError(source, f"has POINT:UNITS {units[0]!r}, which is not a length unit",
+                         "re-export the trial with marker units mm or m")
+    return _LENGTH_UNITS[u]
+
+
+def _moment_scale(unit: str, length_scale: float) -> float:
+    """Factor to N·m of a moment channel from its unit string (N·mm, N·m, or the point unit)."""
+    u = unit.strip().lower().replace(" ", "").replace("·", "").replace("*", "").replace(".", "")
+    if u.endswith("mm"):
+        return 1e-3
+    if u in ("nm", "newtonmeter", "newtonmetre"):
+        return 1.0
+    return length_scale
+
+
+def _unique(names: list[str]) -> list[str]:
+    seen: dict[str, int] = {}
+    out = []
+    for n in names:
+        if n in seen:
+            seen[n] += 1
+            out.append(f"{n}.{seen[n]}")
+        else:
+            seen[n] = 1
+            out.append(n)
+    return out
+
+
+# ------------------------------------------------------------------------------------ force plates
+def plate_axes(corners: np.ndarray) -> np.ndarray:
+    """Plate axes in the lab frame from its corners (C3D order), as ezc3d computes them.
+
+    x = c1 − c2, y = c1 − c4, z = x × y, y ← z × x (normalised); columns of the
+    returned (3, 3) are the plate x, y, z axes. The plate z axis points down into
+    the plate when the corners follow the C3D order.
+    """
+    c = np.asarray(corners, dtype=float)
+    x = c[0] - c[1]
+    y = c[0] - c[3]
+    z = np.cross(x, y)
+    y = np.cross(z, x)
+    axes = np.stack([x, y, z], axis=1)
+    return axes / np.linalg.norm(axes, axis=0)
+
+
+def plate_wrench(plate: ForcePlate, *, point_rate: float | None = None) -> dict[str, np.ndarray]:
+    """Ground reaction wrench of one plate in the canonical lab frame, all analog samples at once.
+
+    Types 2/4: ``[F; M_o] = ch`` (type 4: ``cal @ ch``) in plate axes; type 3:
+    F = (ch1+ch2, ch3+ch4, ch5+…+ch8), M_o from the sensor offsets (a, b) =
+    ORIGIN[:2] (Kistler 8-channel equations). The moment is moved to the top-surface
+    centre ``M_c = M_o + F × o`` with ``o`` = ORIGIN (z made ≤ 0, as ezc3d does);
+    COP_plate = (−M_c,y/F_z, M_c,x/F_z, 0); free moment T = M_c − COP × F;
+    then lab = A @ plate + centre (A from :func:`plate_axes`). Type 0 plates carry
+    these already (``lab_forces``). C3D files store the force on the subject, so
+    the vertical component is positive in stance.
+
+    Parameters
+    ----------
+    plate : ForcePlate
+    point_rate : float, Hz, optional
+        Marker rate; when given and ``plate.zero`` is a valid frame range, the mean of
+        the channels over those frames is removed first (FORCE_PLATFORM:ZERO).
+
+    Returns
+    -------
+    dict with ``force`` (Ta, 3) N, ``moment`` (Ta, 3) N·m about the plate surface
+    centre, ``cop`` (Ta, 3) m (NaN where F_z < 20 N), ``free_moment`` (Ta, 3) N·m.
+    """
+    corners = np.asarray(plate.corners, dtype=float)
+    centre = corners.mean(axis=0)
+    if plate.type == 0:
+        lf = plate.lab_forces or {}
+        F = np.asarray(lf["force"], dtype=float)
+        cop = np.asarray(lf["cop"], dtype=float)
+        T = np.asarray(lf["free_moment"], dtype=float)
+        lever = np.nan_to_num(cop - centre)
+        M = T + np.cross(lever, F)
+        cop = np.where((F[:, 2] >= COP_MIN_FORCE)[:, None], cop, np.nan)
+        return {"force": F, "moment": M, "cop": cop, "free_moment": T}
+    ch = np.asarray(plate.channels, dtype=float)
+    z0, z1 = plate.zero
+    if point_rate and 1 <= z0 <= z1:
+        ratio = max(int(round(plate.analog_rate / point_rate)), 1)
+        seg = ch[(z0 - 1) * ratio: z1 * ratio]
+        if len(seg):
+            ch = ch - seg.mean(axis=0)
+    o = np.asarray(plate.origin, dtype=float).copy()
+    if o[2] > 0:
+        o = -o
+    if plate.type == 3:
+        a, b = o[0], o[1]
+        F = np.stack([ch[:, 0] + ch[:, 1], ch[:, 2] + ch[:, 3], ch[:, 4:8].sum(axis=1)], axis=1)
+        M = np.stack([
+            b * (ch[:, 4] + ch[:, 5] - ch[:, 6] - ch[:, 7]),
+            a * (ch[:, 5] + ch[:, 6] - ch[:, 4] - ch[:, 7]),
+            b * (ch[:, 1] - ch[:, 0]) + a * (ch[:, 2] - ch[:, 3]),
+        ], axis=1)
+        M = M + np.cross(F, np.array([0.0, 0.0, o[2]]))
+    else:
+        w = ch[:, :6]
+        if plate.type == 4 and plate.cal_matrix is not None:
+            w = w @ np.asarray(plate.cal_matrix, dtype=float).T
+        F, M = w[:, :3], w[:, 3:6]
+        M = M + np.cross(F, o)
+    A = plate_axes(corners)
+    F_lab = F @ A.T
+    loaded = np.abs(F[:, 2]) > 1e-9
+    fz = np.where(loaded, F[:, 2], 1.0)
+    cop_p = np.stack([np.where(loaded, -M[:, 1] / fz, 0.0), np.where(loaded, M[:, 0] / fz, 0.0),
+                      np.zeros(len(F))], axis=1)
+    T = M - np.cross(cop_p, F)
+    out_cop = cop_p @ A.T + centre
+    out_cop[~(F_lab[:, 2] >= COP_MIN_FORCE)] = np.nan
+    return {"force": F_lab, "moment": M @ A.T, "cop": out_cop, "free_moment": T @ A.T}
+
+
+def _read_plates(params, analogs: np.ndarray, units: list[str], length_scale: float, rate_a: float,
+                 source) -> tuple[list[ForcePlate], set[int]]:
+    """Force plates of the FORCE_PLATFORM group (file frame) and the analog channels they use."""
+    used = _pvalue(params, "FORCE_PLATFORM", "USED")
+    if used is None or int(np.ravel(used)[0]) == 0:
+        return [], set()
+    n = int(np.ravel(used)[0])
+    types = np.ravel(_pvalue(params, "FORCE_PLATFORM", "TYPE", np.zeros(n))).astype(int)
+    corners = np.asarray(_pvalue(params, "FORCE_PLATFORM", "CORNERS", np.zeros((3, 4, n))), dtype=float)
+    corners = corners.reshape(3, 4, -1)
+    origins = np.asarray(_pvalue(params, "FORCE_PLATFORM", "ORIGIN", np.zeros((3, n))), dtype=float).reshape(3, -1)
+    channel = np.asarray(_pvalue(params, "FORCE_PLATFORM", "CHANNEL", np.zeros((6, n))), dtype=int)
+    channel = channel.reshape(channel.shape[0], -1)
+    cal = _pvalue(params, "FORCE_PLATFORM", "CAL_MATRIX")
+    cal = None if cal is None or np.size(cal) == 0 else np.asarray(cal, dtype=float)
+    zero_p = np.ravel(_pvalue(params, "FORCE_PLATFORM", "ZERO", np.zeros(2))).astype(int)
+    zero = (int(zero_p[0]), int(zero_p[1])) if len(zero_p) >= 2 else (0, 0)
+    plates: list[ForcePlate] = []
+    taken: set[int] = set()
+    n_ch = analogs.shape[0]
+    for i in range(n):
+        if i >= len(types) or i >= corners.shape[2] or i >= channel.shape[1]:
+            raise InputError(source, f"has FORCE_PLATFORM:USED = {n} but parameters for fewer plates",
+                             "re-export the trial with complete force-plate parameters")
+        typ = int(types[i])
+        c = corners[:, :, i].T * length_scale
+        idx = channel[:, i]
+        if not np.any(c) and not np.any(idx > 0):
+            continue  # placeholder plate (e.g. Cortex static trials)
+        if typ not in SUPPORTED_PLATE_TYPES:
+            raise InputError(source, f"has force plate {i + 1} of FORCE_PLATFORM:TYPE {typ}, which gaittool "
+                                     "cannot convert (types 2, 3 and 4 only)",
+                             "re-export the plates as type 2 (forces and moments) from the capture software")
+        k = 8 if typ == 3 else 6
+        idx = idx[:k] - 1
+        if len(idx) < k or np.any(idx < 0) or np.any(idx >= n_ch):
+            raise InputError(source, f"has force plate {i + 1} with FORCE_PLATFORM:CHANNEL {(idx + 1).tolist()} "
+                                     f"outside the {n_ch} analog channels",
+                             "re-export the trial with its force-plate channels")
+        ch = analogs[idx].T.astype(float)
+        ch_units = tuple(units[j] if j < len(units) else "" for j in idx)
+        cal_i = None
+        if cal is not None and cal.ndim == 3 and cal.shape[2] > i:
+            m = cal[:, :, i]
+            if np.any(m):
+                cal_i = m.copy()
+        if typ == 4 and cal_i is None:
+            cal_i = np.eye(6)  # Motion Analysis writes no matrix: channels are already calibrated
+        if typ == 2:
+            ms = np.array([_moment_scale(u, length_scale) for u in ch_units[3:6]])
+            ch[:, 3:6] *= ms
+            ch_units = ch_units[:3] + ("N.m",) * 3
+        elif typ == 4:
+            cal_i = cal_i[:6, :6].copy()
+            cal_i[3:6] *= _moment_scale(ch_units[3], length_scale)
+        plates.append(ForcePlate(
+            type=typ, corners=c, origin=origins[:, i] * length_scale, channels=ch, analog_rate=rate_a,
+            cal_matrix=cal_i, zero=zero, units=ch_units, name=f"FP{i + 1}",
+        ))
+        taken.update(int(j) for j in idx)
+    return plates, taken
+
+
+# ------------------------------------------------------------------------------------------ events
+_V3D_EVENT = re.compile(r"^([LR])(HS|TO|FS|FO|ON|OFF)$", re.IGNORECASE)
+_V3D_LABEL = {"HS": "Foot Strike", "FS": "Foot Strike", "TO": "Foot Off", "FO": "Foot Off"}
+# Visual3D's force-based ON/OFF events keep their own label (e.g. "LON"), with the side set.
+
+
+def _read_events(params, first_time: float) -> tuple[Event, ...]:
+    labels = _strings(params, "EVENT", "LABELS")
+    if not labels:
+        return ()
+    contexts = _strings(params, "EVENT", "CONTEXTS")
+    times = np.asarray(_pvalue(params, "EVENT", "TIMES", np.zeros((2, 0))), dtype=float).reshape(2, -1)
+    used = _pvalue(params, "EVENT", "USED")
+    n = min(len(labels), times.shape[1], int(np.ravel(used)[0]) if used is not None else len(labels))
+    events: list[Event] = []
+    for i in range(n):
+        label = labels[i].strip()
+        ctx = contexts[i].strip().lower() if i < len(contexts) else ""
+        side = "L" if ctx.startswith("l") else "R" if ctx.startswith("r") else ""
+        m = _V3D_EVENT.match(label)
+        if m:
+            side = m.group(1).upper()
+            label = _V3D_LABEL.get(m.group(2).upper(), label.upper())
+        elif label.lower() in ("foot strike", "foot off"):
+            label = label.title()
+        t = 60.0 * times[0, i] + times[1, i] - first_time
+        events.append(Event(label=label, side=side, time=float(t), method="file"))
+    events.sort(key=lambda e: (e.time, e.side, e.label))
+    return tuple(events)
+
+
+# ----------------------------------------------------------------------------------------- subject
+def _read_subject(params) -> dict:
+    subject: dict = {}
+    names = _strings(params, "SUBJECTS", "NAMES")
+    if names and names[0].strip():
+        subject["name"] = names[0].strip()
+    if "PROCESSING" not in params:
+        return subject
+    for key, entry in params["PROCESSING"].items():
+        if key == "__METADATA__":
+            continue
+        norm = re.sub(r"[\s_]", "", key).upper()
+        if norm not in _SUBJECT_PARAMS:
+            continue
+        v = entry["value"]
+        if isinstance(v, list) or np.size(v) == 0:
+            continue
+        x = float(np.ravel(v)[0])
+        if not np.isfinite(x) or x <= 0:
+            continue  # Qualisys writes 0 for "not measured"
+        name, scale = _SUBJECT_PARAMS[norm]
+        if scale is None:  # Height: Vicon in mm, Qualisys in m
+            scale = 1.0 if x < 3.0 else 1e-3
+        subject.setdefault(name, x * scale)
+    if "leg_length" in subject:
+        ll = subject.pop("leg_length")
+        subject.setdefault("left_leg_length", ll)
+        subject.setdefault("right_leg_length", ll)
+    return subject
+
+
+# -------------------------------------------------------------------------------------------- read
+def _point_table(c, source):
+    """Labels (prefix-stripped, unique), (N, T, 3) points in m in the file frame, and the model-output names."""
+    params = c["parameters"]
+    raw = _strings(params, "POINT", "LABELS")
+    pts = np.asarray(c["data"]["points"], dtype=float)  # (4, N, T)
+    n = pts.shape[1]
+    if len(raw) < n:
+        raw = raw + [f"unlabeled_{i}" for i in range(len(raw), n)]
+    labels = _unique([strip_prefix(s) for s in raw[:n]])
+    model: set[str] = set()
+    for g in MODEL_OUTPUT_GROUPS:
+        model.update(strip_prefix(s) for s in _strings(params, "POINT", g) if s.strip())
+    return labels, pts, model
+
+
+def read_c3d(
+    path: str | Path,
+    *,
+    label_map: dict[str, str] | None = None,
+    vertical: str | None = None,
+    forward: str | None = None,
+) -> Trial:
+    """Read a C3D file into a canonical-frame Trial (SI units, HBM marker names, NaN for missing).
+
+    Parameters
+    ----------
+    path : str or Path
+    label_map : dict, optional
+        User ``{file label: HBM name}`` (session.toml ``[labels]``), wins over the built-in aliases.
+    vertical, forward : str, optional
+        Override the detected up axis and direction of progression (file axes, ``"y"``, ``"-x"``).
+
+    Returns
+    -------
+    Trial
+        Markers (T, 3) m, plates with corners in m, events in s from the first frame,
+        subject parameters in kg and m, ``rotation`` file -> canonical.
+
+    Raises
+    ------
+    InputError
+        Missing, truncated or non-C3D file; unsupported plate type; inconsistent parameters.
+    """
+    path = Path(path)
+    c = _load(path)
+    params = c["parameters"]
+    header = c["header"]
+    rate = float(header["points"]["frame_rate"])
+    if not rate > 0:
+        raise InputError(path, f"has a point rate of {rate} Hz", "re-export the trial with its POINT:RATE")
+    ls = _length_scale(params, path)
+    labels, pts, model = _point_table(c, path)
+    xyz = np.transpose(pts[:3], (1, 2, 0)) * ls  # (N, T, 3)
+    zero = np.all(pts[:3] == 0.0, axis=0)  # (N, T)
+    xyz[zero] = np.nan
+    raw_markers = {lab: xyz[i] for i, lab in enumerate(labels)
+                   if lab not in model and not lab.startswith("*")}
+    markers, original = apply_label_map(raw_markers, label_map)
+
+    # analogs and plates (file frame)
+    analogs = np.asarray(c["data"]["analogs"], dtype=float)
+    analogs = analogs[0] if analogs.ndim == 3 else np.zeros((0, 0))
+    rate_a = float(header["analogs"]["frame_rate"]) if analogs.shape[0] else 0.0
+    a_labels = _strings(params, "ANALOG", "LABELS")
+    a_labels = [s.strip() for s in a_labels] + [f"analog_{i}" for i in range(len(a_labels), analogs.shape[0])]
+    a_units = [s.strip() for s in _strings(params, "ANALOG", "UNITS")]
+    plates, taken = _read_plates(params, analogs, a_units, ls, rate_a, path)
+    free = [i for i in range(analogs.shape[0]) if i not in taken]
+    names = _unique([a_labels[i] for i in free])
+    other: dict[str, np.ndarray] = {}
+    belts: dict[str, np.ndarray] = {}
+    T = pts.shape[2]
+    ratio = max(int(round(rate_a / rate)), 1) if rate_a else 1
+    for i, name in zip(free, names):
+        key = name.upper().replace(" ", "")
+        if key in _BELT_LABELS:
+            s = analogs[i, : T * ratio].reshape(T, ratio).mean(axis=1) if analogs.shape[1] >= T * ratio else analogs[i]
+            belts[_BELT_LABELS[key]] = s
+        else:
+            other[name] = analogs[i].copy()
+
+    # canonical frame
+    tagged = _strings(params, _CANONICAL_TAG[0], _CANONICAL_TAG[1])
+    y_screen = _strings(params, "POINT", "Y_SCREEN")
+    if tagged and tagged[0].strip().lower() == _CANONICAL_TAG[2] and vertical is None and forward is None:
+        R = np.eye(3)
+    else:
+        R = canonical_frame(markers, vertical=vertical, forward=forward,
+                            plate_corners=[p.corners for p in plates],
+                            screen_up=y_screen[0] if y_screen else None, source=str(path)).rotation
+    markers = {k: rotate(R, v) for k, v in markers.items()}
+    plates = [ForcePlate(type=p.type, corners=rotate(R, p.corners), origin=p.origin, channels=p.channels,
+                         analog_rate=p.analog_rate, cal_matrix=p.cal_matrix, zero=p.zero, units=p.units,
+                         name=p.name) for p in plates]
+
+    first_frame = int(header["points"]["first_frame"])
+    events = _read_events(params, first_frame / rate)
+    return Trial(
+        markers=markers, rate=rate, analogs=other, analog_rate=rate_a, force_plates=tuple(plates),
+        events=events, belt_speeds=belts, subject=_read_subject(params), rotation=R,
+        source=str(path), source_hash=file_hash(path), original_labels=original,
+    )
+
+
+def read_c3d_model_outputs(path: str | Path) -> dict[str, np.ndarray]:
+    """Model outputs stored as C3D points (angles, forces, moments, powers, modelled markers).
+
+    Returns ``{label (prefix stripped): (T, 3) float64}`` in the units and frame as
+    stored (no rotation, no unit conversion): Plug-in Gait / pyCGM2 angles in deg,
+    forces N/kg, moments N·mm/kg, powers W/kg (in Z), although their unit
+    parameters say N, Nmm, W (see ../shared/data/SOURCES.md). NaN where the
+    residual is negative.
+    """
+    c = _load(path)
+    labels, pts, model = _point_table(c, path)
+    return {lab: np.asarray(pts[:3, i].T, dtype=float) for i, lab in enumerate(labels) if lab in model}
+
+
+# ------------------------------------------------------------------------------------------- write
+def _set_param(c, group: str, name: str, value) -> None:
+    """Set a C3D parameter with an explicit type (ezc3d's add_parameter turns ints into floats)."""
+    if isinstance(value, str):
+        value = [value]
+    if isinstance(value, (list, tuple)) and (not value or isinstance(value[0], str)):
+        c.add_parameter(group, name, [str(v) for v in value] if value else [""])
+        return
+    arr = np.asarray(value)
+    c.add_parameter(group, name, 0.0)
+    is_int = np.issubdtype(arr.dtype, np.integer) or arr.dtype == bool
+    c["parameters"][group][name]["type"] = 2 if is_int else 4
+    c["parameters"][group][name]["value"] = arr.astype(np.int64 if is_int else np.float64)
+
+
+def _type2_from_lab(plate: ForcePlate) -> np.ndarray:
+    """Type-2 channels (Ta, 6) [N, N·m] about the surface centre of a type-0 plate, in plate axes."""
+    w = plate_wrench(plate)
+    A = plate_axes(plate.corners)
+    return np.concatenate([w["force"] @ A, w["moment"] @ A], axis=1)
+
+
+def write_c3d(path: str | Path, trial: Trial, *, mark_canonical: bool = True) -> None:
+    """Write a Trial to a C3D file (atomically), in its canonical frame, readable by :func:`read_c3d`.
+
+    Markers go in mm (``POINT:UNITS mm``; NaN → residual −1 and (0, 0, 0)); analog
+    channels are ``trial.analogs``, then each plate's channels, then the belt speeds
+    as ``Belt.Speed.Left/Right`` (m/s, repeated to the analog rate). Type-2 moment
+    channels are written in N·mm, a type-4 matrix with its moment rows in N·mm;
+    type-0 plates (lab-frame force, COP, free moment) become type-2 plates with
+    ORIGIN 0 at their surface centre. EVENT, PROCESSING (Vicon names, mm and kg) and
+    SUBJECTS:NAMES carry events and subject parameters.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output ``.c3d`` file.
+    trial : Trial
+        The trial; its canonical frame becomes the file frame (``X_SCREEN +X``, ``Y_SCREEN +Z``).
+    mark_canonical : bool
+        Write ``GAITTOOL:FRAME = canonical`` so that reading skips frame detection
+        (set False to exercise the detector on written files).
+
+    Raises
+    ------
+    InputError
+        When the analog channels have different lengths, or a rate that is not an
+        integer multiple of the marker rate.
+    """
+    import ezc3d
+
+    path = Path(path)
+    T = trial.n_frames
+    labels = list(trial.markers)
+    if not labels:
+        raise InputError(path, "would get a trial without markers", "give the trial at least one marker")
+    xyz = np.stack([trial.markers[k] for k in labels], axis=1) * 1000.0  # (T, M, 3) mm
+    bad = ~np.isfinite(xyz).all(axis=2)
+    pts = np.ones((4, len(labels), T))
+    pts[:3] = np.transpose(np.where(bad[..., None], 0.0, xyz), (2, 1, 0))
+    res = np.where(bad, -1.0, 0.0).T[None]  # (1, M, T)
+    pts[3] = res[0]
+
+    # analog channels
+    chans: list[np.ndarray] = []
+    a_labels: list[str] = []
+    a_units: list[str] = []
+    for name, x in trial.analogs.items():
+        chans.append(np.asarray(x, dtype=float))
+        a_labels.append(name)
+        a_units.append("V")
+    rates = {float(p.analog_rate) for p in trial.force_plates}
+    if trial.analogs:
+        rates.add(float(trial.analog_rate))
+    if len(rates) > 1:
+        raise InputError(path, f"would mix analog rates {sorted(rates)} Hz", "resample the plates and analogs to one rate")
+    rate_a = rates.pop() if rates else (float(trial.rate) if trial.belt_speeds else 0.0)
+    plate_rows = []
+    for i, p in enumerate(trial.force_plates):
+        if p.type == 0:
+            ch = _type2_from_lab(p)
+            typ, units, origin, cal = 2, ("N", "N", "N", "Nmm", "Nmm", "Nmm"), np.zeros(3), None
+            ch = ch * np.array([1, 1, 1, 1000.0, 1000.0, 1000.0])
+        elif p.type in SUPPORTED_PLATE_TYPES:
+            ch = np.asarray(p.channels, dtype=float).copy()
+            typ, origin, cal = p.type, np.asarray(p.origin, dtype=float), p.cal_matrix
+            units = tuple(p.units) if len(p.units) == ch.shape[1] else ("V",) * ch.shape[1]
+            if typ == 2:
+                ch[:, 3:6] *= 1000.0
+                units = units[:3] + ("Nmm",) * 3
+            if typ == 4:
+                cal = (np.eye(6) if cal is None else np.asarray(cal, dtype=float)).copy()
+                cal[3:6] *= 1000.0
+                units = units[:3] + ("Nmm",) * 3
+        else:
+            raise InputError(path, f"would get force plate {i + 1} of type {p.type}", "use plate type 0, 2, 3 or 4")
+        first = len(chans) + 1
+        for j in range(ch.shape[1]):
+            chans.append(ch[:, j])
+            a_labels.append(f"{p.name or f'FP{i + 1}'}.ch{j + 1}")
+            a_units.append(units[j])
+        plate_rows.append((typ, p.corners, origin, list(range(first, first + ch.shape[1])), cal, p.zero))
+    for key, label in (("left", "Belt.Speed.Left"), ("right", "Belt.Speed.Right"), ("belt", "Belt.Speed")):
+        if key in trial.belt_speeds:
+            ratio = int(round(rate_a / trial.rate))
+            chans.append(np.repeat(np.asarray(trial.belt_speeds[key], dtype=float), ratio))
+            a_labels.append(label)
+            a_units.append("m/s")
+    if chans:
+        ratio = rate_a / trial.rate
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise InputError(path, f"would get an analog rate of {rate_a} Hz, not an integer multiple of "
+                                   f"the marker rate {trial.rate} Hz", "resample the analog data")
+        n_a = T * int(round(ratio))
+        lengths = {len(x) for x in chans}
+        if lengths != {n_a}:
+            raise InputError(path, f"would get analog channels of {sorted(lengths)} samples, not {n_a} "
+                                   f"({T} frames x {int(round(ratio))})", "trim the analog data to the marker frames")
+        analogs = np.nan_to_num(np.stack(chans))[None]
+    else:
+        analogs = np.zeros((1, 0, 0))
+
+    c = ezc3d.c3d()
+    c["parameters"]["POINT"]["RATE"]["value"] = np.array([float(trial.rate)])
+    c["parameters"]["POINT"]["LABELS"]["value"] = labels
+    c["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
+    c["data"]["points"] = pts
+    c["data"]["meta_points"]["residuals"] = res
+    c["data"]["meta_points"]["camera_masks"] = np.zeros((7, len(labels), T), dtype=bool)
+    _set_param(c, "POINT", "X_SCREEN", "+X")
+    _set_param(c, "POINT", "Y_SCREEN", "+Z")
+    if chans:
+        c["parameters"]["ANALOG"]["RATE"]["value"] = np.array([rate_a])
+        c["parameters"]["ANALOG"]["LABELS"]["value"] = a_labels
+        c["data"]["analogs"] = analogs
+        _set_param(c, "ANALOG", "UNITS", a_units)
+    if plate_rows:
+        n = len(plate_rows)
+        kmax = max(len(r[3]) for r in plate_rows)
+        corners = np.zeros((3, 4, n))
+        origin = np.zeros((3, n))
+        channel = np.zeros((kmax, n), dtype=np.int64)
+        cal = np.zeros((6, 6, n))
+        for i, (typ, cor, ori, idx, cm, _) in enumerate(plate_rows):
+            corners[:, :, i] = np.asarray(cor, dtype=float).T * 1000.0
+            origin[:, i] = np.asarray(ori, dtype=float) * 1000.0
+            channel[: len(idx), i] = idx
+            if cm is not None:
+                cal[:, :, i] = np.asarray(cm, dtype=float)[:6, :6]
+        _set_param(c, "FORCE_PLATFORM", "USED", np.array([n], dtype=np.int64))
+        _set_param(c, "FORCE_PLATFORM", "TYPE", np.array([r[0] for r in plate_rows], dtype=np.int64))
+        _set_param(c, "FORCE_PLATFORM", "CORNERS", corners)
+        _set_param(c, "FORCE_PLATFORM", "ORIGIN", origin)
+        _set_param(c, "FORCE_PLATFORM", "CHANNEL", channel)
+        _set_param(c, "FORCE_PLATFORM", "CAL_MATRIX", cal)
+        _set_param(c, "FORCE_PLATFORM", "ZERO", np.array(plate_rows[0][5], dtype=np.int64))
+    if trial.events:
+        ev = sorted(trial.events, key=lambda e: e.time)
+        _set_param(c, "EVENT", "USED", np.array([len(ev)], dtype=np.int64))
+        _set_param(c, "EVENT", "LABELS", [e.label for e in ev])
+        _set_param(c, "EVENT", "CONTEXTS", [{"L": "Left", "R": "Right"}.get(e.side, "General") for e in ev])
+        times = np.zeros((2, len(ev)))
+        times[1] = [e.time for e in ev]
+        _set_param(c, "EVENT", "TIMES", times)
+        _set_param(c, "EVENT", "DESCRIPTIONS", [e.method for e in ev])
+    s = trial.subject
+    proc = {"Bodymass": ("mass", 1.0), "Height": ("height", 1000.0),
+            "LeftKneeWidth": ("left_knee_width", 1000.0), "RightKneeWidth": ("right_knee_width", 1000.0),
+            "LeftAnkleWidth": ("left_ankle_width", 1000.0), "RightAnkleWidth": ("right_ankle_width", 1000.0),
+            "LLegLength": ("left_leg_length", 1000.0), "RLegLength": ("right_leg_length", 1000.0),
+            "MarkerDiameter": ("marker_diameter", 1000.0)}
+    for pname, (key, scale) in proc.items():
+        v = s.get(key)
+        if isinstance(v, (int, float)) and np.isfinite(v):
+            _set_param(c, "PROCESSING", pname, np.array([float(v) * scale]))
+    ll, lr = s.get("left_leg_length"), s.get("right_leg_length")
+    if isinstance(ll, (int, float)) and isinstance(lr, (int, float)):
+        _set_param(c, "PROCESSING", "LegLength", np.array([0.5 * (ll + lr) * 1000.0]))
+    if s.get("name"):
+        _set_param(c, "SUBJECTS", "NAMES", [str(s["name"])])
+        _set_param(c, "SUBJECTS", "USED", np.array([1], dtype=np.int64))
+    if mark_canonical:
+        _set_param(c, _CANONICAL_TAG[0], _CANONICAL_TAG[1], _CANONICAL_TAG[2])
+    with atomic_path(path, suffix=".c3d") as tmp:
+        c.write(str(tmp))

@@ -1,0 +1,282 @@
+"""Global-optimisation inverse kinematics by batched Levenberg-Marquardt (manual §5.1).
+
+Each frame minimises F(q) = sum_i w_i ||r_i - f_i(q)||^2 (manual eq. 6; Lu & O'Connor 1999;
+van den Bogert & Su 2008) over the active DOFs, all frames at once: per frame the step is
+(J^T W J + lam diag(J^T W J) + eps I) dq = J^T W r (Marquardt 1963; Press et al. 1992 §15.5),
+with per-frame damping lam and a per-frame convergence mask. A missing marker (NaN) has
+weight 0 in that frame. The initial guess comes from each frame's segment poses (weighted
+Kabsch fits of each segment's markers plus its proximal joint centre), so no frame starts
+far from its optimum; long trials are solved in chunks to bound memory.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from gaittool.kinematics.fk import forward_kinematics, marker_jacobian, marker_positions
+from gaittool.model.dofs import DOF, N_DOF, SEGMENT, SEGMENT_NAMES
+from gaittool.model.rotations import euler_yxz, euler_zxy
+from gaittool.model.skeleton import Model, subtree
+
+#: Minimum valid markers on the pelvis for the root to be determined.
+MIN_MARKERS = {"Pelvis": 3}
+#: The DOFs each segment's joint carries.
+JOINT_DOFS = {
+    "Pelvis": [0, 1, 2, 3, 4, 5], "Thorax": [6, 7, 8],
+    "RFemur": [9, 11, 13], "LFemur": [10, 12, 14], "RShank": [15], "LShank": [16],
+    "RFoot": [17, 19], "LFoot": [18, 20],
+}
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Raw IK solution: q (T, 21) (NaN where undetermined), residuals (T, M) m (NaN where the
+    marker is missing), iterations (T,), undetermined (T, 21) bool, outliers list of
+    (marker, first_frame, last_frame), weights (T, M) used in the final fit."""
+
+    q: np.ndarray
+    residuals: np.ndarray
+    iterations: np.ndarray
+    undetermined: np.ndarray
+    outliers: tuple
+    weights: np.ndarray
+
+
+def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: float = 1e-10,
+             chunk: int = 2000, outlier_mm: float = 30.0,
+             progress: Callable[[float], None] | None = None) -> IKResult:
+    """Fit the model to measured markers in every frame.
+
+    Parameters
+    ----------
+    model : Model
+    markers : (T, M, 3) float64, m
+        Measured markers in ``model.marker_names`` order, NaN where missing.
+    max_iter : int
+        LM iterations per frame at most.
+    tol : float
+        Convergence: relative cost decrease below ``tol`` or step norm below 1e-9.
+    chunk : int
+        Frames solved together (memory ~ chunk x M x 3 x 21 x 8 bytes x a few).
+    outlier_mm : float
+        A marker whose residual exceeds max(outlier_mm, 6 x its median residual) in a frame
+        is treated as a swap or ghost there: weight 0 and the frame refitted; runs are reported.
+    progress : callable(fraction), optional
+
+    Returns
+    -------
+    IKResult
+    """
+    markers = np.asarray(markers, float)
+    T, M, _ = markers.shape
+    valid = np.all(np.isfinite(markers), axis=2)
+    w = np.where(valid, model.marker_weight[None, :], 0.0)
+    q = np.empty((T, N_DOF))
+    iters = np.zeros(T, int)
+    for a in range(0, T, chunk):
+        b = min(T, a + chunk)
+        q0 = initial_guess(model, markers[a:b], w[a:b])
+        q[a:b], iters[a:b] = _lm(model, markers[a:b], w[a:b], q0, max_iter=max_iter, tol=tol)
+        if progress:
+            progress(0.8 * b / T)
+    res = _residuals(model, q, markers)
+    # swaps/ghosts: large residuals relative to the marker's typical fit; drop the worst marker of
+    # each offending frame, refit, and repeat (a ghost also drags its neighbours' residuals up)
+    fitted = (w > 0).sum(axis=0) > 0
+    med = np.zeros(M)
+    if fitted.any():
+        med[fitted] = np.nanmedian(np.where(w[:, fitted] > 0, res[:, fitted], np.nan), axis=0)
+    limit = np.maximum(outlier_mm / 1000.0, 6.0 * np.nan_to_num(med))
+    dropped = np.zeros((T, M), bool)
+    for _round in range(3):
+        ratio = np.where(w > 0, res / limit[None, :], 0.0)
+        frames = np.flatnonzero(ratio.max(axis=1) > 1.0)
+        if frames.size == 0:
+            break
+        worst = ratio[frames].argmax(axis=1)
+        dropped[frames, worst] = True
+        w[frames, worst] = 0.0
+        qf, it = _lm(model, markers[frames], w[frames], q[frames], max_iter=max_iter, tol=tol)
+        q[frames], iters[frames] = qf, iters[frames] + it
+        res[frames] = _residuals(model, q[frames], markers[frames])
+    outliers = [(model.marker_names[m_idx], int(first), int(last))
+                for m_idx in np.flatnonzero(dropped.any(axis=0)) for first, last in _runs(dropped[:, m_idx])]
+    # report angles on the branch nearest the static pose (LM may land 2 pi away)
+    rot = np.arange(3, N_DOF)
+    q[:, rot] = model.q_static[rot] + (q[:, rot] - model.q_static[rot] + np.pi) % (2 * np.pi) - np.pi
+    if progress:
+        progress(1.0)
+    und = undetermined_dofs(model, w, q)
+    q = np.where(und, np.nan, q)
+    return IKResult(q=q, residuals=np.where(valid, res, np.nan), iterations=iters, undetermined=und,
+                    outliers=tuple(outliers), weights=w)
+
+
+def _residuals(model: Model, q: np.ndarray, markers: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(marker_positions(model, q) - markers, axis=2)
+
+
+def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: int, tol: float):
+    """Batched Levenberg-Marquardt from q (T, 21); returns (q, iterations)."""
+    T = x.shape[0]
+    active = np.flatnonzero(model.dof_active)
+    xm = np.nan_to_num(x)
+    sw = np.sqrt(w)[:, :, None]                       # (T, M, 1)
+    q = q.copy()
+    lam = np.full(T, 1e-3)
+    iters = np.zeros(T, int)
+    P = forward_kinematics(model, q)
+    f = marker_positions(model, P)
+    r = (xm - f) * sw
+    cost = np.einsum("tmi,tmi->t", r, r)
+    todo = np.arange(T)
+    eye = np.eye(len(active))
+    for _ in range(max_iter):
+        if todo.size == 0:
+            break
+        Pt = forward_kinematics(model, q[todo])
+        ft = marker_positions(model, Pt)
+        J = marker_jacobian(model, Pt, ft)[..., active] * sw[todo][..., None]   # (t, M, 3, A)
+        J = J.reshape(len(todo), -1, len(active))
+        rt = r[todo].reshape(len(todo), -1)
+        H = np.einsum("tka,tkb->tab", J, J)
+        g = np.einsum("tka,tk->ta", J, rt)
+        diag = np.einsum("taa->ta", H)
+        accepted = np.zeros(len(todo), bool)
+        step_norm = np.zeros(len(todo))
+        for _inner in range(6):   # raise lam where the step did not reduce the cost
+            pending = ~accepted
+            if not pending.any():
+                break
+            idx = np.flatnonzero(pending)
+            A = H[idx] + (lam[todo[idx]][:, None, None] * (diag[idx][:, :, None] * eye)) + 1e-12 * eye
+            dq = np.linalg.solve(A, g[idx][..., None])[..., 0]
+            qn = q[todo[idx]].copy()
+            qn[:, active] += dq
+            fn = marker_positions(model, qn)
+            rn = (xm[todo[idx]] - fn) * sw[todo[idx]]
+            cn = np.einsum("tmi,tmi->t", rn, rn)
+            better = cn <= cost[todo[idx]]
+            ok = idx[better]
+            tt = todo[ok]
+            dec = cost[tt] - cn[better]
+            q[tt], r[tt] = qn[better], rn[better]
+            step_norm[ok] = np.linalg.norm(dq[better], axis=1)
+            rel = dec / np.maximum(cost[tt], 1e-30)
+            cost[tt] = cn[better]
+            lam[tt] = np.maximum(lam[tt] / 10.0, 1e-9)
+            accepted[ok] = True
+            worse = todo[idx[~better]]
+            lam[worse] = lam[worse] * 10.0
+            # frames that converged this step
+            step_norm[ok] = np.where(rel < tol, 0.0, step_norm[ok])
+        iters[todo] += 1
+        done = accepted & (step_norm < 1e-9) | (~accepted & (lam[todo] > 1e8))
+        todo = todo[~done]
+    return q, iters
+
+
+def _runs(mask: np.ndarray):
+    """(first, last) index pairs of the True runs of a 1-D bool array."""
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1))
+
+
+def undetermined_dofs(model: Model, w: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """(T, 21) bool: DOFs of joints that the weighted markers do not determine in a frame.
+
+    A joint (its block of Jacobian columns) is undetermined where the smallest singular value
+    of its weighted block, sqrt(w) dr/dq, is below 2 mm/rad: moving it does not move any marker
+    that is present (e.g. a foot with fewer than two markers about its two hinges). The
+    pelvis needs three markers on itself; without the pelvis nothing is determined.
+    """
+    T = w.shape[0]
+    und = np.zeros((T, N_DOF), bool)
+    P = forward_kinematics(model, np.nan_to_num(q))
+    J = marker_jacobian(model, P) * np.sqrt(w)[:, :, None, None]
+    for seg, dofs in JOINT_DOFS.items():
+        if not model.dof_active[dofs].any():
+            continue
+        if seg == "Pelvis":
+            count = (w[:, model.marker_segment == SEGMENT["Pelvis"]] > 0).sum(axis=1)
+            und[:, dofs] |= (count < MIN_MARKERS["Pelvis"])[:, None]
+            continue
+        block = J[..., dofs].reshape(T, -1, len(dofs))
+        smin = np.linalg.svd(block, compute_uv=False)[:, -1]
+        und[:, dofs] |= (smin < 2e-3)[:, None]
+    if und[:, :6].any():
+        und |= und[:, :1]
+    return und
+
+
+def initial_guess(model: Model, x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Per-frame q from segment poses (weighted Kabsch per segment, proximal joint centre
+    included as a point), falling back to the static pose where a segment has too few markers."""
+    T = x.shape[0]
+    q = np.tile(model.q_static, (T, 1))
+    q[:, ~model.dof_active] = model.q_static[~model.dof_active]
+    P0 = forward_kinematics(model, model.q_static[None])
+    R0, o0 = P0.R[0], P0.o[0]
+    R = np.tile(R0, (T, 1, 1, 1))
+    o = np.tile(o0, (T, 1, 1))
+    # pelvis
+    s = SEGMENT["Pelvis"]
+    idx = np.flatnonzero((model.marker_segment == s))
+    Rk, ok_, good = _kabsch(model.marker_local[idx], x[:, idx], w[:, idx] > 0)
+    R[good, s], o[good, s] = Rk[good], ok_[good]
+    # femurs, shanks, feet: markers + proximal joint centre (from the parent's pose)
+    for seg in ("RFemur", "LFemur", "RShank", "LShank", "RFoot", "LFoot"):
+        s = SEGMENT[seg]
+        p = {"RFemur": 0, "LFemur": 0, "RShank": 3, "LShank": 4, "RFoot": 5, "LFoot": 6}[seg]
+        joint_world = o[:, p] + np.einsum("tij,j->ti", R[:, p], model.joint_offset[s])
+        idx = np.flatnonzero(model.marker_segment == s)
+        # joint centre in the segment frame at the static pose
+        joint_local = R0[s].T @ (o0[p] + R0[p] @ model.joint_offset[s] - o0[s])
+        loc = np.vstack([model.marker_local[idx], joint_local])
+        xs = np.concatenate([x[:, idx], joint_world[:, None]], axis=1)
+        vs = np.concatenate([w[:, idx] > 0, np.ones((T, 1), bool)], axis=1)
+        Rk, ok_, good = _kabsch(loc, xs, vs)
+        R[good, s], o[good, s] = Rk[good], ok_[good]
+    # q from the poses
+    pel = euler_zxy(R[:, 0])
+    q[:, 0:3] = o[:, 0]
+    q[:, DOF["PelvicRot"]], q[:, DOF["PelvicObl"]], q[:, DOF["PelvicTilt"]] = pel[:, 0], pel[:, 1], pel[:, 2]
+    g = model.geometry
+    for side in "RL":
+        sign = 1.0 if side == "R" else -1.0
+        f, sh, ft = SEGMENT[side + "Femur"], SEGMENT[side + "Shank"], SEGMENT[side + "Foot"]
+        hip = euler_yxz(np.swapaxes(R[:, 0], 1, 2) @ R[:, f])
+        q[:, DOF[side + "HipFlex"]], q[:, DOF[side + "HipAbAd"]], q[:, DOF[side + "HipRot"]] = (
+            hip[:, 0], sign * hip[:, 1], sign * hip[:, 2])
+        K = np.swapaxes(R[:, f], 1, 2) @ R[:, sh] @ g.knee_offset[side].T
+        q[:, DOF[side + "KneeFlex"]] = np.arctan2(K[:, 0, 2], K[:, 2, 2])
+        A = np.swapaxes(R[:, sh], 1, 2) @ R[:, ft] @ g.ankle_offset[side].T
+        q[:, DOF[side + "AnkleFlex"]] = np.arctan2(A[:, 0, 2], A[:, 2, 2]) + np.pi
+        q[:, DOF[side + "AnklePron"]] = 0.0
+    q[:, [DOF["RAnkleFlex"], DOF["LAnkleFlex"]]] = (q[:, [DOF["RAnkleFlex"], DOF["LAnkleFlex"]]] + np.pi) % (2 * np.pi) - np.pi
+    return np.where(np.isfinite(q), q, model.q_static[None, :])
+
+
+def _kabsch(local: np.ndarray, world: np.ndarray, valid: np.ndarray):
+    """Weighted Kabsch fit per frame: R (T,3,3), o (T,3) with world ~ o + R local; good (T,) where
+    at least 3 points are valid and not collinear."""
+    wv = valid.astype(float)
+    n = wv.sum(axis=1)
+    good = n >= 3
+    wn = wv / np.maximum(n, 1)[:, None]
+    X = np.nan_to_num(world)
+    cl = np.einsum("tk,ki->ti", wn, local)
+    cw = np.einsum("tk,tki->ti", wn, X)
+    H = np.einsum("tk,tki,tkj->tij", wn, local[None] - cl[:, None], X - cw[:, None])
+    U, S, Vt = np.linalg.svd(H)
+    d = np.sign(np.linalg.det(np.swapaxes(Vt, 1, 2) @ np.swapaxes(U, 1, 2)))
+    D = np.zeros_like(H)
+    D[:, 0, 0] = 1
+    D[:, 1, 1] = 1
+    D[:, 2, 2] = d
+    Rm = np.swapaxes(Vt, 1, 2) @ D @ np.swapaxes(U, 1, 2)
+    good &= S[:, 1] > 1e-8
+    o = cw - np.einsum("tij,tj->ti", Rm, cl)
+    return Rm, o, good

@@ -1,0 +1,174 @@
+"""Muscle forces by volume-weighted static optimisation, per frame and leg, with PIQP (dense).
+
+For every frame and leg (HBM-Gait manual §5.3, equation 10; van den Bogert et al. 2013):
+
+    minimise   sum_i V_i (F_i / Fmax_i)^2 + w_r sum_j r_j^2
+    subject to D(q) F + r = tau      (the leg's 6 muscle DOFs, model q convention)
+               F >= 0
+
+V_i = Fmax_i x optimal fibre length_i (normalised to mean 1), D = -dL/dq from
+:mod:`gaittool.muscles.polynomial`, r the reserve actuator moments (N·m) whose high cost w_r keeps every
+frame solvable (a DOF the muscles cannot actuate in one direction). The QP is solved in the activations
+a = F / Fmax, which makes its Hessian diag(2V, 2 w_r) well scaled:
+x = (a, r) in R^49, P = diag(2V, 2 w_r), A = [D diag(Fmax), I], b = tau, 0 <= a.
+
+Axis convention: axis 0 is the frame T. q, tau (T, 21) in DESIGN's DOF order (rad, N·m);
+forces (T, 43) N per leg, reserves (T, 6) N·m per leg.
+NaN policy: a frame whose leg has a NaN in q or tau on the 6 muscle DOFs gets NaN force, activation and
+reserve for that leg; the other leg is solved.
+"""
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+
+import numpy as np
+import piqp
+
+from gaittool.errors import GaitWarning, InputError, SolveError
+from gaittool.model.dofs import MUSCLE_DOFS, N_DOF
+from gaittool.muscles.polynomial import MusclePolynomials, moment_arms
+from gaittool.results.data import MuscleResult
+
+#: Default reserve cost per (N·m)^2, relative to the volume weights (mean 1) times activation^2.
+DEFAULT_RESERVE_WEIGHT = 10.0
+N_RESERVE = 6
+_PROGRESS_EVERY = 250
+
+
+class _LegSolver:
+    """One PIQP DenseSolver for one leg, set up once and updated frame by frame.
+
+    PIQP's DenseSolver wants Fortran-ordered matrices of exact shapes, and ``solve()`` after a failed
+    ``setup()`` crashes the process (DESIGN.md §5): shapes are checked before every setup and update, and
+    the solver is never solved before a successful setup.
+    """
+
+    def __init__(self, volume_weight: np.ndarray, fmax: np.ndarray, reserve_weight: float):
+        self.n_mus = len(fmax)
+        self.n = self.n_mus + N_RESERVE
+        self.fmax = np.asarray(fmax, dtype=float)
+        self.P = np.asfortranarray(np.diag(np.r_[2.0 * volume_weight, np.full(N_RESERVE, 2.0 * reserve_weight)]))
+        self.c = np.zeros(self.n)
+        self.x_l = np.r_[np.zeros(self.n_mus), np.full(N_RESERVE, -np.inf)]
+        self.x_u = np.full(self.n, np.inf)
+        self.A = np.zeros((N_RESERVE, self.n), order="F")
+        self.A[:, self.n_mus:] = np.eye(N_RESERVE)
+        self.solver: piqp.DenseSolver | None = None
+
+    def _new_solver(self, b: np.ndarray) -> None:
+        n = self.n
+        if (self.P.shape != (n, n) or not self.P.flags.f_contiguous or self.A.shape != (N_RESERVE, n)
+                or not self.A.flags.f_contiguous or b.shape != (N_RESERVE,) or self.c.shape != (n,)
+                or self.x_l.shape != (n,) or self.x_u.shape != (n,) or not np.isfinite(self.A).all()
+                or not np.isfinite(b).all()):
+            raise SolveError(None, "the muscle QP has inconsistent shapes or non-finite data",
+                             "report this as a gaittool bug")
+        solver = piqp.DenseSolver()
+        solver.settings.verbose = False
+        solver.settings.preconditioner_reuse_on_update = True
+        solver.setup(self.P, self.c, self.A, b, None, None, None, self.x_l, self.x_u)
+        self.solver = solver
+
+    def solve(self, D: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+        """Forces (43,) N and reserves (6,) N·m for one frame; the flag is False if PIQP did not converge.
+
+        On success the returned pair satisfies D F + r = tau to rounding (r is recomputed from the clipped F).
+        """
+        self.A[:, :self.n_mus] = D * self.fmax
+        b = np.ascontiguousarray(tau, dtype=float)
+        if self.solver is None:
+            self._new_solver(b)
+        else:
+            if not (np.isfinite(self.A).all() and np.isfinite(b).all()):
+                raise SolveError(None, "the muscle QP has non-finite data", "report this as a gaittool bug")
+            self.solver.update(A=self.A, b=b)
+        status = self.solver.solve()
+        if status != piqp.Status.PIQP_SOLVED:
+            # one retry on a fresh solver: no preconditioner or regularisation carried over
+            self.solver = None
+            self._new_solver(b)
+            status = self.solver.solve()
+            if status != piqp.Status.PIQP_SOLVED:
+                self.solver = None
+                return np.full(self.n_mus, np.nan), np.full(N_RESERVE, np.nan), False
+        x = self.solver.result.x
+        F = np.maximum(x[:self.n_mus], 0.0) * self.fmax
+        return F, tau - D @ F, True
+
+
+def _check(q: np.ndarray, tau: np.ndarray, reserve_weight: float) -> tuple[np.ndarray, np.ndarray]:
+    q = np.asarray(q, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    if q.ndim != 2 or q.shape[1] != N_DOF:
+        raise InputError("q", f"has shape {q.shape}, expected (T, {N_DOF})", "pass the kinematics' q array")
+    if tau.shape != q.shape:
+        raise InputError("tau", f"has shape {tau.shape}, expected {q.shape} like q",
+                         "pass the inverse dynamics of the same trial")
+    if not np.isfinite(reserve_weight) or reserve_weight <= 0:
+        raise InputError("reserve_weight", f"is {reserve_weight!r}", "give a positive finite cost")
+    return q, tau
+
+
+def solve_muscles(model: MusclePolynomials, q: np.ndarray, tau: np.ndarray, *,
+                  reserve_weight: float = DEFAULT_RESERVE_WEIGHT,
+                  progress: Callable[[int, int], None] | None = None) -> MuscleResult:
+    """Muscle forces of both legs by volume-weighted static optimisation (manual §5.3, equation 10).
+
+    Per frame and leg: min sum_i V_i (F_i/Fmax_i)^2 + w_r |r|^2 s.t. D(q) F + r = tau, F >= 0, solved by
+    PIQP's dense interior-point solver (Schwan et al. 2023), one solver per leg set up once and updated
+    frame after frame (PIQP 0.7 has no primal-dual warm start: the update keeps the problem structure and
+    the preconditioner of the previous frame).
+
+    Parameters
+    ----------
+    model : MusclePolynomials
+        From :func:`gaittool.muscles.polynomial.load_muscle_model` (scaled to the subject).
+    q : (T, 21) float64, rad/m, model convention
+    tau : (T, 21) float64, N·m/N, generalised forces of inverse dynamics (model convention)
+    reserve_weight : float, 1/(N·m)^2
+        Cost w_r of the reserve moments, relative to the volume-weighted squared activations (mean V = 1).
+    progress : callable(done, total) or None
+        Called every 250 frames and at the end with frames done (both legs) and the total.
+
+    Returns
+    -------
+    MuscleResult
+        force (T, 43) N, activation F/Fmax (T, 43), reserve (T, 6) N·m per side, NaN in skipped frames.
+        Every solved frame satisfies D F + r = tau to rounding and F >= 0.
+
+    Warns
+    -----
+    GaitWarning
+        Frames that PIQP could not solve (returned as NaN), with their count.
+    """
+    q, tau = _check(q, tau, reserve_weight)
+    T = len(q)
+    D_all = moment_arms(model, q)
+    fmax = model.max_isometric_force
+    force, act, reserve = {}, {}, {}
+    failed = 0
+    done = 0
+    for side in ("R", "L"):
+        dofs = list(MUSCLE_DOFS[side])
+        D = D_all[side]
+        tau_s = tau[:, dofs]
+        ok = np.isfinite(D).all(axis=(1, 2)) & np.isfinite(tau_s).all(axis=1)
+        F = np.full((T, model.n_muscles), np.nan)
+        R = np.full((T, N_RESERVE), np.nan)
+        leg = _LegSolver(model.volume_weight, fmax, reserve_weight)
+        for t in np.flatnonzero(ok):
+            F[t], R[t], solved = leg.solve(D[t], tau_s[t])
+            failed += not solved
+            done += 1
+            if progress is not None and done % _PROGRESS_EVERY == 0:
+                progress(done, 2 * T)
+        done += int((~ok).sum())
+        force[side], act[side], reserve[side] = F, F / fmax, R
+    if progress is not None:
+        progress(2 * T, 2 * T)
+    if failed:
+        warnings.warn(f"PIQP did not solve the muscle QP in {failed} leg-frame(s); their forces are NaN",
+                      GaitWarning, stacklevel=2)
+    return MuscleResult(names=model.names, force=force, activation=act, reserve=reserve,
+                        muscle_dofs={s: tuple(MUSCLE_DOFS[s]) for s in ("R", "L")})

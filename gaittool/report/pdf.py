@@ -1,0 +1,472 @@
+"""The PDF report: reportlab lays out the pages a template lists; the plots are matplotlib vector
+figures merged onto the pages at 1:1 scale (pypdf). Fonts are DejaVu Sans (shipped with matplotlib),
+embedded as TrueType subsets both in the text (reportlab) and in the plots (matplotlib ``pdf.fonttype
+42``). Every page has the report title, the patient, the page title and "page i of n".
+The file is written atomically.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import io
+import math
+from pathlib import Path
+
+import matplotlib
+from pypdf import PdfReader, PdfWriter, Transformation
+from reportlab.lib import colors
+from reportlab.lib.pagesizes import A4
+from reportlab.lib.styles import ParagraphStyle
+from reportlab.lib.units import mm
+from reportlab.pdfbase import pdfmetrics
+from reportlab.pdfbase.ttfonts import TTFont
+from reportlab.pdfgen import canvas as rl_canvas
+from reportlab.platypus import (BaseDocTemplate, Flowable, Frame, KeepTogether, PageBreak, PageTemplate,
+                                Paragraph, Spacer, Table, TableStyle)
+from reportlab.lib.utils import simpleSplit
+
+from gaittool._version import __version__
+from gaittool.errors import InputError
+from gaittool.gait.indices import GPS_VARIABLES
+from gaittool.gait.normative import Normative, import_normative
+from gaittool.io.atomic import atomic_path
+from gaittool.report import content, plots
+from gaittool.report.template import KIND_UNITS, Page, Panel, Template, load_template
+
+FONT, FONT_BOLD = "DejaVuSans", "DejaVuSans-Bold"
+PAGE_W, PAGE_H = A4
+MARGIN = 15 * mm
+HEADER_H = 12 * mm
+FOOTER_H = 9 * mm
+FRAME_W = PAGE_W - 2 * MARGIN
+FRAME_H = PAGE_H - 2 * MARGIN - HEADER_H - FOOTER_H
+GREY_HEAD = colors.HexColor("#E6E6E6")
+GPS_LABELS = {"PelvicTilt": "Pel tilt", "PelvicObl": "Pel obl", "PelvicRot": "Pel rot", "HipFlex": "Hip flex",
+              "HipAbAd": "Hip add", "HipRot": "Hip rot", "KneeFlex": "Knee flex", "AnkleFlex": "Ank dors",
+              "FootProgress": "Foot prog", "GPS": "GPS"}
+
+
+def _register_fonts() -> None:
+    if FONT in pdfmetrics.getRegisteredFontNames():
+        return
+    ttf = Path(matplotlib.get_data_path()) / "fonts" / "ttf"
+    pdfmetrics.registerFont(TTFont(FONT, str(ttf / "DejaVuSans.ttf")))
+    pdfmetrics.registerFont(TTFont(FONT_BOLD, str(ttf / "DejaVuSans-Bold.ttf")))
+    pdfmetrics.registerFontFamily(FONT, normal=FONT, bold=FONT_BOLD, italic=FONT, boldItalic=FONT_BOLD)
+
+
+def _styles() -> dict[str, ParagraphStyle]:
+    base = ParagraphStyle("body", fontName=FONT, fontSize=8.5, leading=11)
+    return {
+        "body": base,
+        "small": ParagraphStyle("small", parent=base, fontSize=7, leading=9),
+        "cell": ParagraphStyle("cell", parent=base, fontSize=7.5, leading=9),
+        "h1": ParagraphStyle("h1", parent=base, fontName=FONT_BOLD, fontSize=14, leading=18, spaceAfter=4),
+        "h2": ParagraphStyle("h2", parent=base, fontName=FONT_BOLD, fontSize=9.5, leading=12, spaceBefore=6,
+                             spaceAfter=3),
+        "note": ParagraphStyle("note", parent=base, fontSize=7.5, leading=9.5, textColor=colors.HexColor("#444444")),
+    }
+
+
+def _esc(text) -> str:
+    return str(text).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+
+
+# --------------------------------------------------------------------------- flowables
+
+class _FigureSlot(Flowable):
+    """Reserved space for a matplotlib PDF figure; records where it was drawn for the merge step."""
+
+    def __init__(self, pdf: bytes, width: float, height: float, placements: list):
+        super().__init__()
+        self.pdf, self.width, self.height, self._placements = pdf, width, height, placements
+
+    def wrap(self, aw, ah):
+        return self.width, self.height
+
+    def drawOn(self, canvas, x, y, _sW=0):
+        self._placements.append((canvas.getPageNumber(), x, y, self.pdf))
+        super().drawOn(canvas, x, y, _sW)
+
+    def draw(self):
+        pass
+
+
+class _SectionMark(Flowable):
+    """Zero-size marker: sets the page title that the page header shows from here on."""
+
+    def __init__(self, title: str, state: dict):
+        super().__init__()
+        self.title, self._state = title, state
+
+    def wrap(self, aw, ah):
+        return 0, 0
+
+    def draw(self):
+        self._state["title"] = self.title
+        self.canv.bookmarkPage(f"p{self.canv.getPageNumber()}")
+        self.canv.addOutlineEntry(self.title, f"p{self.canv.getPageNumber()}", level=0)
+
+
+def _numbered_canvas(footer_left: str):
+    class NumberedCanvas(rl_canvas.Canvas):
+        """Canvas that writes "page i of n" once n is known (reportlab's two-pass recipe)."""
+
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self._saved = []
+
+        def showPage(self):
+            self._saved.append(dict(self.__dict__))
+            self._startPage()
+
+        def save(self):
+            n = len(self._saved)
+            for state in self._saved:
+                self.__dict__.update(state)
+                self.setFont(FONT, 7)
+                self.setFillColor(colors.HexColor("#444444"))
+                self.drawRightString(PAGE_W - MARGIN, MARGIN - 2, f"page {self._pageNumber} of {n}")
+                self.drawString(MARGIN, MARGIN - 2, footer_left)
+                super().showPage()
+            super().save()
+
+    return NumberedCanvas
+
+
+# --------------------------------------------------------------------------- tables
+
+def _table(rows: list[list], widths: list[float], styles: dict, *, header: bool = True, extra=()) -> Table:
+    cell = styles["cell"]
+    data = [[c if isinstance(c, Flowable) else Paragraph(_esc(c) if not isinstance(c, _Raw) else c.text, cell)
+             for c in r] for r in rows]
+    t = Table(data, colWidths=widths, repeatRows=1 if header else 0, hAlign="LEFT")
+    st = [("FONT", (0, 0), (-1, -1), FONT, 7.5), ("VALIGN", (0, 0), (-1, -1), "TOP"),
+          ("LINEBELOW", (0, 0), (-1, -1), 0.25, colors.HexColor("#BBBBBB")),
+          ("TOPPADDING", (0, 0), (-1, -1), 1.5), ("BOTTOMPADDING", (0, 0), (-1, -1), 1.5)]
+    if header:
+        st += [("BACKGROUND", (0, 0), (-1, 0), GREY_HEAD), ("LINEBELOW", (0, 0), (-1, 0), 0.6, colors.black)]
+    t.setStyle(TableStyle(st + list(extra)))
+    return t
+
+
+class _Raw:
+    """Paragraph markup that must not be escaped (bold flags)."""
+
+    def __init__(self, text: str):
+        self.text = text
+
+
+def _kv_rows(d: dict) -> list[list[str]]:
+    rows = []
+    for k, v in d.items():
+        if isinstance(v, dict):
+            v = ", ".join(f"{a}: {b}" for a, b in v.items())
+        elif isinstance(v, (list, tuple)):
+            v = ", ".join(str(x) for x in v)
+        rows.append([str(k).replace("_", " ").capitalize(), "" if v is None else str(v)])
+    return rows
+
+
+def _patient_fields(results: list, session: dict) -> dict:
+    fields = {}
+    for tr in results:
+        fields.update(tr.header.get("patient") or {})
+    fields.update(session.get("patient") or {})
+    subject = {}
+    for tr in results:
+        subject.update(tr.sidecar.get("subject") or {})
+    for key, unit in (("mass", "kg"), ("height", "m"), ("sex", "")):
+        if key in subject and key not in fields and subject[key] not in (None, ""):
+            fields[key] = f"{subject[key]} {unit}".strip()
+    return fields
+
+
+def _model_fields(results: list, session: dict) -> dict:
+    fields = {}
+    for tr in results:
+        prov = tr.sidecar.get("provenance") or {}
+        fields.update(prov.get("options") or {})
+    fields.update(session.get("model") or {})
+    versions = sorted({str((tr.sidecar.get("provenance") or {}).get("gaittool_version", "")) for tr in results} - {""})
+    fields["software"] = f"gaittool {__version__}" + (f" (results: {', '.join(versions)})" if versions else "")
+    return fields
+
+
+class _Builder:
+    """Builds the story (flowables) of a report from a template."""
+
+    def __init__(self, results, session, template: Template, normative: Normative | None):
+        self.results, self.session, self.template, self.norm = results, session, template, normative
+        self.st = _styles()
+        self.placements: list = []
+        self.state = {"title": ""}
+        self._indices = None
+
+    # ----- content helpers
+    def indices(self):
+        if self._indices is None and self.norm is not None:
+            self._indices = content.gait_indices(self.results, self.norm)
+        return self._indices
+
+    def _heading(self, text):
+        return Paragraph(_esc(text), self.st["h2"])
+
+    def table_patient(self):
+        fields = _patient_fields(self.results, self.session)
+        rows = _kv_rows(fields) or [["Patient", "no patient fields in the session or results"]]
+        return [self._heading("Patient"), _table(rows, [45 * mm, FRAME_W - 45 * mm], self.st, header=False)]
+
+    def table_session(self):
+        fields = dict(self.session.get("session") or {})
+        fields.setdefault("trials", ", ".join(tr.name for tr in self.results))
+        fields["report date"] = _dt.date.today().isoformat()
+        fields["template"] = self.template.name
+        counts = content.cycle_counts(self.results)
+        fields["gait cycles (L / R)"] = " / ".join(
+            f"{counts[s][0]} ({counts[s][1]} kinematics, {counts[s][2]} kinetics valid)" for s in ("L", "R"))
+        return [self._heading("Session"), _table(_kv_rows(fields), [45 * mm, FRAME_W - 45 * mm], self.st, header=False)]
+
+    def table_model(self):
+        rows = _kv_rows(_model_fields(self.results, self.session))
+        return [self._heading("Model and processing options"),
+                _table(rows, [45 * mm, FRAME_W - 45 * mm], self.st, header=False)]
+
+    def table_normative(self):
+        if self.norm is None:
+            return [self._heading("Normative data"),
+                    Paragraph("No normative data were given (--normative FILE): the plots show no normative "
+                              "bands, the spatio-temporal table no normal ranges, and the gait indices "
+                              "(GPS, MAP, GDI) are not computed.", self.st["body"])]
+        rows = [["Name", self.norm.name], ["Source", self.norm.source or "not stated"],
+                ["Curves", str(len(self.norm.curves))], ["Parameters", str(len(self.norm.parameters))]]
+        rows += [["Note", n] for n in self.norm.notes]
+        return [self._heading("Normative data"), _table(rows, [45 * mm, FRAME_W - 45 * mm], self.st, header=False)]
+
+    def table_spatiotemporal(self):
+        params = content.pooled_parameters(self.results)
+        out = [self._heading("Spatio-temporal parameters (mean \u00b1 SD, n cycles or steps)")]
+        if not params:
+            return out + [Paragraph("The results hold no spatio-temporal parameters.", self.st["body"])]
+        head = ["Parameter", "Unit", "Left", "Right", "Both sides", "Normal range"]
+        rows, flagged = [head], False
+        for name, per_side in params.items():
+            label, unit, scale, dec = content.parameter_display(name)
+            ref = self.norm.parameters.get(name) if self.norm is not None else None
+            cells = []
+            for side in ("L", "R", ""):
+                if side not in per_side:
+                    cells.append("")
+                    continue
+                m, s, n = per_side[side]
+                txt = f"{content.format_value(m * scale, dec)} \u00b1 {content.format_value(s * scale, dec)} ({n})"
+                if ref is not None and content.outside_range(m, ref.low, ref.high):
+                    arrow = "\u2191" if m > ref.high else "\u2193"
+                    cells.append(_Raw(f"<b>{_esc(txt)} {arrow}</b>"))
+                    flagged = True
+                else:
+                    cells.append(txt)
+            rng = ("" if ref is None else
+                   f"{content.format_value(ref.low * scale, dec)} \u2013 {content.format_value(ref.high * scale, dec)}")
+            rows.append([label, unit] + cells + [rng])
+        out.append(_table(rows, [38 * mm, 17 * mm, 33 * mm, 33 * mm, 33 * mm, FRAME_W - 154 * mm], self.st))
+        if self.norm is None:
+            out.append(Paragraph("No normative data: normal ranges are not shown.", self.st["note"]))
+        elif flagged:
+            out.append(Paragraph("Bold with \u2191/\u2193: mean above/below the normal range.", self.st["note"]))
+        return out
+
+    def table_indices(self):
+        out = [self._heading("Gait indices")]
+        ind = self.indices()
+        if ind is None:
+            return out + [Paragraph("Not computed: GPS, MAP and GDI need normative data (--normative FILE).",
+                                    self.st["body"])]
+        gps = ind.profile.gps
+        rows = [["Index", "Left", "Right", "Overall"],
+                ["Gait Profile Score (deg, Baker 2009)"] + [content.format_value(gps[k], 1) for k in ("L", "R", "overall")]]
+        if ind.gdi:
+            rows.append(["Gait Deviation Index (Schwartz 2008)"] +
+                        [f"{content.format_value(ind.gdi[s][0], 1)} \u00b1 {content.format_value(ind.gdi[s][1], 1)}"
+                         if s in ind.gdi else "" for s in ("L", "R")] + [""])
+        out.append(_table(rows, [70 * mm, 30 * mm, 30 * mm, 30 * mm], self.st))
+        notes = []
+        if not ind.gdi or ind.gdi_note:
+            notes.append(ind.gdi_note)
+        if ind.profile.missing:
+            notes.append("not scored (no data or no normative curve): " + ", ".join(ind.profile.missing))
+        for n in notes:
+            out.append(Paragraph(_esc(n), self.st["note"]))
+        return out
+
+    def table_quality(self):
+        rows = [["Trial", "Item", "Value"]] + [list(r) for r in content.quality_rows(self.results)]
+        out = [self._heading("Data quality")]
+        if len(rows) == 1:
+            return out + [Paragraph("The results hold no quality figures.", self.st["body"])]
+        return out + [_table(rows, [30 * mm, 70 * mm, FRAME_W - 100 * mm], self.st)]
+
+    def table_excluded_cycles(self):
+        exc = content.excluded_cycles(self.results)
+        out = [self._heading("Excluded gait cycles")]
+        if not exc:
+            return out + [Paragraph("No cycle was excluded.", self.st["body"])]
+        rows = [["Trial", "Side", "Cycle (s)", "Reason"]] + [
+            [t, s, f"{a:.2f}\u2013{b:.2f}", r] for t, s, a, b, r in exc]
+        return out + [_table(rows, [30 * mm, 12 * mm, 25 * mm, FRAME_W - 67 * mm], self.st)]
+
+    def table_events(self):
+        ev = content.events(self.results)
+        out = [self._heading("Gait events by method")]
+        if not ev:
+            return out + [Paragraph("The results hold no events.", self.st["body"])]
+        counts: dict = {}
+        for trial, side, label, _, method in ev:
+            counts[(trial, side, label, method)] = counts.get((trial, side, label, method), 0) + 1
+        rows = [["Trial", "Side", "Event", "Method", "Count"]] + [[*k, str(v)] for k, v in sorted(counts.items())]
+        return out + [_table(rows, [30 * mm, 12 * mm, 30 * mm, 30 * mm, 20 * mm], self.st)]
+
+    # ----- panels
+    def curve_panel(self, p: Panel) -> plots.CurvePanel:
+        sides, unit, excluded = {}, p.units, 0
+        for side in p.sides:
+            sc = content.side_curves(self.results, p.kind, p.channel, side)
+            if sc is None:
+                continue
+            sides[side] = (sc.mean, sc.sd, sc.cycles, len(sc.cycles))
+            unit = unit if unit is not None else sc.unit
+            excluded += sc.n_excluded
+        norm = None
+        if p.normative and self.norm is not None:
+            c = self.norm.curve(p.kind, p.channel)
+            if c is not None:
+                norm = (c.mean, c.sd)
+        foot_off = {s: content.foot_off_percent(self.results, s) for s in sides}
+        title = p.title + (" (n " + "/".join(str(sides[s][3]) for s in sides) + ")" if sides else "")
+        msg = "no valid kinetics cycles" if p.kind in ("moment", "power") else f"no {p.kind} data"
+        return plots.CurvePanel(title=title, ylabel=p.ylabel, unit=KIND_UNITS[p.kind] if unit is None else unit,
+                                sides=sides, norm=norm, foot_off=foot_off, ylim=p.ylim, statistic=p.statistic,
+                                message=msg)
+
+    def special_panel(self, p: Panel, width: float, height: float) -> bytes:
+        if p.type == "map":
+            ind = self.indices()
+            if ind is None:
+                return None
+            return plots.map_chart(ind.profile.gvs, ind.profile.gps, width_pt=width, height_pt=height,
+                                   variables=GPS_VARIABLES, labels=GPS_LABELS)
+        if p.type == "events_timeline":
+            return plots.events_timeline(content.events(self.results), width_pt=width, height_pt=height)
+        return plots.residual_bars(content.marker_residuals(self.results), width_pt=width, height_pt=height)
+
+    def page(self, page: Page, first: bool) -> list:
+        story = [] if first else [PageBreak()]
+        story += [_SectionMark(page.title, self.state), Paragraph(_esc(page.title), self.st["h1"])]
+        if page.text:
+            story.append(Paragraph(_esc(page.text), self.st["body"]))
+        for t in page.tables:
+            story += getattr(self, f"table_{t}")()
+        curves = [p for p in page.panels if p.type == "curve"]
+        specials = [p for p in page.panels if p.type != "curve"]
+        if curves:
+            rows = -(-len(curves) // page.columns)
+            legend_h = 30.0
+            row_h = page.panel_height_mm * mm if page.panel_height_mm else min(
+                150.0, (FRAME_H - 30.0 - (14.0 if page.tables else 0.0) - legend_h) / rows)
+            if page.tables and not page.panel_height_mm:
+                row_h = min(row_h, 120.0)
+            height = rows * row_h + legend_h
+            norm_label = None
+            if self.norm is not None and any(p.normative for p in curves):
+                norm_label = f"normal \u00b1 1 SD ({self.norm.name})"
+            pdf = plots.curve_grid([self.curve_panel(p) for p in curves], columns=page.columns, width_pt=FRAME_W,
+                                   height_pt=height, norm_label=norm_label)
+            story.append(_FigureSlot(pdf, FRAME_W, height, self.placements))
+            if self.norm is None and any(p.normative for p in curves):
+                story.append(Paragraph("No normative data were given: no normative bands are drawn.", self.st["note"]))
+        for p in specials:
+            h = page.panel_height_mm * mm if page.panel_height_mm else 55 * mm
+            pdf = self.special_panel(p, FRAME_W, h)
+            story.append(self._heading(p.title))
+            if pdf is None:
+                story.append(Paragraph("Not shown: the Movement Analysis Profile needs normative data.", self.st["body"]))
+            else:
+                story.append(KeepTogether([_FigureSlot(pdf, FRAME_W, h, self.placements)]))
+        return story
+
+
+def _resolve_normative(normative) -> Normative | None:
+    if normative is None or isinstance(normative, Normative):
+        return normative
+    return import_normative(normative)
+
+
+def write_report(results: list, *, session: dict | None = None, template: str | Path | Template = "clinical",
+                 normative: Normative | str | Path | None = None, out_pdf: str | Path) -> Path:
+    """Write the PDF report of a session's trials, laid out by ``template``; returns the PDF path.
+
+    Parameters
+    ----------
+    results : list of :class:`gaittool.results.data.TrialResults`
+        The session's walking trials (cycles and parameters are pooled over them).
+    session : dict, optional
+        ``{"patient": {...}, "session": {...}, "model": {...}}``: fields printed on the cover (patient
+        fields override the results' header; model options add to the results' provenance options).
+    template : name, path or Template
+        ``"clinical"`` (default), ``"summary"``, or a TOML file (docs/report.md).
+    normative : Normative, path or None
+        Normative data (gaittool JSON or any form :func:`gaittool.gait.normative.import_normative`
+        reads). Without it the report says so and draws no bands.
+    out_pdf : path
+        Written atomically.
+    """
+    if not results:
+        raise InputError(out_pdf, "has no trial results to report", "solve the session's walking trials first")
+    session = session or {}
+    tmpl = load_template(template)
+    norm = _resolve_normative(normative)
+    _register_fonts()
+    b = _Builder(list(results), session, tmpl, norm)
+    story = []
+    for i, page in enumerate(tmpl.pages):
+        story += b.page(page, first=i == 0)
+    patient = _patient_fields(b.results, session)
+    who = " ".join(str(patient[k]) for k in ("name", "id") if patient.get(k)) or "patient not named"
+
+    def on_page_end(canv, doc):
+        canv.saveState()
+        canv.setFont(FONT_BOLD, 8)
+        top = PAGE_H - MARGIN
+        canv.drawString(MARGIN, top - 8, tmpl.title)
+        canv.setFont(FONT, 8)
+        canv.drawRightString(PAGE_W - MARGIN, top - 8, who)
+        canv.setFont(FONT, 7)
+        canv.setFillColor(colors.HexColor("#444444"))
+        title = b.state["title"]
+        line = simpleSplit(title, FONT, 7, FRAME_W)[0] if title else ""
+        canv.drawString(MARGIN, top - 18, line)
+        canv.setStrokeColor(colors.HexColor("#888888"))
+        canv.setLineWidth(0.5)
+        canv.line(MARGIN, top - HEADER_H + 6, PAGE_W - MARGIN, top - HEADER_H + 6)
+        canv.restoreState()
+
+    buf = io.BytesIO()
+    doc = BaseDocTemplate(buf, pagesize=A4, leftMargin=MARGIN, rightMargin=MARGIN, topMargin=MARGIN,
+                          bottomMargin=MARGIN, title=tmpl.title, author="gaittool", subject=who,
+                          creator=f"gaittool {__version__}")
+    frame = Frame(MARGIN, MARGIN + FOOTER_H, FRAME_W, FRAME_H, id="body", leftPadding=0, rightPadding=0,
+                  topPadding=0, bottomPadding=0)
+    doc.addPageTemplates([PageTemplate(id="page", frames=[frame], onPageEnd=on_page_end)])
+    footer = f"gaittool {__version__} \u00b7 {_dt.date.today().isoformat()} \u00b7 {', '.join(tr.name for tr in b.results)}"
+    doc.build(story, canvasmaker=_numbered_canvas(footer[:110]))
+
+    reader = PdfReader(io.BytesIO(buf.getvalue()))
+    writer = PdfWriter(clone_from=reader)
+    for page_no, x, y, fig_pdf in b.placements:
+        fig_page = PdfReader(io.BytesIO(fig_pdf)).pages[0]
+        writer.pages[page_no - 1].merge_transformed_page(fig_page, Transformation().translate(x, y))
+    writer.add_metadata({"/Title": tmpl.title, "/Author": "gaittool", "/Creator": f"gaittool {__version__}"})
+    out_pdf = Path(out_pdf)
+    with atomic_path(out_pdf, suffix=".pdf") as tmp:
+        with open(tmp, "wb") as fh:
+            writer.write(fh)
+    return out_pdf

@@ -1,0 +1,231 @@
+"""Build the output :class:`~gaittool.results.data.Channel` objects from the stage outputs.
+
+Time series are at the marker rate (T frames, axis 0); per-cycle data are (n, 101): the channel
+linearly interpolated at 0, 1, ..., 100 % of each gait cycle (heel strike to the next ipsilateral
+heel strike). Kinematic channels use the cycles with ``valid_kinematics``; kinetic and muscle
+channels only the cycles with ``valid_kinetics``. Clinical signs and offsets come from
+``kinematics/angles.py``; labels, units and kinds from ``results/labels.py``.
+NaN policy: NaN in a time series propagates to the cycle samples next to it; nothing is filled.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from gaittool.kinematics.angles import power_per_kg, q_to_clinical, tau_to_clinical
+from gaittool.model.dofs import DOF_NAMES
+from gaittool.results import labels as L
+from gaittool.results.data import Channel, Cycle, Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult
+
+G = 9.80665  # m/s², standard gravity for % body weight
+N_POINTS = 101
+_AXES = ("X", "Y", "Z")
+
+
+def normalise_cycles(t: np.ndarray, x: np.ndarray, cycles: Sequence) -> np.ndarray:
+    """Time-normalise a signal to 101 points per cycle by linear interpolation.
+
+    x_c(p) = x(t_start + p / 100 * (t_end - t_start)), p = 0..100, with x linearly interpolated
+    between the two frames around each query time (the usual normalisation, e.g. Winter 2009 §1.3).
+
+    Parameters
+    ----------
+    t : (T,) float64, s
+        Frame times, increasing.
+    x : (T,) or (T, k) float64
+        Signal(s); NaN propagates to the samples interpolated from it.
+    cycles : sequence of Cycle or of (start, end) pairs, s
+
+    Returns
+    -------
+    (n, 101) or (n, 101, k) float64
+        One row per cycle; a query time outside [t[0], t[-1]] gives NaN.
+    """
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    bounds = np.array([(c.start, c.end) if isinstance(c, Cycle) else tuple(c) for c in cycles],
+                      dtype=float).reshape(-1, 2)
+    n = len(bounds)
+    if n == 0 or len(t) < 2:
+        return np.full((n, N_POINTS) + x.shape[1:], np.nan)
+    frac = np.linspace(0.0, 1.0, N_POINTS)
+    tq = bounds[:, :1] + frac[None, :] * (bounds[:, 1:] - bounds[:, :1])   # (n, 101)
+    flat = tq.ravel()
+    i = np.clip(np.searchsorted(t, flat, side="right") - 1, 0, len(t) - 2)
+    w = (flat - t[i]) / (t[i + 1] - t[i])
+    if x.ndim > 1:
+        w = w.reshape((-1,) + (1,) * (x.ndim - 1))
+    out = x[i] * (1.0 - w) + x[i + 1] * w
+    outside = (flat < t[0] - 1e-9) | (flat > t[-1] + 1e-9)
+    out[outside] = np.nan
+    return out.reshape((n, N_POINTS) + x.shape[1:])
+
+
+#: Channel kinds normalised on the cycles with valid kinetics (all others: valid kinematics).
+KINETIC_KINDS = frozenset({"moment", "power", "force", "activation", "grf"})
+
+
+def channel_cycles(kind: str, side: str, cycles: Sequence) -> list[Cycle]:
+    """The gait cycles a channel of ``kind`` and ``side`` is normalised on, in time order.
+
+    ``cycles`` are :class:`Cycle` objects (or dicts with their fields, as in the sidecar):
+    kinetic kinds (:data:`KINETIC_KINDS`) use the side's cycles with ``valid_kinetics``,
+    the others those with ``valid_kinematics``.
+    """
+    flag = "valid_kinetics" if kind in KINETIC_KINDS else "valid_kinematics"
+    out = []
+    for c in cycles:
+        c = c if isinstance(c, Cycle) else Cycle(**{k: c[k] for k in Cycle.__dataclass_fields__ if k in c})
+        if c.side == side and getattr(c, flag):
+            out.append(c)
+    return sorted(out, key=lambda c: c.start)
+
+
+class _Builder:
+    """Collects channels in writing order; attaches cycles by side and validity."""
+
+    def __init__(self, time: np.ndarray, rate: float, gait: GaitAnalysis | None):
+        self.time, self.rate, self.gait = time, rate, gait
+        self.out: dict[str, Channel] = {}
+
+    def add(self, label: str, data: np.ndarray, *, cycles: bool = False, row_ok=None) -> None:
+        """Add a time series; with ``cycles`` also its normalised data (per-side copies when side-less).
+
+        ``row_ok(cycle) -> bool`` blanks (NaN) the cycles of a side-less channel that must not be used.
+        """
+        spec = L.lookup(label)
+        data = np.asarray(data, dtype=float)
+        side = spec.side if spec else ""
+        unit = spec.unit if spec else ""
+        kind = spec.kind if spec else "other"
+        norm = None
+        if cycles and self.gait is not None and side:
+            norm = normalise_cycles(self.time, data, channel_cycles(kind, side, self.gait.cycles))
+        self.out[label] = Channel(label, unit, side, self.rate, data, norm, kind)
+        if cycles and self.gait is not None and not side:
+            for s in ("L", "R"):
+                chosen = channel_cycles(kind, s, self.gait.cycles)
+                norm = normalise_cycles(self.time, data, chosen)
+                if row_ok is not None:
+                    norm[[not row_ok(c) for c in chosen]] = np.nan
+                copy = L.cycle_label(label, s)
+                self.out[copy] = Channel(copy, unit, s, self.rate, np.empty(0), norm, kind)
+
+
+def build_channels(*, kinematics: Kinematics, dynamics: Dynamics | None = None, muscles: MuscleResult | None = None,
+                   grf: GroundReactions | None = None, gait: GaitAnalysis | None = None, mass: float,
+                   belt_speeds: dict | None = None, foot_progression: dict | None = None) -> dict[str, Channel]:
+    """All output channels of one trial, by label, in writing order.
+
+    Parameters
+    ----------
+    kinematics : Kinematics
+        q (T, 21) rad/m, frame times (T,) s, marker residuals (T, M) m.
+    dynamics : Dynamics or None
+        tau (T, 21) N·m/N, per-foot loads and kinetic validity.
+    muscles : MuscleResult or None
+        Forces (T, 43) N and activations per side.
+    grf : GroundReactions or None
+        Plate force (T, P, 3) N, COP (T, P, 3) m, free moment (T, P, 3) N·m at the marker rate.
+    gait : GaitAnalysis or None
+        Cycles (for normalised data) and spatio-temporal parameters.
+    mass : float, kg
+        Body mass, for N·m/kg, W/kg and % body weight.
+    belt_speeds : dict[str, (T,) float64] or None, m/s
+        ``{"left": ..., "right": ...}`` or ``{"belt": ...}`` (``Trial.belt_speeds``).
+    foot_progression : dict[str, (T,) float64] or None, rad
+        Foot progression angle per side (``"L"``, ``"R"``), in-toeing positive (manual §6).
+
+    Returns
+    -------
+    dict[str, Channel]
+        Angles deg, moments N·m/kg, powers W/kg, residuals N / N·m / mm, muscle forces N,
+        activations F/Fmax, plate loads N / m / N·m, foot GRF % body weight, speeds m/s and
+        spatio-temporal parameters (length-1 arrays, rate 0) in the units of ``labels.PARAMETERS``.
+    """
+    if not mass or mass <= 0:
+        raise ValueError(f"mass must be positive, got {mass}")
+    time = np.asarray(kinematics.time, dtype=float)
+    b = _Builder(time, float(kinematics.rate), gait)
+
+    angles = q_to_clinical(kinematics.q)
+    for dof in DOF_NAMES[3:]:
+        b.add(L.angle_label(dof), angles[dof], cycles=True)
+    for side in ("L", "R"):
+        if foot_progression and side in foot_progression:
+            b.add(L.progression_label(side), np.degrees(np.asarray(foot_progression[side], dtype=float)),
+                  cycles=True)
+    for i, dof in enumerate(DOF_NAMES[:3]):
+        b.add(L.position_label(dof), kinematics.q[:, i])
+
+    if dynamics is not None:
+        valid = {s: np.asarray(dynamics.kinetics_valid.get(s, np.ones(len(time), bool)), bool) for s in ("L", "R")}
+
+        def both_valid(c: Cycle) -> bool:
+            inside = (time >= c.start - 1e-9) & (time <= c.end + 1e-9)
+            return bool(np.all(valid["L"][inside] & valid["R"][inside]))
+
+        moments = tau_to_clinical(dynamics.tau, mass=mass)
+        for dof in DOF_NAMES[6:]:
+            b.add(L.moment_label(dof), moments[dof], cycles=True, row_ok=both_valid)
+        powers = power_per_kg(dynamics.tau, kinematics.qd, mass=mass)
+        for dof in DOF_NAMES[6:]:
+            b.add(L.power_label(dof), powers[dof], cycles=True, row_ok=both_valid)
+        for j, (quantity, axis) in enumerate((q, a) for q in ("Force", "Moment") for a in _AXES):
+            b.add(L.pelvis_residual_label(quantity, axis), dynamics.tau[:, j])
+
+    if muscles is not None:
+        for side in ("R", "L"):
+            for k, dof in enumerate(muscles.muscle_dofs.get(side, ())):
+                b.add(L.reserve_label(DOF_NAMES[dof]), muscles.reserve[side][:, k])
+        for quantity, table in (("Force", muscles.force), ("Activation", muscles.activation)):
+            for side in ("R", "L"):
+                if side in table:
+                    for m, name in enumerate(muscles.names):
+                        b.add(L.muscle_label(quantity, name, side), table[side][:, m], cycles=True)
+
+    if grf is not None:
+        for p in range(len(grf.plate_names)):
+            for quantity, arr in (("Force", grf.force), ("COP", grf.cop), ("Moment", grf.free_moment)):
+                for a, axis in enumerate(_AXES):
+                    b.add(L.plate_label(p, quantity, axis), arr[:, p, a])
+    foot_force = _foot_forces(dynamics, grf)
+    for side in ("R", "L"):
+        if side in foot_force:
+            for a, axis in enumerate(_AXES):
+                b.add(L.foot_grf_label(side, axis), foot_force[side][:, a] / (mass * G) * 100.0, cycles=True)
+
+    for key, side in (("belt", ""), ("left", "L"), ("right", "R")):
+        if belt_speeds and key in belt_speeds:
+            b.add(L.belt_label(side), belt_speeds[key])
+
+    if gait is not None:
+        for name, by_side in gait.parameters.items():
+            for side, stats in by_side.items():
+                mean = float(stats[0]) if stats is not None and stats[0] is not None else np.nan
+                label = L.parameter_label(name, side)
+                spec = L.lookup(label)
+                mean *= L.PARAMETER_SCALE.get(name, 1.0)
+                b.out[label] = Channel(label, spec.unit if spec else "", side, 0.0, np.array([mean]), None, "parameter")
+
+    if kinematics.marker_residuals is not None and len(kinematics.marker_labels):
+        b.add(L.marker_residual_label("RMS"), np.asarray(kinematics.frame_rms, dtype=float) * 1000.0)
+        for m, marker in enumerate(kinematics.marker_labels):
+            b.add(L.marker_residual_label(marker), kinematics.marker_residuals[:, m] * 1000.0)
+    return b.out
+
+
+def _foot_forces(dynamics: Dynamics | None, grf: GroundReactions | None) -> dict[str, np.ndarray]:
+    """(T, 3) N force of the ground on each foot: the inverse-dynamics foot loads where known,
+    else the sum of the plates assigned to the foot (0 where no plate is assigned)."""
+    if dynamics is not None and dynamics.foot_loads:
+        return {s: np.asarray(w, dtype=float)[:, :3] for s, w in dynamics.foot_loads.items() if s in ("L", "R")}
+    if grf is None:
+        return {}
+    out = {}
+    force = np.nan_to_num(np.asarray(grf.force, dtype=float))
+    for code, side in ((0, "R"), (1, "L")):
+        mask = (np.asarray(grf.foot_assignment) == code)[:, :, None]
+        out[side] = np.sum(np.where(mask, force, 0.0), axis=1)
+    return out

@@ -1,0 +1,259 @@
+"""The HBM-Gait low-pass filter: a 2nd-order Butterworth in state-variable form.
+
+Array convention: axis 0 is the frame T, axis 1 the signal (column); time in s,
+frequencies in Hz. Every column is filtered independently with the same filter.
+
+The continuous-time system (HBM manual §5.1; van den Bogert's real-time filter,
+``rtfilter.m`` in csu-hmc/GaitAnalysisToolKit) is
+
+    y'' = w^2 (u - y) - sqrt(2) w y',        w = 2 pi fc,
+
+whose transfer function w^2 / (s^2 + sqrt(2) w s + w^2) is the 2nd-order
+Butterworth low-pass. Its state s = (y, y') is advanced from sample k to k+1
+*exactly* over the actual step h_k = t_{k+1} - t_k (so dropped frames and jittered
+time stamps are handled) with a **first-order hold** on the input (u linear between
+samples):
+
+    s_{k+1} = Phi(h) s_k + M0(h) u_k + M1(h) (u_{k+1} - u_k),
+    Phi = expm(A h),  M0 = (I - Phi) e1,  M1 = e1 + A^-1 (I - Phi) e1 / h,
+
+with A = [[0, 1], [-w^2, -sqrt(2) w]] (A^-1 B = -e1 because the DC gain is 1).
+Phi has the closed form e^{-a h} [cos(a h) I + sin(a h)/a (A + a I)], a = w/sqrt(2).
+The acceleration output is the state equation evaluated at the sample,
+y'' = w^2 (u - y) - sqrt(2) w y' (exact for the continuous system, no differencing).
+van den Bogert's ``rtfilter.m`` integrates the same system with the trapezoidal rule
+and differences y'; the exact discretisation used here has no frequency warping.
+
+The first-order hold is the only approximation: the filter sees the piecewise-linear
+interpolant of the samples, whose fundamental is attenuated by sinc^2(f / fs) (for
+f = 6 Hz at 100 Hz: -0.10 dB per pass; at 1000 Hz: -0.001 dB).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.signal import lfilter
+
+from gaittool.errors import InputError
+
+MAX_CUTOFF_HZ = 20.0
+"""Highest cutoff the HBM filter allows (manual §5.1)."""
+
+ZERO_LAG_FACTOR = (math.sqrt(2.0) - 1.0) ** 0.25
+"""Winter's correction for two passes of a 2nd-order Butterworth: fc_pass = fc / 0.8022.
+
+Each pass has |H|^2 = 1 / (1 + (f/fp)^4); the forward-backward cascade has gain
+|H|^2 = 1 / (1 + (f/fp)^4), equal to 1/sqrt(2) (-3 dB) at f = fc when
+(fc/fp)^4 = sqrt(2) - 1 (Winter 2009, Biomechanics and Motor Control of Human
+Movement, 4th ed., §3.4.4.3, correction factor C = (2^(1/n) - 1)^(1/(2 order)) with
+n = 2 passes). No bilinear pre-warping is needed: the discretisation is exact.
+"""
+
+_MODES = ("zero-lag", "causal")
+_MIN_RUN_FOR_LFILTER = 16
+
+
+def butter_lowpass(x, *, cutoff_hz: float = 6.0, rate_hz: float | None = None,
+                   time=None, mode: str = "zero-lag"):
+    """Low-pass filter and differentiate signals with the HBM state-variable Butterworth.
+
+    y'' = w^2 (u - y) - sqrt(2) w y', w = 2 pi fc, discretised exactly per step with a
+    first-order hold (module docstring; HBM manual §5.1).
+
+    Parameters
+    ----------
+    x : (T,) or (T, n) array_like, float
+        Signals, one per column, any unit U. NaN marks missing samples.
+    cutoff_hz : float, Hz
+        -3 dB frequency of the whole filter (both passes in zero-lag mode); at most 20 Hz
+        and below the Nyquist frequency.
+    rate_hz : float, Hz, optional
+        Uniform sampling rate; used when ``time`` is None.
+    time : (T,) array_like, s, optional
+        Sample times, strictly increasing (non-uniform steps allowed: dropped frames).
+    mode : {"zero-lag", "causal"}
+        ``"causal"``: one forward pass, the real-time filter of the manual (2nd order,
+        phase lag). ``"zero-lag"``: a forward pass then a backward pass, each with cutoff
+        fc / 0.8022 (:data:`ZERO_LAG_FACTOR`), so the combined 4th-order zero-phase
+        filter is -3 dB at ``cutoff_hz``; the signal is padded at both ends by odd
+        reflection over 1/fc s to reduce end transients.
+
+    Returns
+    -------
+    y, yd, ydd : arrays shaped like ``x``
+        Filtered signal (U), its first (U/s) and second (U/s²) time derivatives. In zero-lag
+        mode the derivatives come from the backward pass's state with the sign of the time
+        reversal applied (yd = -dy/dtau, ydd = +d²y/dtau²).
+
+    Notes
+    -----
+    Start: the state is initialised at the first sample of every run (position = first
+    value, velocity = least-squares slope of the first samples, over 1/(8 fc) s, at least 3
+    samples), which avoids the start transient of a zero state.
+    NaN policy: NaN samples stay NaN in all three outputs, and the filter restarts
+    (state re-initialised) on the first sample after each gap; a run of a single sample
+    gives y = x, yd = ydd = 0. Bridge short gaps first (:func:`gaittool.signal.gaps.bridge_gaps`)
+    where a continuous output is wanted.
+    Speed: the recursion over frames is sequential; runs of equal steps go through
+    ``scipy.signal.lfilter`` on the filter's modal coordinate, other steps through a
+    per-step 2x2 update vectorised over the columns.
+    """
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim not in (1, 2):
+        raise InputError(None, f"the signal to filter has {arr.ndim} dimensions, not 1 or 2",
+                         "pass a (T,) or (T, n) array")
+    squeeze = arr.ndim == 1
+    X = arr.reshape(arr.shape[0], -1)
+    T = X.shape[0]
+    t = _time_axis(T, rate_hz, time)
+    if mode not in _MODES:
+        raise InputError(None, f"filter mode {mode!r} is unknown", "use 'zero-lag' or 'causal'")
+    _check_cutoff(cutoff_hz, t)
+
+    y = np.full_like(X, np.nan)
+    yd = np.full_like(X, np.nan)
+    ydd = np.full_like(X, np.nan)
+    if T == 0 or X.shape[1] == 0:
+        return _shape(y, yd, ydd, squeeze)
+    finite = np.isfinite(X)
+    if finite.all():
+        groups = [(np.arange(X.shape[1]), np.ones(T, bool))]
+    else:
+        masks, inverse = np.unique(finite.T, axis=0, return_inverse=True)
+        inverse = np.asarray(inverse).ravel()
+        groups = [(np.flatnonzero(inverse == g), masks[g]) for g in range(len(masks))]
+    for cols, mask in groups:
+        for a, b in _runs(mask):
+            ys, yds, ydds = _filter_run(X[a:b][:, cols], t[a:b], cutoff_hz, mode)
+            y[a:b, cols] = ys
+            yd[a:b, cols] = yds
+            ydd[a:b, cols] = ydds
+    return _shape(y, yd, ydd, squeeze)
+
+
+def _shape(y, yd, ydd, squeeze):
+    if squeeze:
+        return y[:, 0], yd[:, 0], ydd[:, 0]
+    return y, yd, ydd
+
+
+def _time_axis(T: int, rate_hz, time) -> np.ndarray:
+    """(T,) sample times in s from ``time`` or ``rate_hz``, validated."""
+    if time is not None:
+        t = np.asarray(time, dtype=float).ravel()
+        if t.shape[0] != T:
+            raise InputError(None, f"the filter got {t.shape[0]} time stamps for {T} samples",
+                             "pass one time stamp per sample")
+        if T > 1 and not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0)):
+            raise InputError(None, "the filter's time stamps are not finite and strictly increasing",
+                             "drop repeated or missing time stamps before filtering")
+        return t
+    if rate_hz is None or not np.isfinite(rate_hz) or rate_hz <= 0:
+        raise InputError(None, f"the filter needs a positive sampling rate, got {rate_hz!r}",
+                         "pass rate_hz= or time=")
+    return np.arange(T) / float(rate_hz)
+
+
+def _check_cutoff(cutoff_hz: float, t: np.ndarray) -> None:
+    if not np.isfinite(cutoff_hz) or cutoff_hz <= 0:
+        raise InputError(None, f"the filter cutoff of {cutoff_hz} Hz is not a positive frequency",
+                         "choose a cutoff between 0 and 20 Hz (6 Hz is the gait default)")
+    if cutoff_hz > MAX_CUTOFF_HZ:
+        raise InputError(None, f"the filter cutoff of {cutoff_hz:g} Hz is above the 20 Hz maximum of the "
+                               "HBM filter (manual section 5.1)",
+                         "choose a cutoff of at most 20 Hz (6 Hz is the gait default)")
+    if t.shape[0] > 1:
+        nyquist = 0.5 / float(np.median(np.diff(t)))
+        if cutoff_hz >= nyquist:
+            raise InputError(None, f"the filter cutoff of {cutoff_hz:g} Hz is not below the Nyquist "
+                                   f"frequency of {nyquist:g} Hz",
+                             "lower the cutoff or sample faster")
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[(start, stop)] of the runs of True in a 1-D boolean mask."""
+    m = np.concatenate(([False], mask, [False])).astype(np.int8)
+    d = np.diff(m)
+    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
+
+
+def _filter_run(u: np.ndarray, t: np.ndarray, fc: float, mode: str):
+    """Filter one gap-free run u (n, c) at times t (n,)."""
+    n = u.shape[0]
+    if n == 1:
+        return u.copy(), np.zeros_like(u), np.zeros_like(u)
+    if mode == "causal":
+        return _pass(u, t, 2 * math.pi * fc, fc)
+    fp = fc / ZERO_LAG_FACTOR
+    w = 2 * math.pi * fp
+    npad = int(min(n - 1, math.ceil((1.0 / fc) / float(np.median(np.diff(t))))))
+    up = np.concatenate((2 * u[:1] - u[npad:0:-1], u, 2 * u[-1:] - u[-2:-npad - 2:-1]))
+    tp = np.concatenate((2 * t[0] - t[npad:0:-1], t, 2 * t[-1] - t[-2:-npad - 2:-1]))
+    yf, _, _ = _pass(up, tp, w, fp)
+    # backward pass: tau = -t, reversed order
+    yb, ydb, yddb = _pass(yf[::-1], -tp[::-1], w, fp)
+    sl = slice(npad, npad + n)
+    return yb[::-1][sl], -ydb[::-1][sl], yddb[::-1][sl]
+
+
+def _pass(u: np.ndarray, t: np.ndarray, w: float, f: float):
+    """One forward pass of the state-variable filter (exact FOH discretisation).
+
+    u (n, c), t (n,) strictly increasing; returns y, yd, ydd (n, c).
+    """
+    n, c = u.shape
+    h = np.diff(t)
+    a = w / math.sqrt(2.0)
+    e = np.exp(-a * h)
+    cs = np.cos(a * h)
+    sn = np.sin(a * h)
+    p11 = e * (cs + sn)
+    p12 = e * sn / a
+    p21 = -e * w * w * sn / a
+    p22 = e * (cs - sn)
+    # c_ = (I - Phi) e1; A^-1 c_ = [-(sqrt2/w) c1 - c2/w^2, c1]
+    c1 = 1.0 - p11
+    c2 = -p21
+    m1_1 = 1.0 + (-(math.sqrt(2.0) / w) * c1 - c2 / (w * w)) / h
+    m1_2 = c1 / h
+    du = np.diff(u, axis=0)
+    g1 = c1[:, None] * u[:-1] + m1_1[:, None] * du
+    g2 = c2[:, None] * u[:-1] + m1_2[:, None] * du
+
+    y = np.empty_like(u)
+    yd = np.empty_like(u)
+    y[0] = u[0]
+    yd[0] = _initial_slope(u, t, f)
+    # split the steps into runs of equal h
+    brk = np.flatnonzero(np.abs(np.diff(h)) > 1e-9 * h[1:]) + 1
+    starts = np.concatenate(([0], brk))
+    stops = np.concatenate((brk, [n - 1]))
+    lam = complex(-a, a)
+    lamc = lam.conjugate()
+    for s0, s1 in zip(starts, stops):
+        if s1 - s0 >= _MIN_RUN_FOR_LFILTER:
+            mu = np.exp(lam * h[s0])
+            z0 = (lamc * y[s0] - yd[s0]) / (lamc - lam)
+            v = (lamc * g1[s0:s1] - g2[s0:s1]) / (lamc - lam)
+            z, _ = lfilter([1.0], [1.0, -mu], v, axis=0, zi=(mu * z0)[None, :])
+            y[s0 + 1:s1 + 1] = 2.0 * z.real
+            yd[s0 + 1:s1 + 1] = 2.0 * (lam * z).real
+        else:
+            for k in range(s0, s1):
+                yk, ydk = y[k], yd[k]
+                y[k + 1] = p11[k] * yk + p12[k] * ydk + g1[k]
+                yd[k + 1] = p21[k] * yk + p22[k] * ydk + g2[k]
+    ydd = w * w * (u - y) - math.sqrt(2.0) * w * yd
+    return y, yd, ydd
+
+
+def _initial_slope(u: np.ndarray, t: np.ndarray, f: float) -> np.ndarray:
+    """(c,) least-squares slope of the first samples (over 1/(8 f) s, at least 3 samples)."""
+    n = u.shape[0]
+    m = int(np.searchsorted(t, t[0] + 1.0 / (8.0 * f), side="right"))
+    m = min(n, max(3, m))
+    if m < 2:
+        return np.zeros(u.shape[1])
+    tt = t[:m] - t[:m].mean()
+    return tt @ (u[:m] - u[:m].mean(axis=0)) / (tt @ tt)

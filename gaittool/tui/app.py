@@ -1,0 +1,666 @@
+"""``gaittool browse``: a textual app over a tree of sessions and their trial results.
+
+The app is built from plain data, a :class:`gaittool.tui.sessions.BrowseTree` (what
+:func:`~gaittool.tui.sessions.discover` found on disk, or results already in memory), and reads
+the trial results in a thread worker, posting one typed message per trial; a broken or stale
+result becomes an error row and a notification, never a crash. Pipeline stages (the PDF report,
+the solve) run for the selected session in a thread worker too, their progress callback posting
+:class:`StageProgress` messages (consecutive ones replace each other in the queue).
+
+Layout: the session/trial tree on the left; tabs on the right for the curves (channel filter,
+channel list, plot), the spatio-temporal parameters, the events and the quality figures. The
+screen gets the class ``-narrow`` below 100 columns (80x24 is the smallest layout designed for).
+"""
+from __future__ import annotations
+
+import importlib
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterable, Mapping
+
+from rich.text import Text
+from textual import on, work
+from textual.worker import get_current_worker
+from textual.app import App, ComposeResult, SystemCommand
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.message import Message
+from textual.screen import Screen
+from textual.widgets import (DataTable, Footer, Header, Input, Label, OptionList, ProgressBar, Static,
+                             TabbedContent, TabPane, Tree)
+from textual.widgets.option_list import Option
+
+from gaittool.errors import GaitError
+from gaittool.results.data import TrialResults
+from gaittool.tui.channels import ChannelGroup, default_group, filter_groups, group_channels
+from gaittool.tui.sessions import BrowseTree, SessionEntry, TrialEntry, describe_error, read_trial, rediscover
+from gaittool.tui.views import (CYCLE_COLUMNS, EVENT_COLUMNS, PARAMETER_COLUMNS, build_curve, cycle_rows,
+                                event_rows, parameter_rows, quality_rows, summary_lines)
+from gaittool.tui.widgets import CurvePlot, EventStrip, HelpScreen
+
+#: Pipeline stages the browser can run: name -> (module, function). Each function is called as
+#: ``fn(session_dir, force=..., progress=callable(stage, fraction))`` and may return a path.
+STAGES: dict[str, tuple[str, str]] = {
+    "report": ("gaittool.pipeline", "report_session"),
+    "solve": ("gaittool.pipeline", "solve_session"),
+}
+#: Below this many columns the screen gets the ``-narrow`` class.
+NARROW_WIDTH = 100
+
+
+# ----------------------------------------------------------------------------- typed messages
+@dataclass
+class TrialLoaded(Message):
+    """A trial's results were read."""
+
+    key: str
+    results: TrialResults
+
+
+@dataclass
+class TrialFailed(Message):
+    """A trial's results could not be read: ``problem`` is the sentence to show."""
+
+    key: str
+    problem: str
+
+
+@dataclass
+class TreeRefreshed(Message):
+    """The folder was looked at again (after a stage run or F5)."""
+
+    tree: BrowseTree
+
+
+@dataclass
+class StageProgress(Message):
+    """Progress of a running stage: ``fraction`` of 1 done, now in ``step``."""
+
+    stage: str
+    step: str
+    fraction: float
+
+    def can_replace(self, message: Message) -> bool:
+        """A newer progress report of the same run makes a queued one pointless."""
+        return isinstance(message, StageProgress) and message.stage == self.stage
+
+
+@dataclass
+class StageFinished(Message):
+    """A stage ran to the end for ``session``; ``output`` is what it wrote (or None)."""
+
+    stage: str
+    session: str
+    output: Path | None
+
+
+@dataclass
+class StageFailed(Message):
+    """A stage stopped with an error; ``problem`` is the sentence to show."""
+
+    stage: str
+    session: str
+    problem: str
+
+
+# ----------------------------------------------------------------------------- the app
+class GaitBrowser(App[None]):
+    """Browse gait results: sessions, trials, curves, parameters, events and quality.
+
+    Parameters
+    ----------
+    tree : BrowseTree
+        The sessions and trials to show (from :func:`gaittool.tui.sessions.discover`).
+    normative : gaittool.gait.normative.Normative or None
+        Reference data for the bands and the parameter flags.
+    stages : dict or None
+        Stage name -> callable ``fn(session_dir, *, force, progress)``; default :data:`STAGES`,
+        resolved from ``gaittool.pipeline`` when a stage is run.
+    """
+
+    TITLE = "gaittool browse"
+    CSS = """
+    Screen { layout: vertical; }
+    #body { height: 1fr; }
+    #sidebar { width: 32; border-right: vkey $panel; }
+    #sidebar.-hidden { display: none; }
+    #trials { height: 1fr; }
+    #session-info { height: auto; max-height: 6; color: $text-muted; padding: 0 1; }
+    #main { width: 1fr; }
+    #channels-col { width: 34; }
+    #search { height: 1; border: none; padding: 0 1; background: $boost; }
+    #search:focus { background: $accent 30%; }
+    #channels { height: 1fr; border: none; padding: 0; }
+    #channels:focus { background-tint: $foreground 5%; }
+    #plot-col { width: 1fr; }
+    #plot-caption { height: 1; color: $text-muted; padding: 0 1; }
+    #events-table, #params-table, #quality-table, #cycles-table { height: 1fr; }
+    #quality-table { height: 2fr; }
+    #statusbar { height: 1; display: none; padding: 0 1; background: $panel; }
+    #statusbar.-running { display: block; }
+    #stage-label { width: 1fr; }
+    #progress { width: 30; }
+    .-narrow #sidebar { width: 20; }
+    .-narrow #channels-col { width: 22; }
+    .-narrow #session-info { display: none; }
+    .-narrow #progress { width: 16; }
+    TabPane { padding: 0; }
+    """
+    BINDINGS = [
+        Binding("question_mark", "help", "Help"),
+        Binding("q,ctrl+q", "quit", "Quit"),
+        Binding("slash", "search", "Filter"),
+        Binding("left_square_bracket", "trial(-1)", "Prev", show=False),
+        Binding("right_square_bracket", "trial(1)", "Next", show=False),
+        Binding("1", "tab('curves')", "Curves", show=False),
+        Binding("2", "tab('params')", "Params", show=False),
+        Binding("3", "tab('events')", "Events", show=False),
+        Binding("4", "tab('quality')", "Quality", show=False),
+        Binding("c", "toggle_cycles", "Cycles"),
+        Binding("n", "toggle_normative", "Norm", show=False),
+        Binding("t", "toggle_time", "Time", show=False),
+        Binding("b", "toggle_sidebar", "List", show=False),
+        Binding("m", "maximise", "Max", show=False),
+        Binding("r", "stage('report', False)", "Report"),
+        Binding("R", "stage('report', True)", "Report!", show=False),
+        Binding("s", "stage('solve', False)", "Solve", show=False),
+        Binding("S", "stage('solve', True)", "Solve!", show=False),
+        Binding("f5", "refresh_tree", "Reload", show=False),
+    ]
+
+    def __init__(self, tree: BrowseTree, *, normative: Any = None,
+                 stages: Mapping[str, Callable[..., Any]] | None = None) -> None:
+        super().__init__()
+        self.session_tree = tree
+        self.normative = normative
+        self._stages = dict(stages) if stages is not None else None
+        self.results: dict[str, TrialResults] = {}
+        self.errors: dict[str, str] = {}
+        self.current_key: str | None = None
+        self.current_session: str | None = tree.sessions[0].name if tree.sessions else None
+        self.groups: list[ChannelGroup] = []
+        self.visible_groups: list[ChannelGroup] = []
+        self.current_group: str | None = None
+        self.time_mode = False
+        self.running: str | None = None
+        self.notices: list[tuple[str, str]] = []
+        self.last_output: Path | None = None
+
+    # ------------------------------------------------------------------ layout
+    def compose(self) -> ComposeResult:
+        yield Header()
+        with Horizontal(id="body"):
+            with Vertical(id="sidebar"):
+                yield Tree("sessions", id="trials")
+                yield Static("", id="session-info")
+            with TabbedContent(id="main", initial="curves"):
+                with TabPane("Curves", id="curves"):
+                    with Horizontal():
+                        with Vertical(id="channels-col"):
+                            yield Input(placeholder="/ filter channels", id="search")
+                            yield OptionList(id="channels")
+                        with Vertical(id="plot-col"):
+                            yield CurvePlot(id="plot")
+                            yield Label("", id="plot-caption")
+                with TabPane("Parameters", id="params"):
+                    yield DataTable(id="params-table", cursor_type="row", zebra_stripes=True)
+                with TabPane("Events", id="events"):
+                    yield EventStrip(id="timeline")
+                    yield DataTable(id="events-table", cursor_type="row", zebra_stripes=True)
+                with TabPane("Quality", id="quality"):
+                    yield DataTable(id="quality-table", cursor_type="row", zebra_stripes=True)
+                    yield DataTable(id="cycles-table", cursor_type="row", zebra_stripes=True)
+        with Horizontal(id="statusbar"):
+            yield Label("", id="stage-label")
+            yield ProgressBar(id="progress", total=1.0, show_eta=False)
+        yield Footer()
+
+    def on_mount(self) -> None:
+        tree = self.query_one("#trials", Tree)
+        tree.show_root = False
+        tree.guide_depth = 2
+        self.query_one("#params-table", DataTable).add_columns(*PARAMETER_COLUMNS)
+        self.query_one("#events-table", DataTable).add_columns(*EVENT_COLUMNS)
+        self.query_one("#quality-table", DataTable).add_columns("Quality", "Value")
+        self.query_one("#cycles-table", DataTable).add_columns(*CYCLE_COLUMNS)
+        self._fill_tree()
+        self._apply_width(self.size.width)
+        first = next(iter(self.session_tree.trials), None)
+        if first is not None:
+            self.select_trial(first.key)
+        else:
+            self._show_nothing(self.session_tree.sessions[0].note if self.session_tree.sessions else "no sessions")
+        tree.focus()
+        self.load_trials([t.key for t in self.session_tree.trials])
+
+    def on_resize(self, event) -> None:
+        self._apply_width(event.size.width)
+
+    def _apply_width(self, width: int) -> None:
+        self.screen.set_class(width < NARROW_WIDTH, "-narrow")
+
+    # ------------------------------------------------------------------ the session tree
+    def _trial_label(self, entry: TrialEntry) -> Text:
+        if entry.key in self.errors:
+            return Text.assemble(("✗ ", "bold red"), (entry.name, "red"))
+        if entry.stale:
+            return Text.assemble(("! ", "bold yellow"), (entry.name, "yellow"))
+        if entry.key in self.results:
+            return Text.assemble(("  ", ""), entry.name)
+        return Text.assemble(("… ", "dim"), (entry.name, "dim"))
+
+    def _session_label(self, session: SessionEntry) -> Text:
+        bad = sum(1 for t in session.trials if t.key in self.errors)
+        tail = f" ({len(session.trials)})" if session.trials else " (no results)"
+        return Text.assemble((session.name, "bold"), (tail, "red" if bad else "dim"))
+
+    def _fill_tree(self) -> None:
+        widget = self.query_one("#trials", Tree)
+        widget.clear()
+        self._tree_nodes: dict[str, Any] = {}
+        for session in self.session_tree.sessions:
+            snode = widget.root.add(self._session_label(session), data=("session", session.name), expand=True)
+            self._tree_nodes[session.name] = snode
+            if not session.trials:
+                snode.add_leaf(Text(session.note, style="italic dim"), data=("session", session.name))
+            for trial in session.trials:
+                self._tree_nodes[trial.key] = snode.add_leaf(self._trial_label(trial), data=("trial", trial.key))
+        widget.root.expand()
+
+    def _relabel(self, key: str) -> None:
+        entry = self.session_tree.trial(key)
+        node = getattr(self, "_tree_nodes", {}).get(key)
+        if entry is None or node is None:
+            return
+        node.set_label(self._trial_label(entry))
+        session = self.session_tree.session_of(key)
+        if session is not None and session.name in self._tree_nodes:
+            self._tree_nodes[session.name].set_label(self._session_label(session))
+
+    @on(Tree.NodeHighlighted, "#trials")
+    def _tree_highlighted(self, event: Tree.NodeHighlighted) -> None:
+        if event.node.data is None:
+            return
+        what, key = event.node.data
+        if what == "trial":
+            self.select_trial(key)
+        else:
+            self.current_session = key
+            self._show_session_info()
+
+    # ------------------------------------------------------------------ loading (thread worker)
+    @work(thread=True, group="load", exclusive=True)
+    def load_trials(self, keys: list[str]) -> None:
+        """Read the results of ``keys`` (the selected trial first), one message per trial."""
+        worker = get_current_worker()
+        keys = sorted(keys, key=lambda k: k != self.current_key)
+        for key in keys:
+            if worker.is_cancelled:
+                return
+            entry = self.session_tree.trial(key)
+            if entry is None:
+                continue
+            try:
+                results = read_trial(entry)
+            except Exception as exc:  # shown in the UI as an error row: a broken file must not crash it
+                self.post_message(TrialFailed(key, describe_error(exc)))
+            else:
+                self.post_message(TrialLoaded(key, results))
+
+    def on_trial_loaded(self, message: TrialLoaded) -> None:
+        self.results[message.key] = message.results
+        self.errors.pop(message.key, None)
+        self._relabel(message.key)
+        entry = self.session_tree.trial(message.key)
+        if entry is not None and entry.stale:
+            self.notify(f"{entry.key}: stale result: {entry.stale}", severity="warning", timeout=6)
+        if message.key == self.current_key:
+            self._show_trial(message.key)
+
+    def on_trial_failed(self, message: TrialFailed) -> None:
+        self.errors[message.key] = message.problem
+        self.results.pop(message.key, None)
+        self._relabel(message.key)
+        self.notify(message.problem, title="cannot read results", severity="error", timeout=8)
+        if message.key == self.current_key:
+            self._show_trial(message.key)
+
+    # ------------------------------------------------------------------ showing a trial
+    def select_trial(self, key: str) -> None:
+        """Make ``key`` the current trial and show it (or its loading state / error)."""
+        entry = self.session_tree.trial(key)
+        if entry is None:
+            return
+        self.current_key = key
+        self.current_session = entry.session
+        node = getattr(self, "_tree_nodes", {}).get(key)
+        widget = self.query_one("#trials", Tree)
+        if node is not None and widget.cursor_node is not node:
+            if node.line < 0:  # the tree has not laid out its lines yet
+                self.call_after_refresh(self._move_tree_cursor, key)
+            else:
+                widget.move_cursor(node)
+        self._show_trial(key)
+
+    def _move_tree_cursor(self, key: str) -> None:
+        node = self._tree_nodes.get(key)
+        widget = self.query_one("#trials", Tree)
+        if node is not None and key == self.current_key and widget.cursor_node is not node:
+            widget.move_cursor(node)
+
+    @property
+    def current_results(self) -> TrialResults | None:
+        """The results of the current trial, when read."""
+        return self.results.get(self.current_key) if self.current_key else None
+
+    def _show_trial(self, key: str) -> None:
+        entry = self.session_tree.trial(key)
+        self.sub_title = key
+        self._show_session_info()
+        if key in self.errors:
+            self._show_nothing(f"✗ {self.errors[key]}", error=True)
+            return
+        results = self.results.get(key)
+        if results is None:
+            self._show_nothing(f"reading {entry.path or key} ...")
+            return
+        self.groups = group_channels(results.channels)
+        self._fill_channels(keep=self.current_group)
+        first = default_group(self.visible_groups or self.groups, results.channels, previous=self.current_group)
+        self.plot_group(first.name if first is not None else None)
+        self._fill_tables(results)
+
+    def _show_nothing(self, message: str, *, error: bool = False) -> None:
+        self.groups, self.visible_groups = [], []
+        self.query_one("#channels", OptionList).clear_options()
+        self.query_one("#plot", CurvePlot).show(None, message=message)
+        caption = self.query_one("#plot-caption", Label)
+        caption.update(Text(message, style="bold red" if error else "italic"))
+        for table_id in ("#params-table", "#events-table", "#cycles-table"):
+            self.query_one(table_id, DataTable).clear()
+        quality = self.query_one("#quality-table", DataTable)
+        quality.clear()
+        quality.add_row(Text("problem" if error else "status", style="bold red" if error else ""),
+                        Text(message, style="red" if error else ""))
+        self.query_one("#timeline", EventStrip).set_events([])
+
+    def _show_session_info(self) -> None:
+        session = next((s for s in self.session_tree.sessions if s.name == self.current_session), None)
+        info = self.query_one("#session-info", Static)
+        if session is None:
+            info.update("")
+            return
+        lines = [f"session {session.name}"]
+        if session.report is not None:
+            lines.append(f"report {session.report.name}")
+        if session.note:
+            lines.append(session.note)
+        entry = self.session_tree.trial(self.current_key) if self.current_key else None
+        if entry is not None and entry.stale:
+            lines.append(f"! {entry.stale}")
+        results = self.current_results
+        if results is not None and entry is not None and entry.session == session.name:
+            lines.extend(summary_lines(results)[1:])
+        info.update("\n".join(lines))
+
+    def _fill_tables(self, results: TrialResults) -> None:
+        params = self.query_one("#params-table", DataTable)
+        params.clear()
+        rows = parameter_rows(results, normative=self.normative)
+        for row in rows:
+            cells = list(row.cells())
+            cells[-1] = Text(cells[-1], style="bold red") if cells[-1] else ""
+            params.add_row(*cells)
+        if not rows:
+            params.add_row("no spatio-temporal parameters in the results file", "", "", "", "", "")
+        events = event_rows(results)
+        table = self.query_one("#events-table", DataTable)
+        table.clear()
+        for t, side, label, method in events:
+            table.add_row(f"{t:.3f}" if math.isfinite(t) else "-", side, label, method)
+        self.query_one("#timeline", EventStrip).set_events(events)
+        quality = self.query_one("#quality-table", DataTable)
+        quality.clear()
+        entry = self.session_tree.trial(self.current_key) if self.current_key else None
+        if entry is not None and entry.stale:
+            quality.add_row(Text("stale", style="bold yellow"), Text(entry.stale, style="yellow"))
+        for item, value in quality_rows(results):
+            quality.add_row(item, value)
+        cycles = self.query_one("#cycles-table", DataTable)
+        cycles.clear()
+        for row in cycle_rows(results):
+            cycles.add_row(*row)
+
+    # ------------------------------------------------------------------ channels and the plot
+    def _fill_channels(self, keep: str | None = None) -> None:
+        query = self.query_one("#search", Input).value
+        self.visible_groups = filter_groups(self.groups, query)
+        options = self.query_one("#channels", OptionList)
+        options.clear_options()
+        results = self.current_results
+        for g in self.visible_groups:
+            cyc = results is not None and g.has_cycles(results.channels)
+            prompt = Text(g.name, style="" if cyc else "italic", no_wrap=True, overflow="ellipsis")
+            options.add_option(Option(prompt, id=g.name))
+        names = [g.name for g in self.visible_groups]
+        if keep in names:
+            options.highlighted = names.index(keep)
+
+    def plot_group(self, name: str | None) -> None:
+        """Plot the channel group ``name`` of the current trial (None clears the plot)."""
+        results = self.current_results
+        plot = self.query_one("#plot", CurvePlot)
+        caption = self.query_one("#plot-caption", Label)
+        group = next((g for g in self.groups if g.name == name), None)
+        if results is None or group is None:
+            plot.show(None, message="no channel matches the filter" if self.groups else "no channels")
+            caption.update("")
+            return
+        self.current_group = group.name
+        curve = build_curve(results, group, normative=self.normative, mode="time" if self.time_mode else "auto")
+        plot.show(curve)
+        parts = [f"{s.side or s.label} n={len(s.cycles)}" if curve.mode == "cycle" else s.label
+                 for s in curve.sides]
+        if curve.mode == "cycle":
+            band = (f"norm: {curve.normative_name}" if curve.normative is not None and plot.show_normative
+                    else "no norm" if curve.normative is None else "norm hidden")
+            parts.append(band)
+        else:
+            parts.append("over time")
+        caption.update(" | ".join(parts))
+
+    @on(OptionList.OptionHighlighted, "#channels")
+    def _channel_highlighted(self, event: OptionList.OptionHighlighted) -> None:
+        if event.option_id is not None and event.option_id != self.current_group:
+            self.plot_group(event.option_id)
+
+    @on(OptionList.OptionSelected, "#channels")
+    def _channel_selected(self, event: OptionList.OptionSelected) -> None:
+        if event.option_id is not None:
+            self.plot_group(event.option_id)
+
+    @on(Input.Changed, "#search")
+    def _search_changed(self, event: Input.Changed) -> None:
+        self._fill_channels(keep=self.current_group)
+        if self.visible_groups and self.current_group not in [g.name for g in self.visible_groups]:
+            self.query_one("#channels", OptionList).highlighted = 0
+
+    @on(Input.Submitted, "#search")
+    def _search_submitted(self, event: Input.Submitted) -> None:
+        options = self.query_one("#channels", OptionList)
+        if self.visible_groups:
+            if self.current_group not in [g.name for g in self.visible_groups]:
+                self.plot_group(self.visible_groups[0].name)
+                options.highlighted = 0
+            options.focus()
+        else:
+            self.notify(f"no channel matches '{event.value}'", severity="warning")
+
+    def on_key(self, event) -> None:
+        search = self.query_one("#search", Input)
+        if event.key == "escape" and self.focused is search:
+            self.query_one("#channels", OptionList).focus()
+            event.stop()
+
+    # ------------------------------------------------------------------ actions
+    def action_help(self) -> None:
+        """Show the keys."""
+        self.push_screen(HelpScreen())
+
+    def action_search(self) -> None:
+        """Focus the channel filter (on the curves tab)."""
+        self.query_one("#main", TabbedContent).active = "curves"
+        self.query_one("#search", Input).focus()
+
+    def action_tab(self, tab: str) -> None:
+        """Switch to a tab."""
+        self.query_one("#main", TabbedContent).active = tab
+
+    def action_trial(self, step: int) -> None:
+        """Select the previous (-1) or next (+1) trial."""
+        keys = [t.key for t in self.session_tree.trials]
+        if not keys:
+            return
+        i = keys.index(self.current_key) if self.current_key in keys else -1
+        self.select_trial(keys[(i + step) % len(keys)])
+
+    def action_toggle_cycles(self) -> None:
+        """Individual cycles on/off."""
+        plot = self.query_one("#plot", CurvePlot)
+        plot.show(plot.curve, cycles=not plot.show_cycles, message=plot.message)
+
+    def action_toggle_normative(self) -> None:
+        """Normative band on/off."""
+        plot = self.query_one("#plot", CurvePlot)
+        plot.show_normative = not plot.show_normative
+        self.plot_group(self.current_group)
+
+    def action_toggle_time(self) -> None:
+        """Plot over time / over the gait cycle."""
+        self.time_mode = not self.time_mode
+        self.plot_group(self.current_group)
+
+    def action_toggle_sidebar(self) -> None:
+        """Show/hide the session list."""
+        self.query_one("#sidebar").toggle_class("-hidden")
+
+    def action_maximise(self) -> None:
+        """Maximise the plot (Esc restores it)."""
+        self.query_one("#main", TabbedContent).active = "curves"
+        self.screen.maximize(self.query_one("#plot", CurvePlot))
+
+    def action_refresh_tree(self) -> None:
+        """Look at the folder again for new or changed results."""
+        self.refresh_tree()
+
+    def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
+        yield from super().get_system_commands(screen)
+        yield SystemCommand("Report: produce the PDF for the selected session", "runs the out-of-date stages",
+                            lambda: self.action_stage("report", False))
+        yield SystemCommand("Report: recompute every stage", "force=True",
+                            lambda: self.action_stage("report", True))
+        yield SystemCommand("Solve: (re)run the solve stage for the selected session", "",
+                            lambda: self.action_stage("solve", False))
+        yield SystemCommand("Reload results from disk", "F5", self.refresh_tree)
+        yield SystemCommand("Keys", "the help screen", self.action_help)
+
+    def notify(self, message: str, *, title: str = "", severity: str = "information",
+               timeout: float | None = None, markup: bool = False) -> None:
+        """Show a notification and keep it in :attr:`notices` (severity, text)."""
+        self.notices.append((severity, message))
+        super().notify(message, title=title, severity=severity, timeout=timeout, markup=markup)
+
+    # ------------------------------------------------------------------ pipeline stages (thread worker)
+    def _stage_function(self, stage: str) -> Callable[..., Any]:
+        if self._stages is not None and stage in self._stages:
+            return self._stages[stage]
+        module_name, attr = STAGES[stage]
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            raise GaitError(module_name, f"is not installed ({exc.name} missing), so `{stage}` cannot run",
+                            "install the complete gaittool package") from None
+        return getattr(module, attr)
+
+    def action_stage(self, stage: str, force: bool = False) -> None:
+        """Run ``stage`` (``"report"`` or ``"solve"``) for the selected session."""
+        if self.running is not None:
+            self.notify(f"{self.running} is still running: wait for it to finish", severity="warning")
+            return
+        session = next((s for s in self.session_tree.sessions if s.name == self.current_session), None)
+        if session is None:
+            self.notify("select a session first", severity="warning")
+            return
+        self.running = stage
+        self.query_one("#statusbar").add_class("-running")
+        self.query_one("#stage-label", Label).update(f"{stage} {session.name}: starting")
+        self.query_one("#progress", ProgressBar).update(total=1.0, progress=0.0)
+        self.run_stage(stage, session.name, session.path, force)
+
+    @work(thread=True, group="pipeline", exclusive=True)
+    def run_stage(self, stage: str, session: str, session_dir: Path, force: bool) -> None:
+        """Call the stage function, posting its progress; one message at the end."""
+
+        def progress(step: str, fraction: float) -> None:
+            self.post_message(StageProgress(stage, str(step), float(fraction)))
+
+        try:
+            fn = self._stage_function(stage)
+            output = fn(session_dir, force=force, progress=progress)
+        except GaitError as exc:
+            self.post_message(StageFailed(stage, session, str(exc)))
+        except Exception as exc:  # a bug in a stage must not take the browser down: show it
+            self.post_message(StageFailed(stage, session, f"internal error: {type(exc).__name__}: {exc} "
+                                                          "(run the command in a shell with --debug)"))
+        else:
+            self.post_message(StageFinished(stage, session, Path(output) if isinstance(output, (str, Path)) else None))
+
+    def on_stage_progress(self, message: StageProgress) -> None:
+        fraction = min(max(message.fraction, 0.0), 1.0) if math.isfinite(message.fraction) else 0.0
+        self.query_one("#stage-label", Label).update(f"{message.stage}: {message.step} {fraction:.0%}")
+        self.query_one("#progress", ProgressBar).update(progress=fraction)
+
+    def on_stage_finished(self, message: StageFinished) -> None:
+        self.running = None
+        self.last_output = message.output
+        self.query_one("#statusbar").remove_class("-running")
+        what = f": {message.output}" if message.output is not None else ""
+        done = "report written" if message.stage == "report" else f"{message.stage} done"
+        self.notify(f"{message.session}: {done}{what}", title=message.stage, timeout=10)
+        self.refresh_tree()
+
+    def on_stage_failed(self, message: StageFailed) -> None:
+        self.running = None
+        self.query_one("#statusbar").remove_class("-running")
+        self.notify(message.problem, title=f"{message.stage} failed", severity="error", timeout=12)
+
+    # ------------------------------------------------------------------ refreshing from disk
+    @work(thread=True, group="rescan", exclusive=True)
+    def refresh_tree(self) -> None:
+        """Discover the folder again in a thread; the app then reloads every trial."""
+        try:
+            tree = rediscover(self.session_tree)
+        except GaitError as exc:
+            self.call_from_thread(self.notify, str(exc), title="cannot reload", severity="error")
+            return
+        self.post_message(TreeRefreshed(tree))
+
+    def on_tree_refreshed(self, message: TreeRefreshed) -> None:
+        keep = self.current_key
+        self.session_tree = message.tree
+        self.results.clear()
+        self.errors.clear()
+        self._fill_tree()
+        keys = [t.key for t in self.session_tree.trials]
+        if keep in keys:
+            self.select_trial(keep)
+        elif keys:
+            self.select_trial(keys[0])
+        self._show_session_info()
+        self.load_trials(keys)
+
+
+def run_browser(tree: BrowseTree, *, normative: Any = None) -> None:
+    """Run the browser in the terminal until the user quits."""
+    GaitBrowser(tree, normative=normative).run()

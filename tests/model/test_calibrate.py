@@ -1,0 +1,87 @@
+"""Static calibration: joint centres from the manual's rules, masses, mirror and rotation invariance."""
+import numpy as np
+import pytest
+
+from gaittool.errors import InputError
+from gaittool.io.trial import Trial
+from gaittool.model.calibrate import calibrate_static, harrington_hip
+from gaittool.model.rotations import rot_z
+from tests.model.standing import SUBJECT, standing_markers, standing_trial
+
+
+def test_harrington_matches_published_example():
+    # SOURCES.md: PW 224.8 mm, PD 184.5 mm -> right HJC about (-54, -82, -78) mm (x, y, z in our pelvis frame)
+    hip = harrington_hip(0.2248, 0.1845)["R"] * 1000
+    np.testing.assert_allclose(hip, [-54.2, -81.5, -78.3], atol=0.1)
+
+
+def test_joint_centres_follow_the_manual():
+    m = standing_markers()
+    model = calibrate_static(standing_trial(), SUBJECT)
+    jc = model.calibration["joint_centres_static"]
+    np.testing.assert_allclose(jc["RKJC"], 0.5 * (m["RLEK"] + m["RMEK"]), atol=1e-12)
+    np.testing.assert_allclose(jc["LAJC"], 0.5 * (m["LLM"] + m["LMM"]), atol=1e-12)
+    np.testing.assert_allclose(jc["T10T11"], m["T10"] + 0.26 * (m["XIPH"] - m["T10"]), atol=1e-12)
+    tibia = np.linalg.norm(m["RLEK"] - m["RLM"])
+    d = np.linalg.norm(np.array(jc["RSTJ"]) - np.array(jc["RAJC"]))
+    assert d == pytest.approx(0.012 * tibia / 0.375, rel=1e-9)
+
+
+def test_masses_sum_to_body_mass():
+    model = calibrate_static(standing_trial(), SUBJECT)
+    assert model.mass.sum() == pytest.approx(SUBJECT["mass"], rel=1e-12)
+    female = calibrate_static(standing_trial(), {**SUBJECT, "sex": "female"})
+    assert female.mass.sum() == pytest.approx(SUBJECT["mass"], rel=1e-12)
+    # de Leva Table 4: male thigh 14.16 %, female 14.78 % (before the 99.99 % renormalisation)
+    assert model.mass[3] / SUBJECT["mass"] == pytest.approx(0.1416, abs=1e-4)
+    assert female.mass[3] / SUBJECT["mass"] == pytest.approx(0.1478 / 0.9999, abs=1e-4)
+
+
+def test_widths_without_medial_markers():
+    m = standing_markers()
+    model = calibrate_static(standing_trial(medial=False), SUBJECT)
+    jc = model.calibration["joint_centres_static"]
+    # knee centre: half knee width + marker radius medial (horizontal ASIS direction) of the lateral marker
+    expect = m["RLEK"] + (0.05 + 0.007) * np.array([0, 1.0, 0])
+    np.testing.assert_allclose(jc["RKJC"], expect, atol=1e-12)
+    assert model.calibration["methods"]["Rknee"] == "knee width"
+
+
+def test_facing_direction_does_not_matter():
+    a = calibrate_static(standing_trial(), SUBJECT)
+    b = calibrate_static(standing_trial(rotation=rot_z(np.pi / 2)), SUBJECT)
+    for key in ("thigh_length", "shank_length", "stj_offset"):
+        for s in "RL":
+            assert getattr(a.geometry, key)[s] == pytest.approx(getattr(b.geometry, key)[s], abs=1e-12)
+    np.testing.assert_allclose(a.marker_local, b.marker_local, atol=1e-12)
+    np.testing.assert_allclose(a.q_static[6:], b.q_static[6:], atol=1e-12)
+
+
+def test_mirrored_static_gives_mirrored_model():
+    m = standing_markers()
+    m["RLEK"] = m["RLEK"] + [0.01, -0.005, 0.0]   # make the sides differ
+    swap = {k: (("L" + k[1:]) if k[0] == "R" else ("R" + k[1:]) if k[0] == "L" else k) for k in m}
+    mirrored = {swap[k]: v * [1, -1, 1] for k, v in m.items()}
+    ta = Trial(markers={k: np.tile(v, (5, 1)) for k, v in m.items()}, rate=100.0)
+    tb = Trial(markers={k: np.tile(v, (5, 1)) for k, v in mirrored.items()}, rate=100.0)
+    a, b = calibrate_static(ta, SUBJECT), calibrate_static(tb, SUBJECT)
+    for key in ("thigh_length", "shank_length"):
+        assert a.geometry.__dict__[key]["R"] == pytest.approx(b.geometry.__dict__[key]["L"], abs=1e-12)
+    np.testing.assert_allclose(a.geometry.hip["R"] * [1, -1, 1], b.geometry.hip["L"], atol=1e-12)
+    # the same anatomical angles on the swapped sides
+    from gaittool.model.dofs import DOF
+    for dof in ("HipFlex", "HipAbAd", "HipRot", "KneeFlex", "AnkleFlex"):
+        assert a.q_static[DOF["R" + dof]] == pytest.approx(b.q_static[DOF["L" + dof]], abs=1e-12)
+
+
+def test_missing_required_marker_is_a_clear_error():
+    t = standing_trial()
+    markers = {k: v for k, v in t.markers.items() if k != "RASIS"}
+    with pytest.raises(InputError, match="lacks the marker\\(s\\) RASIS"):
+        calibrate_static(t.with_markers(markers), SUBJECT)
+
+
+def test_no_trunk_markers_disables_trunk_dofs():
+    model = calibrate_static(standing_trial(trunk=False), SUBJECT)
+    assert not model.dof_active[6:9].any() and model.dof_active[9:].all()
+    assert "not tracked" in model.calibration["methods"]["trunk"]

@@ -1,0 +1,140 @@
+"""The state-variable Butterworth filter against analytic responses (HBM manual §5.1)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gaittool.errors import InputError
+from gaittool.signal.butterworth import ZERO_LAG_FACTOR, butter_lowpass
+
+
+def _gain(fs, f, fc, mode, seconds=6.0):
+    """Measured amplitude ratio of the filter on a unit sinusoid, fitted on the steady middle."""
+    t = np.arange(int(seconds * fs)) / fs
+    u = np.sin(2 * np.pi * f * t)
+    y, _, _ = butter_lowpass(u, cutoff_hz=fc, rate_hz=fs, mode=mode)
+    mid = slice(len(t) // 3, 2 * len(t) // 3)
+    basis = np.column_stack([np.sin(2 * np.pi * f * t[mid]), np.cos(2 * np.pi * f * t[mid])])
+    coef, *_ = np.linalg.lstsq(basis, y[mid], rcond=None)
+    return float(np.hypot(*coef))
+
+
+def _sinc2(f, fs):
+    """Gain of the first-order hold (linear interpolation) on a sampled sinusoid: sinc^2(f/fs)."""
+    return float(np.sinc(f / fs) ** 2)
+
+
+@pytest.mark.parametrize("mode, passes", [("zero-lag", 2), ("causal", 1)])
+def test_minus_3db_at_cutoff_and_unit_dc_gain(mode, passes):
+    # 1000 Hz: the hold's attenuation is negligible (sinc^4(0.006) = 0.99976)
+    g = _gain(1000.0, 6.0, 6.0, mode)
+    assert 20 * np.log10(g) == pytest.approx(-3.0103, abs=0.01)
+    # 100 Hz: continuous Butterworth gain times the first-order hold's sinc^2 per pass
+    g100 = _gain(100.0, 6.0, 6.0, mode)
+    assert g100 == pytest.approx(2 ** -0.5 * _sinc2(6.0, 100.0) ** passes, rel=2e-3)
+    # DC gain: a constant passes unchanged, derivatives are zero
+    y, yd, ydd = butter_lowpass(np.full(300, 3.7), cutoff_hz=6.0, rate_hz=100.0, mode=mode)
+    np.testing.assert_allclose(y, 3.7, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(yd, 0.0, atol=1e-9)
+    np.testing.assert_allclose(ydd, 0.0, atol=1e-7)
+    # a frequency well above the cutoff is attenuated as a Butterworth: |H|^2 per pass pair
+    g30 = _gain(1000.0, 30.0, 6.0, mode)
+    fp = 6.0 / ZERO_LAG_FACTOR if passes == 2 else 6.0
+    expected = (1 / (1 + (30.0 / fp) ** 4)) if passes == 2 else (1 / math.sqrt(1 + (30.0 / 6.0) ** 4))
+    assert g30 == pytest.approx(expected, rel=1e-2)
+
+
+def test_causal_step_response_is_the_analytic_butterworth_step():
+    fs, fc = 1000.0, 6.0
+    t = np.arange(1000) / fs
+    k0 = 100
+    u = (np.arange(1000) >= k0).astype(float)
+    y, yd, _ = butter_lowpass(u, cutoff_hz=fc, rate_hz=fs, mode="causal")
+    a = 2 * np.pi * fc / math.sqrt(2)
+    h = 1 / fs
+
+    def s1(tt):  # integral of the unit step response 1 - e^{-at}(cos at + sin at)
+        tt = np.maximum(tt, 0.0)
+        return tt - (1 - np.exp(-a * tt) * np.cos(a * tt)) / a
+
+    # the first-order hold turns the step into a ramp over [t_{k0-1}, t_{k0}]
+    tau = t - t[k0 - 1]
+    expected = (s1(tau) - s1(tau - h)) / h
+    np.testing.assert_allclose(y, expected, atol=1e-12)
+    overshoot = y.max() - 1
+    assert overshoot == pytest.approx(math.exp(-math.pi), abs=2e-4)   # 4.32 % for zeta = 1/sqrt(2)
+    assert yd[:k0 - 1].max() == 0.0
+
+
+@pytest.mark.parametrize("fs", [100.0, 1000.0])
+def test_zero_lag_derivatives_of_a_sum_of_sinusoids(fs):
+    fc = 6.0
+    fp = fc / ZERO_LAG_FACTOR
+    t = np.arange(int(8 * fs)) / fs
+    comps = [(0.8, 0.5, 0.3), (0.3, 1.2, 1.1), (0.1, 2.0, -0.4)]   # amplitude, Hz, phase
+    u = sum(A * np.sin(2 * np.pi * f * t + p) for A, f, p in comps)
+    y, yd, ydd = butter_lowpass(u, cutoff_hz=fc, rate_hz=fs, mode="zero-lag")
+    # analytic: zero-phase gain G(f) = 1/(1+(f/fp)^4) times the hold's sinc^4(f/fs)
+    ey = eyd = eydd = 0.0
+    for A, f, p in comps:
+        w = 2 * np.pi * f
+        G = A / (1 + (f / fp) ** 4) * _sinc2(f, fs) ** 2
+        ey = ey + G * np.sin(w * t + p)
+        eyd = eyd + G * w * np.cos(w * t + p)
+        eydd = eydd - G * w * w * np.sin(w * t + p)
+    mid = slice(len(t) // 8, -len(t) // 8)
+    assert np.max(np.abs(y - ey)[mid]) < 2e-4
+    assert np.max(np.abs(yd - eyd)[mid]) < 2e-3 * np.max(np.abs(eyd))
+    assert np.max(np.abs(ydd - eydd)[mid]) < 2e-3 * np.max(np.abs(eydd))
+    # and the unfiltered analytic derivatives agree to within the filter's known 1-G attenuation
+    true_yd = sum(A * 2 * np.pi * f * np.cos(2 * np.pi * f * t + p) for A, f, p in comps)
+    assert np.max(np.abs(yd - true_yd)[mid]) < 0.02 * np.max(np.abs(true_yd))
+
+
+@pytest.mark.parametrize("mode", ["zero-lag", "causal"])
+def test_dropped_frames_match_the_uniform_signal_at_the_kept_times(mode):
+    fs = 100.0
+    t = np.arange(800) / fs
+    u = np.sin(2 * np.pi * 0.9 * t) + 0.4 * np.sin(2 * np.pi * 2.1 * t + 1.0)
+    keep = np.ones(800, bool)
+    keep[[150, 151, 420, 600]] = False          # a 2-frame drop and two single drops
+    y, yd, ydd = butter_lowpass(u, cutoff_hz=6.0, rate_hz=fs, mode=mode)
+    y2, yd2, ydd2 = butter_lowpass(u[keep], cutoff_hz=6.0, time=t[keep], mode=mode)
+    assert np.max(np.abs(y2 - y[keep])) < 2e-4        # amplitude ~1.4
+    assert np.max(np.abs(yd2 - yd[keep])) < 5e-3      # |yd| up to ~10
+    assert np.max(np.abs(ydd2 - ydd[keep])) < 0.25    # |ydd| up to ~100
+    # a wrong (uniform) time axis for the dropped-frame samples is visibly worse
+    y3, _, _ = butter_lowpass(u[keep], cutoff_hz=6.0, rate_hz=fs, mode=mode)
+    assert np.max(np.abs(y3[-100:] - y[keep][-100:])) > 50 * np.max(np.abs(y2 - y[keep]))
+
+
+def test_columns_are_filtered_independently_and_nan_runs_restart():
+    rng = np.random.default_rng(3)
+    x = np.cumsum(rng.standard_normal((400, 4)), axis=0)
+    x[100:130, 1] = np.nan
+    x[:5, 3] = np.nan
+    y, yd, ydd = butter_lowpass(x, cutoff_hz=6.0, rate_hz=100.0)
+    for j in (0, 2):
+        yj, ydj, yddj = butter_lowpass(x[:, j], cutoff_hz=6.0, rate_hz=100.0)
+        np.testing.assert_allclose(y[:, j], yj, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(yd[:, j], ydj, rtol=0, atol=1e-8)
+    assert np.isnan(y[100:130, 1]).all() and np.isnan(yd[100:130, 1]).all() and np.isnan(ydd[:5, 3]).all()
+    # after the gap the filter restarts: same as filtering the second run alone
+    y_after, _, _ = butter_lowpass(x[130:, 1], cutoff_hz=6.0, rate_hz=100.0)
+    np.testing.assert_allclose(y[130:, 1], y_after, atol=1e-10)
+    y_before, _, _ = butter_lowpass(x[:100, 1], cutoff_hz=6.0, rate_hz=100.0)
+    np.testing.assert_allclose(y[:100, 1], y_before, atol=1e-10)
+
+
+def test_refuses_cutoffs_above_20_hz_and_above_nyquist():
+    x = np.zeros(100)
+    with pytest.raises(InputError, match="above the 20 Hz maximum"):
+        butter_lowpass(x, cutoff_hz=25.0, rate_hz=1000.0)
+    with pytest.raises(InputError, match="Nyquist"):
+        butter_lowpass(x, cutoff_hz=15.0, rate_hz=25.0)
+    with pytest.raises(InputError, match="strictly increasing"):
+        butter_lowpass(x, cutoff_hz=6.0, time=np.r_[np.arange(50), np.arange(50)] / 100.0)
+    with pytest.raises(InputError, match="mode"):
+        butter_lowpass(x, cutoff_hz=6.0, rate_hz=100.0, mode="acausal")
