@@ -303,7 +303,9 @@ def _pick_extrema(y: np.ndarray, bad: np.ndarray, *, rate_hz: float, min_interva
     """Sub-frame indices of the prominent maxima (or minima) of a (T,) signal.
 
     Peaks must be ``min_interval_s`` apart and have a prominence of at least a third of the
-    signal's 5-95 % range; a peak at or next to a bridged (NaN) sample is dropped.
+    signal's 5-95 % range (the trial's edges count as low ground, so a peak cut by the
+    start keeps its prominence); a peak at the first or last frame, or at or next to a
+    bridged (NaN) sample, is dropped.
     """
     s = y if maxima else -y
     good = s[~bad]
@@ -312,7 +314,12 @@ def _pick_extrema(y: np.ndarray, bad: np.ndarray, *, rate_hz: float, min_interva
     span = np.percentile(good, 95) - np.percentile(good, 5)
     if span <= 0:
         return np.zeros(0)
-    k, _ = find_peaks(s, distance=max(1, int(round(min_interval_s * rate_hz))), prominence=span / 3)
+    # one low sample padded at each end lets a peak near the trial's edge have its full prominence
+    floor = np.min(good) - span
+    k, _ = find_peaks(np.concatenate(([floor], s, [floor])),
+                      distance=max(1, int(round(min_interval_s * rate_hz))), prominence=span / 3)
+    k = k - 1
+    k = k[(k > 0) & (k < len(s) - 1)]                   # an extremum at the first/last frame is not confirmed
     near_bad = np.convolve(bad.astype(float), np.ones(3), mode="same") > 0
     k = k[~near_bad[k]]
     return _parabolic(s, k)

@@ -38,7 +38,7 @@ import numpy as np
 
 from gaittool.errors import InputError
 
-UPPER_MARKERS = ("LASIS", "RASIS", "LPSIS", "RPSIS", "C7", "T10", "JN", "XIPH")
+UPPER_MARKERS = ("LASIS", "RASIS", "LPSIS", "RPSIS", "C7", "T10", "JN", "XIPH", "LSHO", "RSHO", "LGTRO", "RGTRO")
 """Markers far above the feet in any upright pose."""
 FOOT_MARKERS = ("LHEE", "RHEE", "LMT2", "RMT2", "LMT5", "RMT5", "LLM", "RLM", "LMM", "RMM")
 """Markers on or near the feet."""

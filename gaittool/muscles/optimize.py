@@ -92,9 +92,37 @@ class _LegSolver:
             if status != piqp.Status.PIQP_SOLVED:
                 self.solver = None
                 return np.full(self.n_mus, np.nan), np.full(N_RESERVE, np.nan), False
-        x = self.solver.result.x
-        F = np.maximum(x[:self.n_mus], 0.0) * self.fmax
+        res = self.solver.result
+        a = self._polish(res.x[:self.n_mus], res.z_bl[:self.n_mus], b)
+        F = a * self.fmax
         return F, tau - D @ F, True
+
+    def _polish(self, a: np.ndarray, z: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Exact optimum on PIQP's active set, kept only if it satisfies the KKT conditions.
+
+        Muscles whose bound multiplier z exceeds their activation are at the bound (a = 0); on the others
+        stationarity gives a_S = V_S^-1 B_S^T lam / 2, r = lam / (2 w_r) with
+        (B_S V_S^-1 B_S^T + I / w_r) lam / 2 = tau. The result is accepted if a_S >= 0 and B_i^T lam <= 0
+        on the bound set (multiplier >= 0); else PIQP's interior-point solution, clipped at 0, is kept.
+        """
+        free = a > z
+        B = self.A[:, :self.n_mus]
+        Bs = B[:, free]
+        vinv = 2.0 / np.diag(self.P)[:self.n_mus][free]               # (2 V)^-1 * 2 = 1 / V
+        w2 = np.diag(self.P)[self.n_mus:]                              # 2 w_r
+        M = (Bs * (0.5 * vinv)) @ Bs.T + np.diag(1.0 / w2)
+        try:
+            lam = np.linalg.solve(M, tau)
+        except np.linalg.LinAlgError:
+            return np.maximum(a, 0.0)
+        a_free = 0.5 * vinv * (Bs.T @ lam)
+        g_bound = B[:, ~free].T @ lam
+        scale = np.abs(lam).max() * np.abs(B).max() + 1e-300
+        if a_free.min(initial=0.0) < 0.0 or g_bound.max(initial=0.0) > 1e-9 * scale:
+            return np.maximum(a, 0.0)
+        out = np.zeros(self.n_mus)
+        out[free] = a_free
+        return out
 
 
 def _check(q: np.ndarray, tau: np.ndarray, reserve_weight: float) -> tuple[np.ndarray, np.ndarray]:

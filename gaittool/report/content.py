@@ -13,14 +13,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaittool.gait.indices import GPS_VARIABLES, GaitProfile, gait_deviation_index, gait_profile, gdi_model
-from gaittool.gait.normative import PARAMETER_UNITS, Normative, channel_base
+from gaittool.gait.normative import PARAMETER_UNITS, Normative
+from gaittool.model.dofs import DOF_NAMES
+from gaittool.results import labels as L
 
 SIDES = ("L", "R")
 
-#: Display of spatio-temporal parameters: name -> (label, display unit, scale from SI, decimals).
+#: Display of spatio-temporal parameters (names of ``results/labels.py``): name -> (label, display unit,
+#: scale from the stored unit, decimals). Stored units are SI; foot progression is stored in rad.
 PARAMETER_DISPLAY: dict[str, tuple[str, str, float, int]] = {
     "walking_speed": ("Walking speed", "m/s", 1.0, 2),
-    "belt_speed": ("Belt speed", "m/s", 1.0, 2),
     "cadence": ("Cadence", "steps/min", 1.0, 1),
     "stride_time": ("Stride time", "s", 1.0, 3),
     "step_time": ("Step time", "s", 1.0, 3),
@@ -29,14 +31,14 @@ PARAMETER_DISPLAY: dict[str, tuple[str, str, float, int]] = {
     "step_width": ("Step width", "m", 1.0, 3),
     "stance_time": ("Stance time", "s", 1.0, 3),
     "swing_time": ("Swing time", "s", 1.0, 3),
-    "stance_pct": ("Stance", "% cycle", 1.0, 1),
-    "swing_pct": ("Swing", "% cycle", 1.0, 1),
-    "single_support_pct": ("Single support", "% cycle", 1.0, 1),
-    "double_support_pct": ("Double support", "% cycle", 1.0, 1),
-    "single_support_time": ("Single support time", "s", 1.0, 3),
-    "double_support_time": ("Double support time", "s", 1.0, 3),
-    "foot_off_pct": ("Foot off", "% cycle", 1.0, 1),
-    "foot_progression_angle": ("Foot progression angle", "deg", 1.0, 1),
+    "stance_percent": ("Stance", "% cycle", 1.0, 1),
+    "swing_percent": ("Swing", "% cycle", 1.0, 1),
+    "single_support": ("Single support", "s", 1.0, 3),
+    "double_support": ("Double support", "s", 1.0, 3),
+    "single_support_percent": ("Single support", "% cycle", 1.0, 1),
+    "double_support_percent": ("Double support", "% cycle", 1.0, 1),
+    "foot_progression": ("Foot progression angle", "deg", 180.0 / math.pi, 1),
+    "foot_off_percent": ("Foot off", "% cycle", 1.0, 1),
 }
 _UNIT_DECIMALS = {"m/s": 2, "m": 3, "s": 3, "%": 1, "deg": 1, "steps/min": 1}
 
@@ -79,50 +81,41 @@ def _sidecar_cycles(tr, side: str) -> list[dict]:
     return [c for c in tr.sidecar.get("cycles", ()) if c.get("side") == side]
 
 
-def _valid_mask(tr, side: str, kind: str, n: int) -> np.ndarray:
-    """Which of a channel's n cycles to use: valid kinematics (angles) or valid kinetics (moments, powers).
-
-    The channel's rows are taken to be the side's sidecar cycles in order when the counts agree;
-    when they do not (the writer already kept only valid cycles), every row is used.
-    """
-    cyc = _sidecar_cycles(tr, side)
-    if len(cyc) != n:
-        return np.ones(n, dtype=bool)
-    key = "valid_kinetics" if kind in ("moment", "power") else "valid_kinematics"
-    return np.array([bool(c.get(key, True)) for c in cyc], dtype=bool)
+def channel_label(kind: str, base: str, side: str) -> str:
+    """Results label of a template channel (``results/labels.py``): ``("angle", "KneeFlex", "L")`` ->
+    ``"Rotation LKneeFlex"``; a side-less DOF gets its per-side cycle copy (``"L.Rotation PelvicTil"``);
+    ``FootProgress`` -> ``"LProgression"``; muscles -> ``"Activation soleus_l"``."""
+    if kind == "angle" and base == "FootProgress":
+        return L.progression_label(side)
+    if kind in ("activation", "force"):
+        return L.muscle_label(kind.capitalize(), base, side)
+    make = {"angle": L.angle_label, "moment": L.moment_label, "power": L.power_label}[kind]
+    if side + base in DOF_NAMES:
+        return make(side + base)
+    return L.cycle_label(make(base), side)
 
 
 def find_channel(tr, kind: str, base: str, side: str):
-    """The Channel of ``kind`` and base name ``base`` for ``side`` in one trial, or None.
-
-    A side-specific channel is preferred; a channel without side (pelvis, trunk in some writers)
-    is returned for either side.
-    """
-    fallback = None
-    for ch in tr.channels.values():
-        if ch.kind != kind or channel_base(ch) != base:
-            continue
-        if ch.side == side:
-            return ch
-        if ch.side == "":
-            fallback = ch
-    return fallback
+    """The Channel of ``kind`` and base name ``base`` for ``side`` in one trial, or None."""
+    return tr.channels.get(channel_label(kind, base, side))
 
 
 def side_curves(results: list, kind: str, base: str, side: str) -> SideCurves | None:
-    """Pooled valid cycles of one channel and side over trials (None when no trial has it)."""
+    """Pooled cycles of one channel and side over trials (None when no trial has any).
+
+    The results writer normalises each channel on the valid cycles only (``results/channels.py``:
+    valid kinetics for moments, powers, forces and activations, valid kinematics otherwise), and
+    blanks with NaN the rows of side-less channels that must not be used; all-NaN rows are dropped.
+    """
     blocks, unit, excluded = [], "", 0
+    flag = "valid_kinetics" if kind in ("moment", "power", "force", "activation") else "valid_kinematics"
     for tr in results:
         ch = find_channel(tr, kind, base, side)
         if ch is None or ch.cycles is None or len(ch.cycles) == 0:
             continue
-        cyc = np.asarray(ch.cycles, dtype=float)
-        if ch.side == side:
-            keep = _valid_mask(tr, side, kind, len(cyc))
-            excluded += int((~keep).sum())
-            cyc = cyc[keep]
-        blocks.append(cyc)
+        blocks.append(np.asarray(ch.cycles, dtype=float))
         unit = ch.unit
+        excluded += sum(not c.get(flag, True) for c in _sidecar_cycles(tr, side))
     if not blocks:
         return None
     cyc = np.vstack(blocks)
@@ -272,43 +265,99 @@ def cycle_counts(results: list) -> dict[str, tuple[int, int, int]]:
 
 
 def _scalar_text(v) -> str:
+    if v is None:
+        return "\u2013"
     if isinstance(v, bool):
         return "yes" if v else "no"
     if isinstance(v, (int, np.integer)):
         return str(int(v))
     if isinstance(v, (float, np.floating)):
-        return format_value(v, 4 if abs(v) < 1 else 2)
+        return format_value(v, 3 if abs(v) < 10 else 1)
     return str(v)
+
+
+def _nonzero(d: dict) -> str:
+    items = [(k, int(v)) for k, v in d.items() if isinstance(v, (int, float)) and v]
+    if not items:
+        return "none"
+    return f"{sum(v for _, v in items)} in total: " + ", ".join(f"{k} {v}" for k, v in items)
+
+
+def _q_marker_residuals(v):
+    means = {m: r.get("mean") for m, r in v.items() if isinstance(r, dict) and r.get("mean") is not None}
+    maxes = {m: r.get("max") for m, r in v.items() if isinstance(r, dict) and r.get("max") is not None}
+    missing = {m: r.get("missing_frames", 0) for m, r in v.items() if isinstance(r, dict)}
+    rows = []
+    if means:
+        worst = max(means, key=means.get)
+        rows.append(("marker residual, mean (mm)",
+                     f"{np.mean(list(means.values())):.1f} over {len(means)} markers; largest {worst} {means[worst]:.1f}"))
+    if maxes:
+        worst = max(maxes, key=maxes.get)
+        rows.append(("marker residual, max (mm)", f"{maxes[worst]:.1f} ({worst})"))
+    rows.append(("marker gaps (missing frames)", _nonzero(missing)))
+    return rows
+
+
+def _q_reserves(v):
+    rows = []
+    for side, per_dof in v.items():
+        peaks = {d: r.get("max_abs") for d, r in per_dof.items() if isinstance(r, dict) and r.get("max_abs") is not None}
+        rms = {d: r.get("rms") for d, r in per_dof.items() if isinstance(r, dict) and r.get("rms") is not None}
+        if peaks:
+            worst = max(peaks, key=peaks.get)
+            rows.append((f"reserve actuators {side} (N\u00b7m)",
+                         f"largest |moment| {peaks[worst]:.2f} ({worst}); RMS " +
+                         ", ".join(f"{d} {r:.2f}" for d, r in rms.items())))
+    return rows
+
+
+def _q_disagreements(v):
+    if not v:
+        return [("event disagreements", "none")]
+    text = "; ".join(f"{d[0]} {d[1]} at {float(d[2]):.2f} s: {'/'.join(d[3])} differ by {d[4]} frames"
+                     for d in v[:4] if isinstance(d, (list, tuple)) and len(d) >= 5)
+    return [("event disagreements", f"{len(v)}" + (f": {text}" if text else "") + (" ..." if len(v) > 4 else ""))]
+
+
+_QUALITY = {
+    "marker_residuals_mm": _q_marker_residuals,
+    "frame_rms_mm": lambda v: [("frame RMS residual (mm)", f"mean {_scalar_text(v.get('mean'))}, max {_scalar_text(v.get('max'))}")],
+    "bridged_frames": lambda v: [("bridged frames per DOF (short gaps)", _nonzero(v))],
+    "missing_frames": lambda v: [("missing frames per DOF (long gaps)", _nonzero(v))],
+    "outliers": lambda v: [("marker outliers down-weighted", f"{len(v)}" + (": " + "; ".join(
+        f"{o[0]} frames {o[1]}-{o[2]}" for o in v[:4]) if v else "") + (" ..." if len(v) > 4 else ""))],
+    "ik_iterations": lambda v: [("IK iterations", f"mean {_scalar_text(v.get('mean'))}, max {_scalar_text(v.get('max'))}")],
+    "filter": lambda v: [("filter", f"{_scalar_text(v.get('cutoff_hz'))} Hz, {v.get('mode', '')}")],
+    "pelvis_residuals": lambda v: [("pelvis residual force", f"RMS {_scalar_text(v.get('force_rms_N'))} N "
+                                    f"({_scalar_text(v.get('force_rms_percent_bw'))} % BW), max {_scalar_text(v.get('force_max_N'))} N"),
+                                   ("pelvis residual moment", f"RMS {_scalar_text(v.get('moment_rms_Nm'))} N\u00b7m, "
+                                    f"max {_scalar_text(v.get('moment_max_Nm'))} N\u00b7m")],
+    "kinetics_valid_frames": lambda v: [("frames with valid kinetics", ", ".join(f"{k} {x}" for k, x in v.items()))],
+    "reserves_Nm": _q_reserves,
+    "event_disagreements": _q_disagreements,
+    "notes": lambda v: [("note", str(n)) for n in v],
+}
 
 
 def quality_rows(results: list) -> list[tuple[str, str, str]]:
     """(trial, item, value) rows summarising each trial's sidecar ``quality`` section.
 
-    Scalars are printed as they are; a dict of scalars becomes one row per entry; a list becomes
-    a count (and its items when short); per-marker residual dicts are summarised by their worst entry.
+    The sections written by ``results/store.py`` (marker residuals, gaps, bridged frames, outliers,
+    pelvis residuals, reserve actuators, event disagreements, notes) get a dedicated summary;
+    any other entry is printed as it is (dicts one row per key, long lists as a count).
     """
     rows = []
     for tr in results:
-        q = tr.sidecar.get("quality") or {}
-        for key, val in q.items():
-            item = key.replace("_", " ")
-            if isinstance(val, dict):
-                scalars = {k: v for k, v in val.items() if isinstance(v, (int, float, str, bool, np.number))}
-                if len(scalars) > 8 and all(isinstance(v, (int, float, np.number)) for v in scalars.values()):
-                    finite = {k: float(v) for k, v in scalars.items() if math.isfinite(float(v))}
-                    if finite:
-                        worst = max(finite, key=finite.get)
-                        rows.append((tr.name, item, f"{len(finite)} entries, largest {worst} {_scalar_text(finite[worst])}"))
-                    continue
-                for k, v in scalars.items():
-                    rows.append((tr.name, f"{item}: {k}", _scalar_text(v)))
-                for k, v in val.items():
-                    if k not in scalars:
-                        rows.append((tr.name, f"{item}: {k}", _short(v)))
+        for key, val in (tr.sidecar.get("quality") or {}).items():
+            if key in _QUALITY and isinstance(val, (dict, list, tuple)):
+                rows.extend((tr.name, item, text) for item, text in _QUALITY[key](val))
+            elif isinstance(val, dict):
+                rows.extend((tr.name, f"{key.replace('_', ' ')}: {k}", _short(v)) for k, v in val.items())
             elif isinstance(val, (list, tuple)):
-                rows.append((tr.name, item, _short(val)))
+                rows.append((tr.name, key.replace("_", " "), _short(val)))
             else:
-                rows.append((tr.name, item, _scalar_text(val)))
+                rows.append((tr.name, key.replace("_", " "), _scalar_text(val)))
     return rows
 
 
@@ -316,31 +365,20 @@ def _short(v) -> str:
     if isinstance(v, (list, tuple)):
         if not v:
             return "none"
-        if len(v) <= 3:
-            return "; ".join(_short(x) for x in v)
-        return f"{len(v)} entries"
+        return f"{len(v)} entries" if len(v) > 3 else "; ".join(
+            " ".join(_scalar_text(x) for x in item) if isinstance(item, (list, tuple)) else _scalar_text(item)
+            for item in v)
     if isinstance(v, dict):
-        return ", ".join(f"{k} {_short(x)}" for k, x in list(v.items())[:4]) + (" ..." if len(v) > 4 else "")
+        return ", ".join(f"{k} {_scalar_text(x)}" for k, x in list(v.items())[:6]) + (" ..." if len(v) > 6 else "")
     return _scalar_text(v)
 
 
 def marker_residuals(results: list) -> dict[str, float]:
-    """RMS residual per marker, mm, pooled over trials, from the ``residual`` channels or the quality section."""
+    """Mean residual per marker, mm, averaged over trials (sidecar ``quality.marker_residuals_mm``)."""
     sums: dict[str, list[float]] = {}
     for tr in results:
-        found = False
-        for ch in tr.channels.values():
-            if ch.kind == "residual" and "rms" not in ch.label.lower():
-                d = np.asarray(ch.data, dtype=float)
-                d = d[np.isfinite(d)]
-                if len(d):
-                    scale = 1000.0 if ch.unit == "m" else 1.0
-                    sums.setdefault(ch.label.split(" ", 1)[-1], []).append(float(np.sqrt(np.mean((d * scale) ** 2))))
-                    found = True
-        if not found:
-            per_marker = (tr.sidecar.get("quality") or {}).get("marker_residuals")
-            if isinstance(per_marker, dict):
-                for k, v in per_marker.items():
-                    if isinstance(v, (int, float)) and math.isfinite(float(v)):
-                        sums.setdefault(k, []).append(float(v) * (1000.0 if float(v) < 0.5 else 1.0))
-    return {k: float(np.sqrt(np.mean(np.square(v)))) for k, v in sums.items()}
+        per_marker = (tr.sidecar.get("quality") or {}).get("marker_residuals_mm") or {}
+        for marker, r in per_marker.items():
+            if isinstance(r, dict) and r.get("mean") is not None and math.isfinite(float(r["mean"])):
+                sums.setdefault(marker, []).append(float(r["mean"]))
+    return {k: float(np.mean(v)) for k, v in sums.items()}

@@ -156,14 +156,30 @@ class _Raw:
         self.text = text
 
 
+#: Readable names of common cover-page keys (others: first letter capitalised, "_" -> " ").
+FIELD_LABELS = {"hjc_method": "Hip joint centre method", "medial_markers": "Medial markers",
+                "filter": "Filter", "cutoff_hz": "Filter cut-off (Hz)", "filter_mode": "Filter mode",
+                "birth_date": "Birth date", "id": "ID", "name": "Name", "mass": "Body mass", "height": "Height"}
+
+
+def _field_label(key) -> str:
+    key = str(key)
+    if key in FIELD_LABELS:
+        return FIELD_LABELS[key]
+    text = key.replace("_", " ")
+    return text[:1].upper() + text[1:]
+
+
 def _kv_rows(d: dict) -> list[list[str]]:
     rows = []
     for k, v in d.items():
-        if isinstance(v, dict):
+        if isinstance(v, bool):
+            v = "yes" if v else "no"
+        elif isinstance(v, dict):
             v = ", ".join(f"{a}: {b}" for a, b in v.items())
         elif isinstance(v, (list, tuple)):
             v = ", ".join(str(x) for x in v)
-        rows.append([str(k).replace("_", " ").capitalize(), "" if v is None else str(v)])
+        rows.append([_field_label(k), "" if v is None else str(v)])
     return rows
 
 
@@ -239,7 +255,8 @@ class _Builder:
                               "(GPS, MAP, GDI) are not computed.", self.st["body"])]
         rows = [["Name", self.norm.name], ["Source", self.norm.source or "not stated"],
                 ["Curves", str(len(self.norm.curves))], ["Parameters", str(len(self.norm.parameters))]]
-        rows += [["Note", n] for n in self.norm.notes]
+        if self.norm.notes:
+            rows.append(["Notes", "; ".join(self.norm.notes)])
         return [self._heading("Normative data"), _table(rows, [45 * mm, FRAME_W - 45 * mm], self.st, header=False)]
 
     def table_spatiotemporal(self):
@@ -268,7 +285,7 @@ class _Builder:
             rng = ("" if ref is None else
                    f"{content.format_value(ref.low * scale, dec)} \u2013 {content.format_value(ref.high * scale, dec)}")
             rows.append([label, unit] + cells + [rng])
-        out.append(_table(rows, [38 * mm, 17 * mm, 33 * mm, 33 * mm, 33 * mm, FRAME_W - 154 * mm], self.st))
+        out.append(_table(rows, [36 * mm, 19 * mm, 32 * mm, 32 * mm, 32 * mm, FRAME_W - 151 * mm], self.st))
         if self.norm is None:
             out.append(Paragraph("No normative data: normal ranges are not shown.", self.st["note"]))
         elif flagged:
@@ -375,14 +392,20 @@ class _Builder:
             if page.tables and not page.panel_height_mm:
                 row_h = min(row_h, 120.0)
             height = rows * row_h + legend_h
+            data = [self.curve_panel(p) for p in curves]
             norm_label = None
-            if self.norm is not None and any(p.normative for p in curves):
+            if any(d.norm is not None for d in data):
                 norm_label = f"normal \u00b1 1 SD ({self.norm.name})"
-            pdf = plots.curve_grid([self.curve_panel(p) for p in curves], columns=page.columns, width_pt=FRAME_W,
-                                   height_pt=height, norm_label=norm_label)
+            pdf = plots.curve_grid(data, columns=page.columns, width_pt=FRAME_W, height_pt=height,
+                                   norm_label=norm_label)
             story.append(_FigureSlot(pdf, FRAME_W, height, self.placements))
             if self.norm is None and any(p.normative for p in curves):
                 story.append(Paragraph("No normative data were given: no normative bands are drawn.", self.st["note"]))
+            elif self.norm is not None:
+                lacking = [d.title.split(" (n")[0] for d, p in zip(data, curves) if p.normative and d.norm is None]
+                if lacking:
+                    story.append(Paragraph(_esc(f"The normative data ({self.norm.name}) have no curve for: "
+                                                f"{', '.join(lacking)}."), self.st["note"]))
         for p in specials:
             h = page.panel_height_mm * mm if page.panel_height_mm else 55 * mm
             pdf = self.special_panel(p, FRAME_W, h)

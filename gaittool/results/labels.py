@@ -155,7 +155,7 @@ def cycle_label(label: str, side: str) -> str:
     return f"{side}.{label}"
 
 
-# Spatio-temporal parameters: gait/parameters.py name -> (dotted base label, unit, decimals, text).
+# Spatio-temporal parameters: gait/parameters.py name (its PARAMETERS table) -> (dotted base label, unit, decimals, text).
 PARAMETERS: dict[str, tuple[str, str, int, str]] = {
     "walking_speed": ("Walking.Speed", "m/s", 4, "walking speed (pelvis markers + belt speed)"),
     "cadence": ("Cadence", "steps/min", 3, "cadence"),
@@ -166,12 +166,12 @@ PARAMETERS: dict[str, tuple[str, str, int, str]] = {
     "step_width": ("Step.Width", "m", 4, "step width (heel markers)"),
     "stance_time": ("Stance.Time", "s", 4, "stance time"),
     "swing_time": ("Swing.Time", "s", 4, "swing time"),
-    "stance_percent": ("Stance.Percent", "%", 3, "stance time, % gait cycle"),
-    "swing_percent": ("Swing.Percent", "%", 3, "swing time, % gait cycle"),
-    "single_support": ("Single.Support", "s", 4, "single support time"),
-    "double_support": ("Double.Support", "s", 4, "double support time"),
-    "single_support_percent": ("Single.Support.Percent", "%", 3, "single support, % gait cycle"),
-    "double_support_percent": ("Double.Support.Percent", "%", 3, "double support, % gait cycle"),
+    "stance_pct": ("Stance.Percent", "%", 3, "stance time, % gait cycle"),
+    "swing_pct": ("Swing.Percent", "%", 3, "swing time, % gait cycle"),
+    "single_support_time": ("Single.Support.Time", "s", 4, "single support time"),
+    "single_support_pct": ("Single.Support.Percent", "%", 3, "single support, % gait cycle"),
+    "double_support_time": ("Double.Support.Time", "s", 4, "double support time"),
+    "double_support_pct": ("Double.Support.Percent", "%", 3, "double support, % gait cycle"),
     "foot_progression": ("Foot.Progression", "deg", 3, "mean foot progression angle in stance, in-toeing +"),
 }
 _PARAM_FROM_BASE = {v[0]: k for k, v in PARAMETERS.items()}

@@ -9,24 +9,29 @@ The continuous-time system (HBM manual §5.1; van den Bogert's real-time filter,
     y'' = w^2 (u - y) - sqrt(2) w y',        w = 2 pi fc,
 
 whose transfer function w^2 / (s^2 + sqrt(2) w s + w^2) is the 2nd-order
-Butterworth low-pass. Its state s = (y, y') is advanced from sample k to k+1
-*exactly* over the actual step h_k = t_{k+1} - t_k (so dropped frames and jittered
-time stamps are handled) with a **first-order hold** on the input (u linear between
-samples):
+Butterworth low-pass. Its state s = (y, y') is advanced from sample k to k+1 *exactly* over the actual
+step h_k = t_{k+1} - t_k (so dropped frames and jittered time stamps are handled),
+for an input held between samples by a polynomial u(s) = sum_j c_j s^j:
 
-    s_{k+1} = Phi(h) s_k + M0(h) u_k + M1(h) (u_{k+1} - u_k),
-    Phi = expm(A h),  M0 = (I - Phi) e1,  M1 = e1 + A^-1 (I - Phi) e1 / h,
+    s_{k+1} = Phi(h) s_k + sum_j c_j J_j(h),   Phi = expm(A h),
+    J_0 = (I - Phi) e1,   J_j = j A^-1 J_{j-1} + h^j e1,
 
-with A = [[0, 1], [-w^2, -sqrt(2) w]] (A^-1 B = -e1 because the DC gain is 1).
-Phi has the closed form e^{-a h} [cos(a h) I + sin(a h)/a (A + a I)], a = w/sqrt(2).
-The acceleration output is the state equation evaluated at the sample,
-y'' = w^2 (u - y) - sqrt(2) w y' (exact for the continuous system, no differencing).
-van den Bogert's ``rtfilter.m`` integrates the same system with the trapezoidal rule
-and differences y'; the exact discretisation used here has no frequency warping.
+with A = [[0, 1], [-w^2, -sqrt(2) w]] (A^-1 B = -e1 because the DC gain is 1; the J_j
+follow from integrating e^{A(h-s)} B s^j by parts). Phi has the closed form
+e^{-a h} [cos(a h) I + sin(a h)/a (A + a I)], a = w/sqrt(2).
 
-The first-order hold is the only approximation: the filter sees the piecewise-linear
-interpolant of the samples, whose fundamental is attenuated by sinc^2(f / fs) (for
-f = 6 Hz at 100 Hz: -0.10 dB per pass; at 1000 Hz: -0.001 dB).
+* causal mode (real time, no look-ahead): **first-order hold** (u linear between
+  samples), the same input model as the trapezoidal rule of ``rtfilter.m`` but without
+  its frequency warping. The hold attenuates the fundamental by sinc^2(f/fs)
+  (6 Hz at 100 Hz: -0.10 dB; at 1000 Hz: -0.001 dB).
+* zero-lag mode (offline): **cubic Hermite hold** with Bessel slopes (the slope of the
+  parabola through each sample and its two neighbours), C1 between samples; its error is
+  O((f/fs)^4), so the -3 dB point stays at the cutoff at 100 Hz (measured -3.015 dB at
+  6 Hz) and the acceleration output has no kinks from the hold.
+
+The velocity output is the state y'; the acceleration output is the state equation at
+the sample, y'' = w^2 (u - y) - sqrt(2) w y' (exact for the continuous system; no
+differencing, unlike ``rtfilter.m``).
 """
 from __future__ import annotations
 
@@ -59,7 +64,8 @@ def butter_lowpass(x, *, cutoff_hz: float = 6.0, rate_hz: float | None = None,
     """Low-pass filter and differentiate signals with the HBM state-variable Butterworth.
 
     y'' = w^2 (u - y) - sqrt(2) w y', w = 2 pi fc, discretised exactly per step with a
-    first-order hold (module docstring; HBM manual §5.1).
+    polynomial input hold: linear in causal mode, cubic Hermite in zero-lag mode (module
+    docstring; HBM manual §5.1).
 
     Parameters
     ----------
@@ -190,17 +196,22 @@ def _filter_run(u: np.ndarray, t: np.ndarray, fc: float, mode: str):
     npad = int(min(n - 1, math.ceil((1.0 / fc) / float(np.median(np.diff(t))))))
     up = np.concatenate((2 * u[:1] - u[npad:0:-1], u, 2 * u[-1:] - u[-2:-npad - 2:-1]))
     tp = np.concatenate((2 * t[0] - t[npad:0:-1], t, 2 * t[-1] - t[-2:-npad - 2:-1]))
-    yf, _, _ = _pass(up, tp, w, fp)
+    yf, _, _ = _pass(up, tp, w, fp, hold="cubic")
     # backward pass: tau = -t, reversed order
-    yb, ydb, yddb = _pass(yf[::-1], -tp[::-1], w, fp)
+    yb, ydb, yddb = _pass(yf[::-1], -tp[::-1], w, fp, hold="cubic")
     sl = slice(npad, npad + n)
     return yb[::-1][sl], -ydb[::-1][sl], yddb[::-1][sl]
 
 
-def _pass(u: np.ndarray, t: np.ndarray, w: float, f: float):
-    """One forward pass of the state-variable filter (exact FOH discretisation).
+def _pass(u: np.ndarray, t: np.ndarray, w: float, f: float, hold: str = "linear"):
+    """One forward pass of the state-variable filter, exact per step for the given input hold.
 
     u (n, c), t (n,) strictly increasing; returns y, yd, ydd (n, c).
+    ``hold="linear"``: first-order hold (causal). ``hold="cubic"``: C1 piecewise-cubic Hermite
+    input with Bessel slopes (derivative of the parabola through each sample and its two
+    neighbours; needs one sample of look-ahead, used offline). With u(s) = sum_j c_j s^j on a
+    step, s_{k+1} = Phi s_k + sum_j c_j J_j with J_0 = (I - Phi) e1 and
+    J_j = j A^-1 J_{j-1} + h^j e1 (integration by parts, A^-1 B = -e1).
     """
     n, c = u.shape
     h = np.diff(t)
@@ -212,14 +223,25 @@ def _pass(u: np.ndarray, t: np.ndarray, w: float, f: float):
     p12 = e * sn / a
     p21 = -e * w * w * sn / a
     p22 = e * (cs - sn)
-    # c_ = (I - Phi) e1; A^-1 c_ = [-(sqrt2/w) c1 - c2/w^2, c1]
-    c1 = 1.0 - p11
-    c2 = -p21
-    m1_1 = 1.0 + (-(math.sqrt(2.0) / w) * c1 - c2 / (w * w)) / h
-    m1_2 = c1 / h
+    r2 = math.sqrt(2.0)
+
+    def ainv(v1, v2):  # A^-1 v for A = [[0, 1], [-w^2, -sqrt2 w]]
+        return -(r2 / w) * v1 - v2 / (w * w), v1
+
+    J = [(1.0 - p11, -p21)]
+    for j in (1, 2, 3) if hold == "cubic" else (1,):
+        q1, q2 = ainv(*J[-1])
+        J.append((j * q1 + h ** j, j * q2))
     du = np.diff(u, axis=0)
-    g1 = c1[:, None] * u[:-1] + m1_1[:, None] * du
-    g2 = c2[:, None] * u[:-1] + m1_2[:, None] * du
+    if hold == "cubic":
+        m = _bessel_slopes(u, h)
+        sl = du / h[:, None]
+        coef = (u[:-1], m[:-1], (3 * sl - 2 * m[:-1] - m[1:]) / h[:, None],
+                (m[:-1] + m[1:] - 2 * sl) / (h * h)[:, None])
+    else:
+        coef = (u[:-1], du / h[:, None])
+    g1 = sum(Jj[0][:, None] * cj for Jj, cj in zip(J, coef))
+    g2 = sum(Jj[1][:, None] * cj for Jj, cj in zip(J, coef))
 
     y = np.empty_like(u)
     yd = np.empty_like(u)
@@ -244,8 +266,24 @@ def _pass(u: np.ndarray, t: np.ndarray, w: float, f: float):
                 yk, ydk = y[k], yd[k]
                 y[k + 1] = p11[k] * yk + p12[k] * ydk + g1[k]
                 yd[k + 1] = p21[k] * yk + p22[k] * ydk + g2[k]
-    ydd = w * w * (u - y) - math.sqrt(2.0) * w * yd
+    ydd = w * w * (u - y) - r2 * w * yd
     return y, yd, ydd
+
+
+def _bessel_slopes(u: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """(n, c) slopes of the parabola through each sample and its neighbours (non-uniform h)."""
+    n = u.shape[0]
+    sl = np.diff(u, axis=0) / h[:, None]
+    m = np.empty_like(u)
+    if n == 2:
+        m[:] = sl[0]
+        return m
+    h0, h1 = h[:-1, None], h[1:, None]
+    m[1:-1] = (h1 * sl[:-1] + h0 * sl[1:]) / (h0 + h1)
+    # end points: slope of the same parabola at the end sample
+    m[0] = sl[0] + (sl[0] - sl[1]) * h[0] / (h[0] + h[1])
+    m[-1] = sl[-1] + (sl[-1] - sl[-2]) * h[-1] / (h[-1] + h[-2])
+    return m
 
 
 def _initial_slope(u: np.ndarray, t: np.ndarray, f: float) -> np.ndarray:

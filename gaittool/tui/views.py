@@ -348,10 +348,53 @@ def _quality_value(value: Any) -> str:
     return str(value)
 
 
+def _counts(value: Mapping) -> str:
+    """``{dof: frames}`` -> ``"34 frames: RKneeFlex 20, LKneeFlex 14"`` (non-zero entries only)."""
+    items = [(k, v) for k, v in value.items() if isinstance(v, (int, float)) and v]
+    total = sum(v for _, v in items)
+    if not items:
+        return "none"
+    items.sort(key=lambda kv: -kv[1])
+    return f"{_fmt(float(total), 6)} frames: " + ", ".join(f"{k} {_fmt(float(v), 6)}" for k, v in items[:5]) + \
+        (" ..." if len(items) > 5 else "")
+
+
+def _markers(value: Mapping) -> list[tuple[str, str]]:
+    """Worst markers by maximum residual, and markers with missing frames."""
+    stats = [(m, _float(v.get("max")), _float(v.get("mean")), int(v.get("missing_frames") or 0))
+             for m, v in value.items() if isinstance(v, Mapping)]
+    rows = []
+    worst = sorted((s for s in stats if math.isfinite(s[1])), key=lambda s: -s[1])[:3]
+    if worst:
+        rows.append(("worst markers", ", ".join(f"{m} max {_fmt(mx)} mean {_fmt(mn)} mm" for m, mx, mn, _ in worst)))
+    gaps = sorted((s for s in stats if s[3]), key=lambda s: -s[3])
+    rows.append(("marker gaps", ", ".join(f"{m} {n} frames" for m, _, _, n in gaps[:6]) +
+                 (" ..." if len(gaps) > 6 else "") if gaps else "none"))
+    return rows
+
+
+def _reserves(value: Mapping) -> str:
+    """Largest reserve actuator moment per side."""
+    parts = []
+    for side, per_dof in value.items():
+        if not isinstance(per_dof, Mapping):
+            continue
+        best = max(((d, _float((v or {}).get("max_abs"))) for d, v in per_dof.items()),
+                   key=lambda dv: dv[1] if math.isfinite(dv[1]) else -1.0, default=None)
+        if best is not None and math.isfinite(best[1]):
+            parts.append(f"{side} max {_fmt(best[1])} N·m ({best[0]})")
+    return ", ".join(parts) or "none"
+
+
 def quality_rows(results: TrialResults) -> list[tuple[str, str]]:
-    """(item, value) rows of the quality figures, nested keys joined with ``/``, then the excluded
-    cycles and why."""
+    """(item, value) rows of the quality figures, then the excluded cycles and why.
+
+    The store's figures (``results/store.py``: marker residuals, frame RMS, bridged and missing
+    frames per DOF, outliers, pelvis residuals, reserves, event disagreements, notes) are
+    summarised one line each; any other entry is listed with nested keys joined by ``/``.
+    """
     rows: list[tuple[str, str]] = []
+    quality = dict(results.sidecar.get("quality") or {})
 
     def walk(prefix: str, value: Any, depth: int) -> None:
         if isinstance(value, Mapping) and depth < 2 and value:
@@ -360,7 +403,43 @@ def quality_rows(results: TrialResults) -> list[tuple[str, str]]:
         else:
             rows.append((prefix, _quality_value(value)))
 
-    walk("", results.sidecar.get("quality") or {}, 0)
+    frame = quality.pop("frame_rms_mm", None)
+    if isinstance(frame, Mapping):
+        rows.append(("marker RMS residual", f"mean {_fmt(_float(frame.get('mean')))} mm, "
+                                            f"max {_fmt(_float(frame.get('max')))} mm"))
+    markers = quality.pop("marker_residuals_mm", None)
+    if isinstance(markers, Mapping):
+        rows.extend(_markers(markers))
+    for key, name in (("bridged_frames", "bridged (short gaps)"), ("missing_frames", "missing (long gaps)")):
+        value = quality.pop(key, None)
+        if isinstance(value, Mapping):
+            rows.append((name, _counts(value)))
+        elif value is not None:
+            rows.append((name, _quality_value(value)))
+    pelvis = quality.pop("pelvis_residuals", None)
+    if isinstance(pelvis, Mapping) and "force_rms_N" in pelvis:
+        pct = _float(pelvis.get("force_rms_percent_bw"))
+        rows.append(("pelvis residual force", f"RMS {_fmt(_float(pelvis.get('force_rms_N')))} N"
+                     + (f" ({_fmt(pct, 2)} % BW)" if math.isfinite(pct) else "")
+                     + f", max {_fmt(_float(pelvis.get('force_max_N')))} N"))
+        rows.append(("pelvis residual moment", f"RMS {_fmt(_float(pelvis.get('moment_rms_Nm')))} N·m, "
+                                               f"max {_fmt(_float(pelvis.get('moment_max_Nm')))} N·m"))
+    elif pelvis is not None:
+        walk("pelvis_residuals", pelvis, 1)
+    reserves = quality.pop("reserves_Nm", None)
+    if isinstance(reserves, Mapping):
+        rows.append(("reserve moments", _reserves(reserves)))
+    disagreements = quality.pop("event_disagreements", None)
+    if disagreements is not None:
+        rows.append(("event disagreements", _quality_value(disagreements) if disagreements else "none"))
+    outliers = quality.pop("outliers", None)
+    if isinstance(outliers, (list, tuple)):
+        runs = [f"{o[0]} frames {o[1]}-{o[2]}" for o in outliers if isinstance(o, (list, tuple)) and len(o) >= 3]
+        rows.append(("outliers (down-weighted)", ", ".join(runs[:5]) + (" ..." if len(runs) > 5 else "") or "none"))
+    notes = quality.pop("notes", None) or []
+    walk("", quality, 0)
+    for note in notes if isinstance(notes, (list, tuple)) else [notes]:
+        rows.append(("note", str(note)))
     for line in excluded_cycles(results):
         rows.append(("excluded cycle", line))
     if not rows:

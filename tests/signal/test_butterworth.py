@@ -31,9 +31,11 @@ def test_minus_3db_at_cutoff_and_unit_dc_gain(mode, passes):
     # 1000 Hz: the hold's attenuation is negligible (sinc^4(0.006) = 0.99976)
     g = _gain(1000.0, 6.0, 6.0, mode)
     assert 20 * np.log10(g) == pytest.approx(-3.0103, abs=0.01)
-    # 100 Hz: continuous Butterworth gain times the first-order hold's sinc^2 per pass
+    # 100 Hz: causal mode holds the input linearly (gain sinc^2(f/fs) on top of the Butterworth);
+    # zero-lag mode holds it by cubic Hermite segments, whose error is O((f/fs)^4)
     g100 = _gain(100.0, 6.0, 6.0, mode)
-    assert g100 == pytest.approx(2 ** -0.5 * _sinc2(6.0, 100.0) ** passes, rel=2e-3)
+    hold = _sinc2(6.0, 100.0) if mode == "causal" else 1.0
+    assert g100 == pytest.approx(2 ** -0.5 * hold, rel=1e-3)
     # DC gain: a constant passes unchanged, derivatives are zero
     y, yd, ydd = butter_lowpass(np.full(300, 3.7), cutoff_hz=6.0, rate_hz=100.0, mode=mode)
     np.testing.assert_allclose(y, 3.7, rtol=0, atol=1e-12)
@@ -76,11 +78,11 @@ def test_zero_lag_derivatives_of_a_sum_of_sinusoids(fs):
     comps = [(0.8, 0.5, 0.3), (0.3, 1.2, 1.1), (0.1, 2.0, -0.4)]   # amplitude, Hz, phase
     u = sum(A * np.sin(2 * np.pi * f * t + p) for A, f, p in comps)
     y, yd, ydd = butter_lowpass(u, cutoff_hz=fc, rate_hz=fs, mode="zero-lag")
-    # analytic: zero-phase gain G(f) = 1/(1+(f/fp)^4) times the hold's sinc^4(f/fs)
+    # analytic: zero-phase gain G(f) = 1/(1+(f/fp)^4) (the cubic hold's error is O((f/fs)^4))
     ey = eyd = eydd = 0.0
     for A, f, p in comps:
         w = 2 * np.pi * f
-        G = A / (1 + (f / fp) ** 4) * _sinc2(f, fs) ** 2
+        G = A / (1 + (f / fp) ** 4)
         ey = ey + G * np.sin(w * t + p)
         eyd = eyd + G * w * np.cos(w * t + p)
         eydd = eydd - G * w * w * np.sin(w * t + p)
@@ -102,12 +104,17 @@ def test_dropped_frames_match_the_uniform_signal_at_the_kept_times(mode):
     keep[[150, 151, 420, 600]] = False          # a 2-frame drop and two single drops
     y, yd, ydd = butter_lowpass(u, cutoff_hz=6.0, rate_hz=fs, mode=mode)
     y2, yd2, ydd2 = butter_lowpass(u[keep], cutoff_hz=6.0, time=t[keep], mode=mode)
-    assert np.max(np.abs(y2 - y[keep])) < 2e-4        # amplitude ~1.4
-    assert np.max(np.abs(yd2 - yd[keep])) < 5e-3      # |yd| up to ~10
-    assert np.max(np.abs(ydd2 - ydd[keep])) < 0.25    # |ydd| up to ~100
-    # a wrong (uniform) time axis for the dropped-frame samples is visibly worse
+    # amplitudes: |y| ~1.4, |yd| ~10, |ydd| ~100. Zero-lag (cubic hold): the interpolation error
+    # over a 3-sample step is O(h^4) * 4th derivative; causal (linear hold): u'' (3h)^2 / 8 ~ 0.01
+    # for 30 ms, of which the filter passes about a third (ydd next to the drop: ~8 % in causal mode).
+    tol = {"zero-lag": (1e-4, 2e-3, 0.2), "causal": (5e-3, 0.15, 10.0)}[mode]
+    assert np.max(np.abs(y2 - y[keep])) < tol[0]
+    assert np.max(np.abs(yd2 - yd[keep])) < tol[1]
+    assert np.max(np.abs(ydd2 - ydd[keep])) < tol[2]
+    # ignoring the dropped frames (a uniform time axis) is far worse near the drop
     y3, _, _ = butter_lowpass(u[keep], cutoff_hz=6.0, rate_hz=fs, mode=mode)
-    assert np.max(np.abs(y3[-100:] - y[keep][-100:])) > 50 * np.max(np.abs(y2 - y[keep]))
+    near = slice(140, 200)
+    assert np.max(np.abs(y3 - y[keep])[near]) > 10 * np.max(np.abs(y2 - y[keep])[near])
 
 
 def test_columns_are_filtered_independently_and_nan_runs_restart():

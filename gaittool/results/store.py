@@ -1,0 +1,403 @@
+"""Results on disk: ``TRIAL.mox`` (MoXie channels) + ``TRIAL.gaittool.json`` (what MoXie cannot hold).
+
+The sidecar holds events with their method, cycles with validity and exclusion reasons,
+spatio-temporal parameters, quality figures, the subject (mass, height, sex), provenance
+(gaittool version, input file hashes, model file, options), the full header, and per channel what
+the .mox cannot say: the exact rate, the runs of missing samples (NaN; written interpolated in the
+.mox, see ``io/mox.py``), the kind and the cycle times. It also records the SHA-256 of the .mox it
+belongs to, so a pair that does not belong together is detected. JSON ``null`` stands for NaN.
+
+Both files are written to temporary siblings first (fsync), then renamed into place; if a rename
+fails, the previous pair is put back, so a failure never leaves one new and one old file.
+"""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import datetime as _dt
+import hashlib
+import json
+import math
+import os
+import tempfile
+from collections.abc import Mapping
+from os import PathLike
+from pathlib import Path
+
+import numpy as np
+
+from gaittool._version import __version__
+from gaittool.errors import InputError
+from gaittool.io.mox import missing_runs, mox_bytes, read_mox, restore_missing
+from gaittool.results.channels import channel_cycles
+from gaittool.results.data import Channel, TrialResults
+
+SIDECAR_SUFFIX = ".gaittool.json"
+SCHEMA_VERSION = 1
+FORMAT = "gaittool results sidecar"
+_OWN_KEYS = ("format", "schema_version", "header", "mox")
+SIDECAR_KEYS = ("events", "cycles", "parameters", "quality", "subject", "provenance")
+
+
+# ------------------------------------------------------------------------------------------- paths
+
+def result_paths(path: str | PathLike) -> tuple[Path, Path]:
+    """(``TRIAL.mox``, ``TRIAL.gaittool.json``) for the .mox, its sidecar or the stem ``TRIAL``."""
+    path = Path(path)
+    name = path.name
+    if name.endswith(SIDECAR_SUFFIX):
+        stem = name[: -len(SIDECAR_SUFFIX)]
+    elif path.suffix.lower() == ".mox":
+        stem = path.stem
+    else:
+        stem = name
+    return path.with_name(stem + ".mox"), path.with_name(stem + SIDECAR_SUFFIX)
+
+
+# -------------------------------------------------------------------------------------------- JSON
+
+def jsonable(obj):
+    """A JSON-ready copy: dataclasses as dicts, arrays as lists, NaN/inf as None, paths as str."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: jsonable(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, Mapping):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (list, tuple, set, frozenset)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, (_dt.date, _dt.time)):
+        return obj.isoformat()
+    if isinstance(obj, PathLike):
+        return os.fspath(obj)
+    if obj is None or isinstance(obj, str):
+        return obj
+    return str(obj)
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+# ----------------------------------------------------------------------------------------- helpers
+
+def make_trial_results(name: str, header: Mapping, channels: Mapping[str, Channel], sidecar: Mapping) -> TrialResults:
+    """A :class:`TrialResults` with a complete header and sidecar skeleton.
+
+    ``header`` gets ``nr_of_samples`` (longest time series); ``sidecar`` gets empty ``events``,
+    ``cycles``, ``parameters``, ``quality``, ``subject`` where absent and ``provenance.gaittool_version``.
+    Raises ValueError if a channel's key differs from its label.
+    """
+    for key, ch in channels.items():
+        if key != ch.label:
+            raise ValueError(f"channel key {key!r} differs from its label {ch.label!r}")
+    head = dict(header)
+    head["nr_of_samples"] = max((len(c.data) for c in channels.values() if c.rate > 0), default=0)
+    side = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in sidecar.items()}
+    for key in SIDECAR_KEYS:
+        side.setdefault(key, [] if key in ("events", "cycles") else {})
+    side["provenance"].setdefault("gaittool_version", __version__)
+    return TrialResults(name=name, header=head, channels=dict(channels), sidecar=side)
+
+
+def make_sidecar(*, subject: Mapping, inputs: Mapping[str, str], options: Mapping, model_file: str | None = None,
+                 model_sha256: str | None = None, gait=None, kinematics=None, dynamics=None, muscles=None) -> dict:
+    """The sidecar dict from the stage outputs (any of them may be None).
+
+    Parameters
+    ----------
+    subject : dict with ``mass`` (kg), ``height`` (m), ``sex`` and other subject fields.
+    inputs : dict path -> SHA-256 of every input file (trial, static trial, model file, session.toml).
+    options : dict of the options the results depend on (JSON-ready values).
+    model_file, model_sha256 : the subject model file and its hash.
+    gait : GaitAnalysis; kinematics : Kinematics; dynamics : Dynamics; muscles : MuscleResult.
+
+    Returns
+    -------
+    dict with ``events``, ``cycles``, ``parameters``, ``quality``, ``subject``, ``provenance``.
+    Quality: marker residuals (mm), bridged / missing frames per DOF, outliers, IK iterations,
+    pelvis residuals (N, N·m, % body weight), reserve moments (N·m), event disagreements and notes.
+    """
+    from gaittool.model.dofs import DOF_NAMES
+
+    quality: dict = {}
+    if kinematics is not None:
+        res = np.asarray(kinematics.marker_residuals, dtype=float) * 1000.0
+        with np.errstate(invalid="ignore"):
+            quality["marker_residuals_mm"] = {
+                m: {"mean": _nanstat(np.nanmean, res[:, i]), "max": _nanstat(np.nanmax, res[:, i]),
+                    "missing_frames": int(np.sum(~np.isfinite(res[:, i])))}
+                for i, m in enumerate(kinematics.marker_labels)}
+        quality["frame_rms_mm"] = {"mean": _nanstat(np.nanmean, kinematics.frame_rms * 1000.0),
+                                   "max": _nanstat(np.nanmax, kinematics.frame_rms * 1000.0)}
+        status = np.asarray(kinematics.dof_status)
+        quality["bridged_frames"] = {d: int(np.sum(status[:, i] == 1)) for i, d in enumerate(DOF_NAMES)}
+        quality["missing_frames"] = {d: int(np.sum(status[:, i] == 2)) for i, d in enumerate(DOF_NAMES)}
+        quality["outliers"] = [list(o) for o in kinematics.outliers]
+        if kinematics.iterations is not None:
+            quality["ik_iterations"] = {"mean": float(np.mean(kinematics.iterations)),
+                                        "max": int(np.max(kinematics.iterations))}
+        quality["filter"] = {"cutoff_hz": kinematics.cutoff_hz, "mode": kinematics.filter_mode}
+    if dynamics is not None:
+        tau = np.asarray(dynamics.tau, dtype=float)
+        force = np.linalg.norm(tau[:, :3], axis=1)
+        moment = np.linalg.norm(tau[:, 3:6], axis=1)
+        weight = dynamics.mass * 9.80665
+        quality["pelvis_residuals"] = {
+            "force_rms_N": _rms(force), "force_max_N": _nanstat(np.nanmax, force),
+            "force_rms_percent_bw": _rms(force) / weight * 100.0 if _rms(force) is not None else None,
+            "moment_rms_Nm": _rms(moment), "moment_max_Nm": _nanstat(np.nanmax, moment)}
+        quality["kinetics_valid_frames"] = {s: int(np.sum(v)) for s, v in dynamics.kinetics_valid.items()}
+    if muscles is not None:
+        quality["reserves_Nm"] = {
+            side: {DOF_NAMES[d]: {"rms": _rms(muscles.reserve[side][:, k]),
+                                  "max_abs": _nanstat(np.nanmax, np.abs(muscles.reserve[side][:, k]))}
+                   for k, d in enumerate(muscles.muscle_dofs.get(side, ()))}
+            for side in muscles.reserve}
+    events, cycles, parameters = [], [], {}
+    if gait is not None:
+        events = [jsonable(e) for e in gait.events]
+        cycles = [jsonable(c) for c in gait.cycles]
+        parameters = {name: {s: jsonable(list(v)) for s, v in by_side.items()} for name, by_side in gait.parameters.items()}
+        quality["event_disagreements"] = jsonable(gait.disagreements)
+        quality["notes"] = list(gait.notes)
+    provenance = {"gaittool_version": __version__, "inputs": dict(inputs), "options": jsonable(options),
+                  "model_file": {"path": model_file, "sha256": model_sha256} if model_file else None,
+                  "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
+    return jsonable({"events": events, "cycles": cycles, "parameters": parameters, "quality": quality,
+                     "subject": dict(subject), "provenance": provenance})
+
+
+def _rms(x) -> float | None:
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    return float(np.sqrt(np.mean(x * x))) if len(x) else None
+
+
+def _nanstat(fn, x) -> float | None:
+    x = np.asarray(x, dtype=float)
+    return float(fn(x)) if np.isfinite(x).any() else None
+
+
+# ----------------------------------------------------------------------------------------- writing
+
+def _temp_copy(target: Path, data: bytes) -> Path:
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    return Path(tmp)
+
+
+def _replace_pair(pairs: list[tuple[Path, Path]]) -> None:
+    """Rename each (temp, target) into place; on any failure restore every previous target."""
+    backups: list[tuple[Path, Path]] = []
+    placed: list[Path] = []
+    try:
+        for _, target in pairs:
+            if target.exists():
+                fd, bak = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent)
+                os.close(fd)
+                os.replace(target, bak)
+                backups.append((Path(bak), target))
+        for tmp, target in pairs:
+            os.replace(tmp, target)
+            placed.append(target)
+    except BaseException:
+        restored = {target for _, target in backups}
+        for target in placed:
+            if target not in restored:
+                with contextlib.suppress(FileNotFoundError):
+                    target.unlink()
+        for bak, target in backups:
+            os.replace(bak, target)
+        for tmp, _ in pairs:
+            with contextlib.suppress(FileNotFoundError):
+                tmp.unlink()
+        raise
+    for bak, _ in backups:
+        with contextlib.suppress(FileNotFoundError):
+            bak.unlink()
+
+
+def _cycle_times(ch: Channel, cycles) -> list | None:
+    if ch.cycles is None or not cycles:
+        return None
+    chosen = channel_cycles(ch.kind, ch.side, cycles)
+    return [[c.start, c.end] for c in chosen] if len(chosen) == len(ch.cycles) else None
+
+
+def write_results(out_dir: str | PathLike, results: TrialResults) -> Path:
+    """Write ``OUT_DIR/NAME.mox`` and ``OUT_DIR/NAME.gaittool.json`` as one atomic pair.
+
+    Returns
+    -------
+    Path of the .mox. Raises InputError for a header value MoXie cannot hold.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    mox_path, side_path = result_paths(out_dir / f"{results.name}.mox")
+    cycles = results.sidecar.get("cycles") or []
+    times = {label: _cycle_times(ch, cycles) for label, ch in results.channels.items()}
+    data = mox_bytes(results.header, results.channels, filename=mox_path.name,
+                     cycle_times={k: v for k, v in times.items() if v is not None}, path=mox_path)
+    per_channel = {}
+    for label, ch in results.channels.items():
+        entry = {"rate": float(ch.rate), "kind": ch.kind, "missing": missing_runs(ch.data)}
+        if ch.cycles is not None:
+            entry["missing_cycles"] = missing_runs(ch.cycles)
+            entry["n_cycles"] = int(len(ch.cycles))
+            if times[label] is not None:
+                entry["cycle_times"] = times[label]
+        per_channel[label] = entry
+    sidecar = {"format": FORMAT, "schema_version": SCHEMA_VERSION}
+    sidecar.update(jsonable(results.sidecar))
+    sidecar.setdefault("provenance", {})
+    if isinstance(sidecar["provenance"], dict):
+        sidecar["provenance"].setdefault("gaittool_version", __version__)
+    sidecar["header"] = jsonable(results.header)
+    sidecar["mox"] = {"file": mox_path.name, "sha256": _sha256(data), "channels": per_channel}
+    text = json.dumps(sidecar, indent=1, allow_nan=False, ensure_ascii=False).encode("utf-8")
+    tmp_mox = _temp_copy(mox_path, data)
+    try:
+        tmp_side = _temp_copy(side_path, text)
+    except BaseException:
+        tmp_mox.unlink(missing_ok=True)
+        raise
+    _replace_pair([(tmp_mox, mox_path), (tmp_side, side_path)])
+    with contextlib.suppress(OSError):   # make the renames durable where the platform allows it
+        fd = os.open(out_dir, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+    return mox_path
+
+
+# ----------------------------------------------------------------------------------------- reading
+
+def _load_sidecar(path: Path) -> dict:
+    try:
+        side = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(path, f"is not a readable gaittool sidecar ({exc})",
+                         "delete it and re-run gaittool solve for this trial") from None
+    if not isinstance(side, dict) or side.get("format") != FORMAT:
+        raise InputError(path, "is JSON but not a gaittool results sidecar",
+                         "delete it and re-run gaittool solve for this trial")
+    return side
+
+
+def read_results(path: str | PathLike) -> TrialResults:
+    """Read a results pair (path = the .mox, its sidecar, or the stem) into a :class:`TrialResults`.
+
+    Without a sidecar (a .mox from GRAIL or another tool) the channels are returned as stored and
+    the sidecar is empty. With one, the exact rates, kinds and the NaN of missing samples are
+    restored. Raises InputError when the .mox is absent or is not the one the sidecar was written with.
+    """
+    mox_path, side_path = result_paths(path)
+    header, channels = read_mox(mox_path)
+    header.pop("cycles", None)
+    if not side_path.is_file():
+        return TrialResults(name=mox_path.stem, header=header, channels=channels, sidecar={}, path=str(mox_path))
+    side = _load_sidecar(side_path)
+    mox_info = side.get("mox") or {}
+    if mox_info.get("sha256") and mox_info["sha256"] != _sha256(mox_path.read_bytes()):
+        raise InputError(mox_path, f"is not the file its sidecar {side_path.name} was written with",
+                         "re-run gaittool solve for this trial to write a consistent pair")
+    info = mox_info.get("channels") or {}
+    restored = {}
+    for label, ch in channels.items():
+        entry = info.get(label)
+        if entry is None:
+            restored[label] = ch
+            continue
+        data = restore_missing(ch.data, entry.get("missing", []))
+        cycles = ch.cycles
+        if cycles is not None:
+            cycles = restore_missing(cycles, entry.get("missing_cycles", []))
+        restored[label] = dataclasses.replace(ch, rate=float(entry.get("rate", ch.rate)), data=data, cycles=cycles,
+                                              kind=entry.get("kind", ch.kind))
+    header_out = side.get("header") or header
+    sidecar = {k: v for k, v in side.items() if k not in _OWN_KEYS}
+    return TrialResults(name=mox_path.stem, header=header_out, channels=restored, sidecar=sidecar, path=str(mox_path))
+
+
+# -------------------------------------------------------------------------------------- staleness
+
+def _norm_options(options) -> str:
+    return json.dumps(jsonable(options), sort_keys=True)
+
+
+def _first_difference(old, new, prefix="") -> str:
+    if isinstance(old, dict) and isinstance(new, dict):
+        for key in sorted(set(old) | set(new)):
+            if key not in old:
+                return f"{prefix}{key} was added"
+            if key not in new:
+                return f"{prefix}{key} was removed"
+            if old[key] != new[key]:
+                return _first_difference(old[key], new[key], f"{prefix}{key}.")
+        return ""
+    return f"{prefix.rstrip('.')} changed from {json.dumps(old)} to {json.dumps(new)}"
+
+
+def is_stale(results_path: str | PathLike, *, inputs: Mapping[str, str], options: Mapping) -> bool | str:
+    """Whether a results pair must be recomputed.
+
+    Parameters
+    ----------
+    results_path : the .mox, its sidecar or the stem.
+    inputs : dict path -> SHA-256 of every input file the results are made from.
+    options : the options the results depend on.
+
+    Returns
+    -------
+    False when the pair exists, belongs together, was made by this gaittool version from inputs
+    with the same contents and with the same options; else a sentence saying why it is stale.
+    Inputs are matched by path; if the paths differ but the set of hashes is the same (the session
+    folder was moved), the results are not stale.
+    """
+    mox_path, side_path = result_paths(results_path)
+    if not mox_path.is_file():
+        return f"{mox_path.name} does not exist"
+    if not side_path.is_file():
+        return f"{side_path.name} does not exist"
+    try:
+        side = _load_sidecar(side_path)
+    except InputError as exc:
+        return str(exc)
+    recorded = (side.get("mox") or {}).get("sha256")
+    if recorded != _sha256(mox_path.read_bytes()):
+        return f"{mox_path.name} is not the file its sidecar was written with"
+    prov = side.get("provenance") or {}
+    if prov.get("gaittool_version") != __version__:
+        return f"made by gaittool {prov.get('gaittool_version')}, this is gaittool {__version__}"
+    old_inputs = {os.path.normpath(k): v for k, v in (prov.get("inputs") or {}).items()}
+    new_inputs = {os.path.normpath(k): v for k, v in inputs.items()}
+    moved = set(old_inputs) != set(new_inputs) and sorted(old_inputs.values()) == sorted(new_inputs.values())
+    if old_inputs != new_inputs and not moved:
+        for key in sorted(set(old_inputs) | set(new_inputs)):
+            if key not in old_inputs:
+                return f"input {key} is new"
+            if key not in new_inputs:
+                return f"input {key} is no longer used"
+            if old_inputs[key] != new_inputs[key]:
+                return f"input {key} has changed"
+    old_opts = json.loads(_norm_options(prov.get("options") or {}))
+    new_opts = json.loads(_norm_options(options))
+    if old_opts != new_opts:
+        return "option " + _first_difference(old_opts, new_opts)
+    return False

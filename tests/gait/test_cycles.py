@@ -1,0 +1,66 @@
+"""Gait cycles, their validity and reasons, time normalisation and mean/SD, against hand-built cases."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gaittool.gait.cycles import curves_mean_sd, gait_cycles, mean_sd, normalise, normalise_cycles
+from gaittool.gait.events import FOOT_OFF, FOOT_STRIKE
+from gaittool.io.trial import Event
+from gaittool.results.data import Cycle
+
+RATE = 100.0
+
+
+def _events(side, strikes, offs):
+    return [Event(FOOT_STRIKE, side, t, "plate") for t in strikes] + [Event(FOOT_OFF, side, t, "plate") for t in offs]
+
+
+def test_cycles_from_strikes_with_foot_off_and_reasons():
+    ev = _events("R", [0.5, 1.6, 2.7, 3.8, 6.0], [1.15, 2.25, 4.45]) + _events("L", [1.05, 2.15], [0.6, 1.7])
+    kin = {"R": np.ones(700, bool), "L": np.ones(700, bool)}
+    kin["R"][300:311] = False                           # 11 frames missing in the third right cycle (2.7 - 3.8 s)
+    cycles = gait_cycles(ev, rate_hz=RATE, n_frames=700, kinematics_valid=kin,
+                         kinetics_valid={"R": np.ones(700, bool)})
+    right = [c for c in cycles if c.side == "R"]
+    left = [c for c in cycles if c.side == "L"]
+    assert [(c.start, c.end) for c in right] == [(0.5, 1.6), (1.6, 2.7), (2.7, 3.8), (3.8, 6.0)]
+    assert right[0].foot_off == 1.15 and right[0].valid_kinematics and right[0].valid_kinetics and right[0].reason == ""
+    assert np.isnan(right[2].foot_off)
+    assert not right[2].valid_kinematics and "no foot off" in right[2].reason
+    assert "kinematics incomplete (10 %" in right[2].reason     # 11 of 111 frames
+    assert not right[3].valid_kinematics and "abnormal duration 2.20 s (median 1.10 s)" in right[3].reason
+    assert len(left) == 1 and left[0].valid_kinematics and not left[0].valid_kinetics
+    assert "kinetics: no kinetics" in left[0].reason
+
+
+def test_kinetics_need_every_frame_known():
+    ev = _events("R", [0.5, 1.6, 2.7], [1.15, 2.25])
+    kinet = np.ones(300, bool)
+    kinet[200:210] = False                              # stance of the 2nd cycle off the plates
+    cycles = gait_cycles(ev, rate_hz=RATE, n_frames=300, kinetics_valid={"R": kinet})
+    assert [c.valid_kinetics for c in cycles] == [True, False]
+    assert cycles[1].valid_kinematics and cycles[1].reason == "kinetics: no clean plate contact for kinetics"
+
+
+def test_normalise_linear_and_sine():
+    t = np.arange(300) / RATE
+    x = np.column_stack([3.0 * t + 1.0, np.sin(2 * np.pi * t)])
+    c = Cycle("R", 0.513, 1.613, np.nan, True, False)
+    y = normalise(x, t, c, n=101)
+    tq = np.linspace(0.513, 1.613, 101)
+    np.testing.assert_allclose(y[:, 0], 3.0 * tq + 1.0, atol=1e-12)       # exact for a linear signal
+    np.testing.assert_allclose(y[:, 1], np.sin(2 * np.pi * tq), atol=2e-3)  # linear-interpolation error < (2 pi dt)^2/8
+    ys = normalise_cycles(x[:, 0], t, [c, Cycle("L", 2.0, 3.5, np.nan, True, False)])
+    assert ys.shape == (2, 101) and np.isnan(ys[1, -1]) and np.isfinite(ys[1, 50])
+
+
+def test_mean_sd_and_curves():
+    assert mean_sd([1.0, 2.0, 3.0, np.nan]) == (2.0, 1.0, 3)
+    m, s, n = mean_sd([4.2])
+    assert m == 4.2 and np.isnan(s) and n == 1
+    assert mean_sd([])[2] == 0
+    curves = np.array([[1.0, 2.0], [3.0, np.nan]])
+    mean, sd = curves_mean_sd(curves)
+    np.testing.assert_allclose(mean, [2.0, 2.0])
+    assert sd[0] == pytest.approx(np.sqrt(2.0)) and np.isnan(sd[1])
