@@ -18,7 +18,7 @@ sys.path.insert(0, str(REPO))
 
 from gaittool.muscles.optimize import solve_muscles  # noqa: E402
 from gaittool.muscles.polynomial import lengths, load_muscle_model, moment_arms  # noqa: E402
-from walk import simulated_walk  # noqa: E402
+from muscle_walk import simulated_walk  # noqa: E402
 
 
 def _trial(n_frames: int, rng: np.random.Generator):

@@ -15,7 +15,6 @@ import warnings
 import numpy as np
 
 from gaittool.errors import InputError
-from gaittool.io.trial import Event
 from gaittool.results.data import Cycle
 
 FOOT_STRIKE = "Foot Strike"

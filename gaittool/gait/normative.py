@@ -196,7 +196,7 @@ def read_normative(path: str | Path) -> Normative:
 def write_normative(norm: Normative, path: str | Path) -> Path:
     """Write ``norm`` atomically as gaittool normative JSON; returns the path."""
     path = Path(path)
-    atomic_write_text(path, json.dumps(normative_to_dict(norm), indent=1) + "\n")
+    atomic_write_text(path, json.dumps(normative_to_dict(norm)) + "\n")
     return path
 
 

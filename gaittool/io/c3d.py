@@ -97,18 +97,29 @@ def _load(path: str | Path):
 
 
 def _check_size(p: Path, c) -> None:
-    """ezc3d stops quietly at the end of a file cut inside its data: compare with the frames POINT:FRAMES promises."""
-    params = c["parameters"]
-    hp = c["header"]["points"]
-    have = int(hp["last_frame"]) - int(hp["first_frame"]) + 1
-    promised = _pvalue(params, "POINT", "LONG_FRAMES")
-    if promised is None or np.size(promised) == 0:
-        promised = _pvalue(params, "POINT", "FRAMES")
-    if promised is None or np.size(promised) == 0:
+    """ezc3d stops quietly at the end of a file cut inside its data: compare the size the raw header promises.
+
+    C3D header words (16-bit): 2 points, 3 analog values per frame, 4/5 first/last
+    frame, 9 first data block; the parameter section's 4th byte gives the processor
+    (86 = MIPS, big-endian). Float data (POINT:SCALE < 0) use 4 bytes a value, integers 2.
+    """
+    import struct
+
+    with open(p, "rb") as fh:
+        head = fh.read(512)
+        fh.seek((head[0] - 1) * 512)
+        proc = fh.read(4)
+    order = ">" if len(proc) == 4 and proc[3] == 86 else "<"
+    n_points, n_analog, first, last = struct.unpack(order + "4H", head[2:10])
+    data_start = struct.unpack(order + "H", head[16:18])[0]
+    scale = _pvalue(c["parameters"], "POINT", "SCALE")
+    if last < first or data_start < 2 or scale is None or np.size(scale) == 0:
         return
-    need = int(round(float(np.ravel(promised)[0])))
-    if 0 < have < need or (need > 0 and have <= 0):
-        raise InputError(p, f"is truncated: it holds {max(have, 0)} of the {need} frames its POINT:FRAMES promises",
+    word = 4 if float(np.ravel(scale)[0]) < 0 else 2
+    need = (data_start - 1) * 512 + (last - first + 1) * word * (4 * n_points + n_analog)
+    have = p.stat().st_size
+    if have < need:
+        raise InputError(p, f"is truncated: it has {have} bytes where its header promises {need}",
                          "copy the file again or re-export the trial from the capture software")
 
 

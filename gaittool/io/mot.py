@@ -111,8 +111,8 @@ def read_grf_mot_timed(path: str | Path) -> tuple[tuple[ForcePlate, ...], float]
         ``"1_ground"``, ``"right_foot"``); ``analog_rate`` from the time column;
         ``lab_forces`` force N, cop m, free_moment N·m, (Ta, 3) each, in the file frame.
     t0 : float, s
-        Time of the first row. The rate is (rows − 1) / (last − first time), exact
-        where the time column is rounded (OpenSim writes 4 decimals).
+        Time of the first row. The rate is (rows − 1) / (last − first time), snapped to whole Hz
+        within 0.5 % (OpenSim writes the time with 4 decimals).
 
     Raises
     ------
@@ -128,6 +128,8 @@ def read_grf_mot_timed(path: str | Path) -> tuple[tuple[ForcePlate, ...], float]
     if len(dt) == 0 or not np.all(dt > 0):
         raise InputError(path, "has a time column that does not increase", "repair or re-export the .mot file")
     rate = float((len(t) - 1) / (t[-1] - t[0]))
+    if abs(rate - round(rate)) < 0.005 * rate:  # rounded time column: snap to the whole-Hz rate
+        rate = float(round(rate))
     groups: dict[str, dict[str, int]] = {}
     for j, n in enumerate(names):
         m = _COL.match(n)

@@ -44,7 +44,7 @@ class IKResult:
     weights: np.ndarray
 
 
-def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: float = 1e-10,
+def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: float = 1e-8,
              chunk: int = 2000, outlier_mm: float = 30.0,
              progress: Callable[[float], None] | None = None) -> IKResult:
     """Fit the model to measured markers in every frame.
@@ -141,8 +141,9 @@ def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: 
         J = marker_jacobian(model, Pt, ft)[..., active] * sw[todo][..., None]   # (t, M, 3, A)
         J = J.reshape(len(todo), -1, len(active))
         rt = r[todo].reshape(len(todo), -1)
-        H = np.einsum("tka,tkb->tab", J, J)
-        g = np.einsum("tka,tk->ta", J, rt)
+        Jt = np.swapaxes(J, 1, 2)
+        H = Jt @ J
+        g = (Jt @ rt[..., None])[..., 0]
         diag = np.einsum("taa->ta", H)
         accepted = np.zeros(len(todo), bool)
         step_norm = np.zeros(len(todo))
@@ -173,7 +174,7 @@ def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: 
             # frames that converged this step
             step_norm[ok] = np.where(rel < tol, 0.0, step_norm[ok])
         iters[todo] += 1
-        done = accepted & (step_norm < 1e-9) | (~accepted & (lam[todo] > 1e8))
+        done = accepted & (step_norm < 1e-7) | (~accepted & (lam[todo] > 1e8))
         todo = todo[~done]
     return q, iters
 
@@ -195,7 +196,8 @@ def undetermined_dofs(model: Model, w: np.ndarray, q: np.ndarray) -> np.ndarray:
     T = w.shape[0]
     und = np.zeros((T, N_DOF), bool)
     P = forward_kinematics(model, np.nan_to_num(q))
-    J = marker_jacobian(model, P) * np.sqrt(w)[:, :, None, None]
+    J = (marker_jacobian(model, P) * np.sqrt(w)[:, :, None, None]).reshape(T, -1, N_DOF)
+    H = np.swapaxes(J, 1, 2) @ J
     for seg, dofs in JOINT_DOFS.items():
         if not model.dof_active[dofs].any():
             continue
@@ -203,9 +205,8 @@ def undetermined_dofs(model: Model, w: np.ndarray, q: np.ndarray) -> np.ndarray:
             count = (w[:, model.marker_segment == SEGMENT["Pelvis"]] > 0).sum(axis=1)
             und[:, dofs] |= (count < MIN_MARKERS["Pelvis"])[:, None]
             continue
-        block = J[..., dofs].reshape(T, -1, len(dofs))
-        smin = np.linalg.svd(block, compute_uv=False)[:, -1]
-        und[:, dofs] |= (smin < 2e-3)[:, None]
+        smin2 = np.linalg.eigvalsh(H[:, dofs][:, :, dofs])[:, 0]
+        und[:, dofs] |= (smin2 < (2e-3) ** 2)[:, None]
     if und[:, :6].any():
         und |= und[:, :1]
     return und

@@ -272,7 +272,7 @@ def _scalar_text(v) -> str:
     if isinstance(v, (int, np.integer)):
         return str(int(v))
     if isinstance(v, (float, np.floating)):
-        return format_value(v, 3 if abs(v) < 10 else 1)
+        return format_value(v, 2 if abs(v) < 10 else 1)
     return str(v)
 
 

@@ -285,7 +285,7 @@ class _Builder:
             rng = ("" if ref is None else
                    f"{content.format_value(ref.low * scale, dec)} \u2013 {content.format_value(ref.high * scale, dec)}")
             rows.append([label, unit] + cells + [rng])
-        out.append(_table(rows, [36 * mm, 19 * mm, 32 * mm, 32 * mm, 32 * mm, FRAME_W - 151 * mm], self.st))
+        out.append(_table(rows, [33 * mm, 16 * mm, 36 * mm, 36 * mm, 34 * mm, FRAME_W - 155 * mm], self.st))
         if self.norm is None:
             out.append(Paragraph("No normative data: normal ranges are not shown.", self.st["note"]))
         elif flagged:
@@ -375,37 +375,54 @@ class _Builder:
             return plots.events_timeline(content.events(self.results), width_pt=width, height_pt=height)
         return plots.residual_bars(content.marker_residuals(self.results), width_pt=width, height_pt=height)
 
+    def _curve_notes(self, data, curves) -> list:
+        if self.norm is None:
+            if any(p.normative for p in curves):
+                return [Paragraph("No normative data were given: no normative bands are drawn.", self.st["note"])]
+            return []
+        lacking = [d.title.split(" (n")[0] for d, p in zip(data, curves)
+                   if p.normative and d.norm is None and p.kind not in ("activation", "force")]
+        if not lacking:
+            return []
+        return [Paragraph(_esc(f"No normative curve for: {', '.join(lacking)}."), self.st["note"])]
+
+    @staticmethod
+    def _height(flowables) -> float:
+        """Height the flowables take in the frame (for sizing the plot grid below them)."""
+        total = 0.0
+        for f in flowables:
+            if isinstance(f, PageBreak):
+                continue
+            total += f.wrap(FRAME_W, FRAME_H)[1] + f.getSpaceBefore() + f.getSpaceAfter()
+        return total
+
     def page(self, page: Page, first: bool) -> list:
-        story = [] if first else [PageBreak()]
-        story += [_SectionMark(page.title, self.state), Paragraph(_esc(page.title), self.st["h1"])]
+        head = [_SectionMark(page.title, self.state), Paragraph(_esc(page.title), self.st["h1"])]
         if page.text:
-            story.append(Paragraph(_esc(page.text), self.st["body"]))
+            head.append(Paragraph(_esc(page.text), self.st["body"]))
         for t in page.tables:
-            story += getattr(self, f"table_{t}")()
+            head += getattr(self, f"table_{t}")()
+        story = ([] if first else [PageBreak()]) + head
         curves = [p for p in page.panels if p.type == "curve"]
         specials = [p for p in page.panels if p.type != "curve"]
         if curves:
+            data = [self.curve_panel(p) for p in curves]
+            notes = self._curve_notes(data, curves)
             rows = -(-len(curves) // page.columns)
             legend_h = 30.0
-            row_h = page.panel_height_mm * mm if page.panel_height_mm else min(
-                150.0, (FRAME_H - 30.0 - (14.0 if page.tables else 0.0) - legend_h) / rows)
-            if page.tables and not page.panel_height_mm:
-                row_h = min(row_h, 120.0)
-            height = rows * row_h + legend_h
-            data = [self.curve_panel(p) for p in curves]
+            if page.panel_height_mm:
+                height = rows * page.panel_height_mm * mm + legend_h
+            else:
+                free = FRAME_H - self._height(head + notes) - 6.0
+                if free < rows * 80.0 + legend_h:  # tables filled the page: the grid goes on the next one
+                    free = FRAME_H - 6.0
+                height = min(rows * 150.0 + legend_h, free)
             norm_label = None
             if any(d.norm is not None for d in data):
                 norm_label = f"normal \u00b1 1 SD ({self.norm.name})"
             pdf = plots.curve_grid(data, columns=page.columns, width_pt=FRAME_W, height_pt=height,
                                    norm_label=norm_label)
-            story.append(_FigureSlot(pdf, FRAME_W, height, self.placements))
-            if self.norm is None and any(p.normative for p in curves):
-                story.append(Paragraph("No normative data were given: no normative bands are drawn.", self.st["note"]))
-            elif self.norm is not None:
-                lacking = [d.title.split(" (n")[0] for d, p in zip(data, curves) if p.normative and d.norm is None]
-                if lacking:
-                    story.append(Paragraph(_esc(f"The normative data ({self.norm.name}) have no curve for: "
-                                                f"{', '.join(lacking)}."), self.st["note"]))
+            story += notes + [_FigureSlot(pdf, FRAME_W, height, self.placements)]
         for p in specials:
             h = page.panel_height_mm * mm if page.panel_height_mm else 55 * mm
             pdf = self.special_panel(p, FRAME_W, h)

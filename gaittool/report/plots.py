@@ -181,7 +181,7 @@ def events_timeline(events: list, *, width_pt: float, height_pt: float) -> bytes
 
 
 def residual_bars(residuals: dict, *, width_pt: float, height_pt: float) -> bytes:
-    """RMS marker residual per marker (mm), sorted by name."""
+    """Mean marker residual per marker (mm), sorted by name."""
     with matplotlib.rc_context(_RC):
         fig = _figure(width_pt, height_pt)
         ax = fig.add_axes((0.07, 0.3, 0.91, 0.62))
@@ -193,7 +193,7 @@ def residual_bars(residuals: dict, *, width_pt: float, height_pt: float) -> byte
         else:
             ax.text(0.5, 0.5, "no marker residuals in the results", transform=ax.transAxes, ha="center", va="center")
             ax.set_xticks([])
-        ax.set_ylabel("RMS (mm)")
+        ax.set_ylabel("mean (mm)")
         for spine in ("top", "right"):
             ax.spines[spine].set_visible(False)
         return _to_pdf(fig)

@@ -3,7 +3,8 @@
 Time series are at the marker rate (T frames, axis 0); per-cycle data are (n, 101): the channel
 linearly interpolated at 0, 1, ..., 100 % of each gait cycle (heel strike to the next ipsilateral
 heel strike). Kinematic channels use the cycles with ``valid_kinematics``; kinetic and muscle
-channels only the cycles with ``valid_kinetics``. Clinical signs and offsets come from
+channels only the cycles with ``valid_kinetics`` (a side-less kinetic channel, the trunk, also needs
+both feet's loads known over the cycle, else that cycle's row is NaN). Clinical signs and offsets come from
 ``kinematics/angles.py``; labels, units and kinds from ``results/labels.py``.
 NaN policy: NaN in a time series propagates to the cycle samples next to it; nothing is filled.
 """
@@ -134,8 +135,9 @@ def build_channels(*, kinematics: Kinematics, dynamics: Dynamics | None = None, 
         Body mass, for N·m/kg, W/kg and % body weight.
     belt_speeds : dict[str, (T,) float64] or None, m/s
         ``{"left": ..., "right": ...}`` or ``{"belt": ...}`` (``Trial.belt_speeds``).
-    foot_progression : dict[str, (T,) float64] or None, rad
-        Foot progression angle per side (``"L"``, ``"R"``), in-toeing positive (manual §6).
+    foot_progression : dict[str, (T,) float64] or None, deg
+        Foot progression angle per side (``"L"``, ``"R"``), in-toeing positive (manual §6), in
+        degrees as :func:`gaittool.gait.parameters.foot_progression` returns it.
 
     Returns
     -------
@@ -154,8 +156,7 @@ def build_channels(*, kinematics: Kinematics, dynamics: Dynamics | None = None, 
         b.add(L.angle_label(dof), angles[dof], cycles=True)
     for side in ("L", "R"):
         if foot_progression and side in foot_progression:
-            b.add(L.progression_label(side), np.degrees(np.asarray(foot_progression[side], dtype=float)),
-                  cycles=True)
+            b.add(L.progression_label(side), np.asarray(foot_progression[side], dtype=float), cycles=True)
     for i, dof in enumerate(DOF_NAMES[:3]):
         b.add(L.position_label(dof), kinematics.q[:, i])
 
@@ -163,7 +164,7 @@ def build_channels(*, kinematics: Kinematics, dynamics: Dynamics | None = None, 
         valid = {s: np.asarray(dynamics.kinetics_valid.get(s, np.ones(len(time), bool)), bool) for s in ("L", "R")}
 
         def both_valid(c: Cycle) -> bool:
-            inside = (time >= c.start - 1e-9) & (time <= c.end + 1e-9)
+            inside = (time >= c.start - 1e-9) & (time < c.end - 1e-9)   # the end frame is the next cycle's
             return bool(np.all(valid["L"][inside] & valid["R"][inside]))
 
         moments = tau_to_clinical(dynamics.tau, mass=mass)

@@ -34,7 +34,8 @@ from textual.widgets.option_list import Option
 from gaittool.errors import GaitError
 from gaittool.results.data import TrialResults
 from gaittool.tui.channels import ChannelGroup, default_group, filter_groups, group_channels
-from gaittool.tui.sessions import BrowseTree, SessionEntry, TrialEntry, describe_error, read_trial, rediscover
+from gaittool.tui.sessions import (BrowseTree, SessionEntry, TrialEntry, describe_error, provenance_stale, read_trial,
+                                   rediscover)
 from gaittool.tui.views import (CYCLE_COLUMNS, EVENT_COLUMNS, PARAMETER_COLUMNS, build_curve, cycle_rows,
                                 event_rows, parameter_rows, quality_rows, summary_lines)
 from gaittool.tui.widgets import CurvePlot, EventStrip, HelpScreen
@@ -56,6 +57,7 @@ class TrialLoaded(Message):
 
     key: str
     results: TrialResults
+    stale: str = ""
 
 
 @dataclass
@@ -177,6 +179,7 @@ class GaitBrowser(App[None]):
         self._stages = dict(stages) if stages is not None else None
         self.results: dict[str, TrialResults] = {}
         self.errors: dict[str, str] = {}
+        self.stale: dict[str, str] = {t.key: t.stale for t in tree.trials if t.stale}
         self.current_key: str | None = None
         self.current_session: str | None = tree.sessions[0].name if tree.sessions else None
         self.groups: list[ChannelGroup] = []
@@ -244,7 +247,7 @@ class GaitBrowser(App[None]):
     def _trial_label(self, entry: TrialEntry) -> Text:
         if entry.key in self.errors:
             return Text.assemble(("✗ ", "bold red"), (entry.name, "red"))
-        if entry.stale:
+        if entry.key in self.stale:
             return Text.assemble(("! ", "bold yellow"), (entry.name, "yellow"))
         if entry.key in self.results:
             return Text.assemble(("  ", ""), entry.name)
@@ -301,20 +304,22 @@ class GaitBrowser(App[None]):
             entry = self.session_tree.trial(key)
             if entry is None:
                 continue
+            session = self.session_tree.session_of(key)
             try:
                 results = read_trial(entry)
+                stale = entry.stale or provenance_stale(results, session.path if session is not None else None)
             except Exception as exc:  # shown in the UI as an error row: a broken file must not crash it
                 self.post_message(TrialFailed(key, describe_error(exc)))
             else:
-                self.post_message(TrialLoaded(key, results))
+                self.post_message(TrialLoaded(key, results, stale))
 
     def on_trial_loaded(self, message: TrialLoaded) -> None:
         self.results[message.key] = message.results
         self.errors.pop(message.key, None)
+        if message.stale:
+            self.stale[message.key] = message.stale
+            self.notify(f"{message.key}: stale result: {message.stale}", severity="warning", timeout=6)
         self._relabel(message.key)
-        entry = self.session_tree.trial(message.key)
-        if entry is not None and entry.stale:
-            self.notify(f"{entry.key}: stale result: {entry.stale}", severity="warning", timeout=6)
         if message.key == self.current_key:
             self._show_trial(message.key)
 
@@ -397,8 +402,8 @@ class GaitBrowser(App[None]):
         if session.note:
             lines.append(session.note)
         entry = self.session_tree.trial(self.current_key) if self.current_key else None
-        if entry is not None and entry.stale:
-            lines.append(f"! {entry.stale}")
+        if entry is not None and entry.key in self.stale:
+            lines.append(f"! {self.stale[entry.key]}")
         results = self.current_results
         if results is not None and entry is not None and entry.session == session.name:
             lines.extend(summary_lines(results)[1:])
@@ -422,9 +427,8 @@ class GaitBrowser(App[None]):
         self.query_one("#timeline", EventStrip).set_events(events)
         quality = self.query_one("#quality-table", DataTable)
         quality.clear()
-        entry = self.session_tree.trial(self.current_key) if self.current_key else None
-        if entry is not None and entry.stale:
-            quality.add_row(Text("stale", style="bold yellow"), Text(entry.stale, style="yellow"))
+        if self.current_key in self.stale:
+            quality.add_row(Text("stale", style="bold yellow"), Text(self.stale[self.current_key], style="yellow"))
         for item, value in quality_rows(results):
             quality.add_row(item, value)
         cycles = self.query_one("#cycles-table", DataTable)
@@ -651,6 +655,7 @@ class GaitBrowser(App[None]):
         self.session_tree = message.tree
         self.results.clear()
         self.errors.clear()
+        self.stale = {t.key: t.stale for t in message.tree.trials if t.stale}
         self._fill_tree()
         keys = [t.key for t in self.session_tree.trials]
         if keep in keys:

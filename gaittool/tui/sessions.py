@@ -9,6 +9,7 @@ worker. A result is *stale* when an input it was computed from (the trial's C3D/
 """
 from __future__ import annotations
 
+import hashlib
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -280,6 +281,60 @@ def _stale_reason(result: Path, session_dir: Path, stem: str) -> str:
         if changed > made:
             return f"{candidate.name} changed after these results were written: re-run the report"
     return ""
+
+
+def provenance_stale(results: TrialResults, session_dir: Path | None) -> str:
+    """Why ``results`` are out of date by their provenance, or "".
+
+    Stale when another gaittool version wrote them, or when an input they record (path ->
+    SHA-256) still exists and its contents have changed. Input paths are tried as written, then
+    relative to the session folder, then by file name in the session folder; an input that cannot
+    be found is not judged (the session may have been moved).
+    """
+    from gaittool._version import __version__
+
+    prov = results.sidecar.get("provenance") or {}
+    if not isinstance(prov, dict):
+        return ""
+    version = prov.get("gaittool_version")
+    if version and version != __version__:
+        return f"written by gaittool {version}, this is gaittool {__version__}: re-run the report"
+    inputs = prov.get("inputs") or {}
+    if not isinstance(inputs, dict):
+        return ""
+    for name, digest in inputs.items():
+        if not isinstance(digest, str) or not digest:
+            continue
+        found = _find_input(Path(name), session_dir)
+        if found is None:
+            continue
+        try:
+            actual = _sha256_file(found)
+        except OSError:
+            continue
+        if actual != digest.split(":", 1)[-1].lower():
+            return f"input {found.name} has changed since these results were written: re-run the report"
+    return ""
+
+
+def _find_input(path: Path, session_dir: Path | None) -> Path | None:
+    candidates = [path]
+    if session_dir is not None and not path.is_absolute():
+        candidates.append(session_dir / path)
+    if session_dir is not None:
+        candidates.append(session_dir / path.name)
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _sha256_file(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def describe_error(exc: BaseException) -> str:

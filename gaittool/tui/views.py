@@ -437,7 +437,8 @@ def quality_rows(results: TrialResults) -> list[tuple[str, str]]:
         runs = [f"{o[0]} frames {o[1]}-{o[2]}" for o in outliers if isinstance(o, (list, tuple)) and len(o) >= 3]
         rows.append(("outliers (down-weighted)", ", ".join(runs[:5]) + (" ..." if len(runs) > 5 else "") or "none"))
     notes = quality.pop("notes", None) or []
-    walk("", quality, 0)
+    if quality:
+        walk("", quality, 0)
     for note in notes if isinstance(notes, (list, tuple)) else [notes]:
         rows.append(("note", str(note)))
     for line in excluded_cycles(results):

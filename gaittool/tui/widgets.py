@@ -131,24 +131,39 @@ class EventStrip(Widget):
             return "^"
         return "*"
 
-    def render(self) -> Text:
-        width = max(self.size.width - 4, 10)
+    def render_lines_for_width(self, width: int) -> list[str]:
+        """The two side rows (``"L ..."``, ``"R ..."``) for a content ``width`` in cells.
+
+        An event at time t goes to column ``int((t - t0) / (t1 - t0) * (w - 1))`` of the w = width - 2
+        cells after the side letter, t0 and t1 being the first and last event times.
+        """
+        w = max(width - 2, 8)
         times = [t for t, *_ in self.events if math.isfinite(t)]
         if not times:
-            return Text("no events in the results file", style="italic")
+            return []
         t0, t1 = min(times), max(times)
         span = (t1 - t0) or 1.0
-        text = Text()
+        lines = []
         for side in ("L", "R"):
-            row = [" "] * width
+            row = [" "] * w
             for t, s, label, _ in self.events:
                 if s == side and math.isfinite(t):
-                    row[min(int((t - t0) / span * (width - 1)), width - 1)] = self.glyph(label)
-            text.append(f"{side} ", style="bold")
-            text.append("".join(row) + "\n", style=SIDE_COLOURS[side])
-        axis = f"{t0:.2f} s"
-        end = f"{t1:.2f} s"
-        text.append("  " + axis + " " * max(width - len(axis) - len(end), 1) + end + "\n", style="dim")
+                    row[min(int((t - t0) / span * (w - 1)), w - 1)] = self.glyph(label)
+            lines.append(f"{side} " + "".join(row))
+        return lines
+
+    def render(self) -> Text:
+        lines = self.render_lines_for_width(self.size.width - 2)
+        if not lines:
+            return Text("no events in the results file", style="italic")
+        times = [t for t, *_ in self.events if math.isfinite(t)]
+        text = Text()
+        for line in lines:
+            text.append(line[:2], style="bold")
+            text.append(line[2:] + "\n", style=SIDE_COLOURS[line[0]])
+        w = len(lines[0]) - 2
+        start, end = f"{min(times):.2f} s", f"{max(times):.2f} s"
+        text.append("  " + start + " " * max(w - len(start) - len(end), 1) + end + "\n", style="dim")
         text.append("  | strike  ^ off  * other", style="dim")
         return text
 

@@ -196,3 +196,21 @@ def test_format_gait_table_units_and_values():
     stance = next(line for line in lines if line.startswith("Stance ") and " % " in line)
     assert "62.0 ± 0.0" in stance and "60.0 ± 0.0" in stance
     assert any(line.startswith("note: events from the file") for line in lines)
+
+
+def test_kinematics_dof_status_excludes_cycles_of_that_side():
+    from gaittool.model.dofs import DOF
+    from gaittool.results.data import Kinematics
+
+    trial, _, truth = walking_trial()
+    T = trial.n_frames
+    status = np.zeros((T, 21), np.int8)
+    status[300:320, DOF["RKneeFlex"]] = 2                     # right knee missing over 3.0-3.2 s
+    z = np.zeros((T, 21))
+    kin = Kinematics(q=z, qd=z, qdd=z, rate=RATE, time=np.arange(T) / RATE, q_raw=z, marker_labels=(),
+                     marker_residuals=np.zeros((T, 0)), frame_rms=np.zeros(T), dof_status=status)
+    gait = analyse_gait(replace(trial, events=truth.events), kinematics=kin, use_file_events=True)
+    bad = [c for c in gait.cycles if not c.valid_kinematics]
+    assert [c.side for c in bad] == ["R"]
+    assert bad[0].start < 3.0 < bad[0].end and "kinematics incomplete (18 %" in bad[0].reason   # 20 of 111 frames
+    assert all(c.valid_kinematics for c in gait.cycles if c.side == "L")

@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from gaittool.results.data import Channel, TrialResults
+from gaittool.report.content import channel_label
 from gaittool.report.template import GAIT2392_MUSCLES
 
 PCT = np.linspace(0.0, 1.0, 101)
@@ -43,15 +44,18 @@ CURVES = {
     ("power", "KneeFlex"): _harmonics(-0.2, 0.3, 0.3, -0.3, 0.1),
     ("power", "AnkleFlex"): _harmonics(0.3, -0.6, 0.8, 0.4, -0.6),
 }
-UNITS = {"angle": "deg", "moment": "Nm/kg", "power": "W/kg", "activation": ""}
-PREFIX = {"angle": "Rotation", "moment": "Moment", "power": "Power", "activation": "Activation"}
+UNITS = {"angle": "deg", "moment": "Nm/kg", "power": "W/kg", "activation": "F/Fmax"}
+SIDE_DIFF = {"L": 0.0, "R": 1.0}   # the right side is shifted a little so both lines show
 
 
 def make_trial(name="Walk01", *, n_cycles=5, seed=0, n_invalid_kinetics=1, offset=None, parameters=None,
-               patient=None, sd=2.0) -> TrialResults:
-    """A trial with both sides, every template channel, events, cycles, parameters and quality."""
+               patient=None, sd=2.0, rate=100.0) -> TrialResults:
+    """A trial shaped like ``results/store.py`` output: both sides, every template channel (labels from
+    ``results/labels.py``; kinetic channels on the valid-kinetics cycles only), events, cycles,
+    parameters and the store's quality sections."""
     rng = np.random.default_rng(seed)
     channels = {}
+    n_kinetic = n_cycles - n_invalid_kinetics
     for side in ("L", "R"):
         keys = list(CURVES) + [("activation", m) for m in GAIT2392_MUSCLES]
         for kind, base in keys:
@@ -59,18 +63,14 @@ def make_trial(name="Walk01", *, n_cycles=5, seed=0, n_invalid_kinetics=1, offse
                 mean = np.clip(_harmonics(0.2, 0.15 * rng.random(), 0.15 * rng.random()), 0, 1)
                 noise = 0.03
             else:
-                mean = CURVES[(kind, base)]
+                mean = CURVES[(kind, base)] + SIDE_DIFF[side] * (1.0 if kind == "angle" else 0.03)
                 noise = sd * (0.05 if kind != "angle" else 1.0)
             shift = 0.0 if offset is None else offset.get((kind, base), 0.0)
-            cycles = mean + shift + noise * rng.standard_normal((n_cycles, 1)) \
-                + 0.2 * noise * rng.standard_normal((n_cycles, 101))
-            label = f"{PREFIX[kind]} {side}{base}"
-            channels[label] = Channel(label=label, unit=UNITS[kind], side=side, rate=100.0,
+            n = n_cycles if kind == "angle" else n_kinetic
+            cycles = mean + shift + noise * rng.standard_normal((n, 1)) + 0.2 * noise * rng.standard_normal((n, 101))
+            label = channel_label(kind, base, side)
+            channels[label] = Channel(label=label, unit=UNITS[kind], side=side, rate=rate,
                                       data=np.tile(mean, n_cycles), cycles=cycles, kind=kind)
-    for i, m in enumerate(("LASIS", "RASIS", "LLEK", "RLEK", "LHEE", "RHEE")):
-        res = 0.002 + 0.001 * i + 0.0005 * rng.standard_normal(500)
-        channels[f"Residual {m}"] = Channel(label=f"Residual {m}", unit="m", side="", rate=100.0,
-                                            data=np.abs(res), kind="residual")
     cycles, events = [], []
     t0 = {"L": 0.5, "R": 1.05}
     for side in ("L", "R"):
@@ -93,15 +93,27 @@ def make_trial(name="Walk01", *, n_cycles=5, seed=0, n_invalid_kinetics=1, offse
         "stride_length": {"L": [1.3461, 0.0212, n_cycles], "R": [1.3519, 0.0188, n_cycles]},
         "step_length": {"L": [0.6712, 0.0143, n_cycles], "R": [0.6803, 0.0151, n_cycles]},
         "step_width": {"": [0.1123, 0.0101, 2 * n_cycles]},
-        "stance_pct": {"L": [60.12, 1.03, n_cycles], "R": [61.87, 0.98, n_cycles]},
-        "double_support_pct": {"": [21.4, 1.7, n_cycles]},
+        "stance_percent": {"L": [60.12, 1.03, n_cycles], "R": [61.87, 0.98, n_cycles]},
+        "double_support_percent": {"": [21.4, 1.7, n_cycles]},
         "stride_time": {"L": [1.0981, 0.0123, n_cycles], "R": [1.1012, 0.0131, n_cycles]},
+        "foot_progression": {"L": [-0.1396, 0.0349, n_cycles], "R": [-0.1222, 0.0262, n_cycles]},
+    }
+    markers = ("LASIS", "RASIS", "LPSIS", "RPSIS", "LLEK", "RLEK", "LLM", "RLM", "LHEE", "RHEE", "LMT2", "RMT2")
+    quality = {
+        "marker_residuals_mm": {m: {"mean": 2.0 + 0.3 * i, "max": 6.0 + i, "missing_frames": 12 if m == "LHEE" else 0}
+                                for i, m in enumerate(markers)},
+        "frame_rms_mm": {"mean": 3.1, "max": 8.4},
+        "bridged_frames": {"RAnkleFlex": 15, "LKneeFlex": 0},
+        "missing_frames": {"RAnkleFlex": 0},
+        "outliers": [["RHEE", 120, 123]],
+        "pelvis_residuals": {"force_rms_N": 21.5, "force_max_N": 60.2, "force_rms_percent_bw": 3.07,
+                             "moment_rms_Nm": 8.1, "moment_max_Nm": 20.3},
+        "reserves_Nm": {"R": {"RHipFlex": {"rms": 0.2, "max_abs": 1.25}}, "L": {"LHipFlex": {"rms": 0.1, "max_abs": 0.8}}},
+        "event_disagreements": [["L", "Foot Strike", 3.21, ["plate", "zeni"], 3.4]],
+        "notes": ["step width from the heel markers"],
     }
     sidecar = {
-        "events": events, "cycles": cycles, "parameters": params,
-        "quality": {"mean_marker_residual_mm": 3.1, "gaps": {"LHEE": 12, "RMT5": 3}, "bridged_frames": 15,
-                    "pelvis_residual_force_N_rms": 21.5, "reserve_actuators_max_Nm": 1.25,
-                    "disagreements": [["L", "Foot Strike", 3.21, ["plate", "zeni"], 3.4]]},
+        "events": events, "cycles": cycles, "parameters": params, "quality": quality,
         "subject": {"mass": 71.5, "height": 1.78, "sex": "M"},
         "provenance": {"gaittool_version": "0.1.0", "options": {"hjc_method": "Harrington 2007",
                                                               "medial_markers": True, "filter": "6 Hz zero-lag"}},

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from gaittool._version import __version__
 from gaittool.results.data import Channel, TrialResults
 from gaittool.results.labels import angle_label, moment_label, parameter_label, power_label
 
@@ -106,7 +107,7 @@ def make_trial(name: str = "walk01", *, seed: int = 0, n_cycles: int = 5, stride
             "notes": ["plate 2 contact of R at 1.95 s is invalid: foot on two plates"],
         },
         "subject": {"mass": 72.0, "height": 1.78, "sex": "M"},
-        "provenance": {"gaittool_version": "0.1.0", "inputs": {f"{name}.c3d": "sha256:0"}},
+        "provenance": {"gaittool_version": __version__, "inputs": {f"{name}.c3d": "sha256:0"}},
     }
     header = {"patient": {"name": "Synthetic", "id": "S01"}, "trial": {"name": name},
               "walking_velocity": 1.25, "nr_of_samples": T}

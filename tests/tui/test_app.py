@@ -161,8 +161,9 @@ def test_tables_show_parameters_events_and_quality(trials, normative):
             assert events[0] == [f"{fixture[0]['time']:.3f}", "L", "Foot Strike", "force plate"]
             await pilot.press("4")
             quality = dict((r[0], r[1]) for r in table_rows(app, "#quality-table"))
-            assert quality["marker_residuals/rms_max_mm"] == "9.7"
-            assert quality["bridged_frames"] == "34"
+            assert quality["marker RMS residual"] == "mean 4.2 mm, max 9.7 mm"
+            assert quality["pelvis residual force"] == "RMS 12.5 N (1.8 % BW), max 40 N"
+            assert quality["reserve moments"] == "R max 2.5 N·m (RKneeFlex), L max 0.9 N·m (LKneeFlex)"
             excluded = [v for k, v in table_rows(app, "#quality-table") if k == "excluded cycle"]
             assert len(excluded) == 2 and "gap in LLM" in excluded[0] and "foot on two plates" in excluded[1]
             cycles = table_rows(app, "#cycles-table")

@@ -14,7 +14,7 @@ from gaittool.muscles.optimize import DEFAULT_RESERVE_WEIGHT, solve_muscles
 from gaittool.muscles.polynomial import load_muscle_model, moment_arms
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from walk import simulated_walk  # noqa: E402
+from muscle_walk import simulated_walk  # noqa: E402
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,124 @@
+"""``gaittool inspect FILE|SESSION``: the pre-flight check of a trial or a session."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from gaittool.io.labels import HBM_MARKERS
+
+
+def _longest_run(valid: np.ndarray) -> int:
+    """Longest run of False in a boolean vector (the longest gap, frames)."""
+    bad = np.concatenate([[0], (~valid).astype(np.int8), [0]])
+    d = np.diff(bad)
+    starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+    return int((ends - starts).max()) if len(starts) else 0
+
+
+def inspect_trial(path: str | Path, *, label_map=None, vertical=None, forward=None) -> dict:
+    """The pre-flight summary of one trial as plain data (what ``inspect --json`` prints).
+
+    Keys: file, rate_hz, frames, duration_s, up_axis, forward_axis, rotation, markers
+    (per HBM name: file label, % valid, longest gap in frames; missing names listed),
+    other_markers, plates (name, type, size m, peak vertical force N), events, subject, belts.
+    """
+    from gaittool.io.c3d import plate_wrench
+    from gaittool.io.frame import axis_name
+    from gaittool.io.read import read_trial
+
+    t = read_trial(path, label_map=label_map, vertical=vertical, forward=forward)
+    R = t.rotation
+    markers = {}
+    for name in HBM_MARKERS:
+        if name in t.markers:
+            valid = np.isfinite(t.markers[name]).all(axis=1)
+            markers[name] = {"label": t.original_labels.get(name, name),
+                             "valid_pct": round(100.0 * valid.mean(), 1) if len(valid) else 0.0,
+                             "longest_gap_frames": _longest_run(valid)}
+    plates = []
+    for p in t.force_plates:
+        w = plate_wrench(p, point_rate=t.rate)
+        edges = np.linalg.norm(np.diff(np.vstack([p.corners, p.corners[:1]]), axis=0), axis=1)
+        fz = w["force"][:, 2]
+        plates.append({"name": p.name, "type": p.type, "size_m": [round(float(edges[0]), 3), round(float(edges[1]), 3)],
+                       "peak_vertical_force_n": round(float(np.nanmax(fz)), 1) if len(fz) else 0.0})
+    return {
+        "file": str(path), "rate_hz": t.rate, "frames": t.n_frames, "duration_s": round(t.n_frames / t.rate, 3),
+        "up_axis": axis_name(R[2]), "forward_axis": axis_name(R[0]), "rotation": R.round(6).tolist(),
+        "markers": markers, "missing_markers": [n for n in HBM_MARKERS if n not in t.markers],
+        "other_markers": sorted(k for k in t.markers if k not in HBM_MARKERS),
+        "plates": plates,
+        "events": [{"label": e.label, "side": e.side, "time_s": round(e.time, 4)} for e in t.events],
+        "subject": t.subject,
+        "belts": {k: round(float(np.nanmean(v)), 3) for k, v in t.belt_speeds.items()},
+    }
+
+
+def _print(info: dict) -> None:
+    e = typer.echo
+    e(f"{info['file']}")
+    e(f"  {info['frames']} frames at {info['rate_hz']:g} Hz ({info['duration_s']:g} s); "
+      f"up axis {info['up_axis']}, walking direction {info['forward_axis']} (file axes)")
+    e(f"  {'marker':<8}{'file label':<18}{'valid %':>8}{'longest gap':>13}")
+    for name, m in info["markers"].items():
+        e(f"  {name:<8}{m['label']:<18}{m['valid_pct']:>8.1f}{m['longest_gap_frames']:>13d}")
+    if info["missing_markers"]:
+        e(f"  missing HBM markers: {' '.join(info['missing_markers'])}")
+    if info["other_markers"]:
+        e(f"  other labels kept: {len(info['other_markers'])}")
+    for p in info["plates"]:
+        e(f"  plate {p['name']}: type {p['type']}, {p['size_m'][0]:.2f} x {p['size_m'][1]:.2f} m, "
+          f"peak vertical force {p['peak_vertical_force_n']:.0f} N")
+    if info["events"]:
+        counts: dict[str, int] = {}
+        for ev in info["events"]:
+            key = f"{ev['side']} {ev['label']}".strip()
+            counts[key] = counts.get(key, 0) + 1
+        e("  events: " + ", ".join(f"{k} x{n}" for k, n in counts.items()))
+    else:
+        e("  events: none")
+    if info["subject"]:
+        e("  subject: " + ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in info["subject"].items()))
+    if info["belts"]:
+        e("  belt speed (mean m/s): " + ", ".join(f"{k} {v:.2f}" for k, v in info["belts"].items()))
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``inspect`` command to the app."""
+
+    @app.command("inspect")
+    def inspect_cmd(
+        target: Annotated[Path, typer.Argument(help="A trial file (.c3d, .trc, D-Flow .txt) or a session folder.")],
+        as_json: Annotated[bool, typer.Option("--json", help="Print JSON for scripts.")] = False,
+    ) -> None:
+        """Pre-flight check: rate, frames, HBM markers found and missing, gaps, plates, events, subject, frame."""
+        from gaittool.session import load_session
+
+        if target.is_dir() or target.name == "session.toml":
+            s = load_session(target)
+            c = s.config
+            trials = [inspect_trial(p, label_map=c.labels or None, vertical=c.frame.vertical,
+                                    forward=c.frame.forward) for p in s.trials]
+            out = {"session": str(s.folder), "static": str(s.static) if s.static else None,
+                   "walking": [str(p) for p in s.walking], "subject": s.subject, "conflicts": s.conflicts,
+                   "trials": trials}
+            if as_json:
+                typer.echo(json.dumps(out, indent=2, default=str))
+                return
+            typer.echo(f"session {s.folder}: static {s.static.name if s.static else '(none)'}, "
+                       f"{len(s.walking)} walking trial(s)")
+            typer.echo("subject: " + (", ".join(f"{k}={v}" for k, v in s.subject.items()) or "(none)"))
+            for msg in s.conflicts:
+                typer.echo(f"conflict: {msg}")
+            for info in trials:
+                _print(info)
+            return
+        info = inspect_trial(target)
+        if as_json:
+            typer.echo(json.dumps(info, indent=2, default=str))
+        else:
+            _print(info)

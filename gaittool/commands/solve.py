@@ -1,0 +1,52 @@
+"""``gaittool solve SESSION``: IK, filtering, force plates, inverse dynamics, muscles and events."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("solve")
+    def solve(
+        session: Annotated[Path, typer.Argument(help="Session folder (or its session.toml).")],
+        trial: Annotated[Optional[list[Path]], typer.Option("--trial", help="Only these walking trials.")] = None,
+        cutoff: Annotated[Optional[float], typer.Option("--cutoff", help="Low-pass cut-off, Hz (default 6, max 20).")] = None,
+        no_muscles: Annotated[bool, typer.Option("--no-muscles", help="Skip the muscle force estimation.")] = False,
+        force: Annotated[bool, typer.Option("--force", help="Recompute even what is up to date.")] = False,
+    ):
+        """Solve every walking trial of a session and write TRIAL.mox + TRIAL.gaittool.json."""
+        from gaittool.commands._progress import progress_bar
+        from gaittool.pipeline import session_options, solve_session
+        from gaittool.session import load_session
+
+        s = load_session(session)
+        options = session_options(s, cutoff_hz=cutoff, muscles=False if no_muscles else None)
+        with progress_bar("solve") as progress:
+            outs = solve_session(s, force=force, options=options, trials=[t.resolve() for t in trial] if trial else None,
+                                 progress=progress)
+        for o in outs:
+            typer.echo(format_solve_summary(o))
+
+
+def format_solve_summary(o) -> str:
+    import numpy as np
+
+    k = o.kinematics
+    lines = [f"{o.path}", f"  frames {len(k.time)} at {k.rate:g} Hz; marker RMS mean "
+             f"{1000 * np.nanmean(k.frame_rms):.1f} mm, max {1000 * np.nanmax(k.frame_rms):.1f} mm; "
+             f"bridged DOF-frames {int((k.dof_status == 1).sum())}, missing {int((k.dof_status == 2).sum())}"]
+    if o.dynamics is not None:
+        f = np.linalg.norm(o.dynamics.tau[:, :3], axis=1)
+        lines.append(f"  pelvis residual force RMS {np.sqrt(np.nanmean(f ** 2)):.1f} N, peak {np.nanmax(f):.1f} N")
+    else:
+        lines.append("  no force plates: kinematics only")
+    if o.muscles is not None:
+        r = max(float(np.nanmax(np.abs(o.muscles.reserve[s]))) for s in "RL")
+        lines.append(f"  muscles: {len(o.muscles.names)} per leg; largest reserve moment {r:.2f} N m")
+    lines.append(f"  cycles: {sum(c.valid_kinematics for c in o.gait.cycles)} valid kinematic, "
+                 f"{sum(c.valid_kinetics for c in o.gait.cycles)} valid kinetic of {len(o.gait.cycles)}")
+    for n in o.gait.notes:
+        lines.append(f"  note: {n}")
+    return "\n".join(lines)

@@ -1,0 +1,407 @@
+"""The session pipeline: calibrate -> solve (IK, filter, plates, ID, muscles, events) -> report.
+
+Every stage is a plain function on plain data; this module ties them to a session folder,
+caches what each stage wrote (``SESSION/gaittool/``) and reruns a stage only when its inputs
+(file hashes) or options changed (DESIGN.md §1). The CLI, the batch runner and the TUI call
+these functions.
+
+Outputs per session: ``SUBJECT.model.json``; per walking trial ``TRIAL.mox`` +
+``TRIAL.gaittool.json`` (results) and ``TRIAL.solve.npz`` (the stage arrays, so that
+``events`` and ``report`` do not redo the IK); the PDF report.
+"""
+from __future__ import annotations
+
+import json
+import warnings
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from gaittool._version import __version__
+from gaittool.errors import GaitError, GaitWarning, InputError, SolveError
+from gaittool.io.atomic import atomic_path
+from gaittool.io.read import read_trial
+from gaittool.io.trial import Trial, file_hash
+from gaittool.model.skeleton import Model
+from gaittool.results.data import Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult, TrialResults
+from gaittool.session import Session, load_session
+
+Progress = Callable[[str, float], None]
+
+#: The filter mode names of session.toml -> butter_lowpass.
+_FILTER_MODE = {"zero-lag": "zero-lag", "state-variable": "causal", "causal": "causal"}
+
+
+@dataclass(frozen=True)
+class SolveOptions:
+    """Options the results depend on (recorded in provenance; a change makes results stale)."""
+
+    cutoff_hz: float = 6.0
+    filter_mode: str = "zero-lag"
+    muscles: bool = True
+    use_file_events: bool = False
+    assign_plates_by_belt: bool = True
+    threshold_n: float = 20.0
+
+    def as_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+@dataclass(frozen=True)
+class TrialOutputs:
+    """Everything the solve stage produced for one walking trial."""
+
+    trial: Trial
+    kinematics: Kinematics
+    grf: GroundReactions | None
+    dynamics: Dynamics | None
+    muscles: MuscleResult | None
+    gait: GaitAnalysis
+    results: TrialResults
+    path: Path
+
+
+def _noop(stage: str, fraction: float) -> None:
+    return None
+
+
+def session_options(session: Session, **overrides) -> SolveOptions:
+    """SolveOptions from session.toml, with explicit overrides (None values ignored)."""
+    c = session.config
+    opts = SolveOptions(cutoff_hz=float(c.filter.cutoff_hz), filter_mode=_FILTER_MODE[c.filter.mode],
+                        muscles=bool(c.options.muscles), assign_plates_by_belt=bool(c.treadmill.assign_plates_by_belt))
+    return replace(opts, **{k: v for k, v in overrides.items() if v is not None})
+
+
+def _read(session: Session, path: Path) -> Trial:
+    f = session.config.frame
+    return read_trial(path, label_map=session.config.labels or None, vertical=f.vertical, forward=f.forward)
+
+
+def _subject_name(session: Session) -> str:
+    name = session.subject.get("name") or session.folder.name
+    return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in str(name)) or "subject"
+
+
+def model_path(session: Session) -> Path:
+    """Where the session's model file lives."""
+    return session.out_dir / f"{_subject_name(session)}.model.json"
+
+
+# ------------------------------------------------------------------------------------ calibrate
+
+def _calibration_inputs(session: Session) -> dict[str, str]:
+    files = [session.static, session.functional_hip_left, session.functional_hip_right,
+             session.functional_knee_left, session.functional_knee_right, session.folder / "session.toml"]
+    return {str(p): file_hash(p) for p in files if p is not None and Path(p).is_file()}
+
+
+def calibrate_session(session: Session | str | Path, *, force: bool = False,
+                      progress: Progress = _noop) -> tuple[Model, Path, bool]:
+    """Calibrate the session's subject model, or reuse the model file when it is up to date.
+
+    Returns (model, model file path, whether calibration ran).
+    """
+    from gaittool.model.calibrate import calibrate_static
+    from gaittool.model.functional import functional_centres
+    from gaittool.model.modelfile import load_model, save_model
+
+    session = session if isinstance(session, Session) else load_session(session)
+    if session.static is None:
+        raise InputError(session.folder, "has no static trial",
+                         "add one (a file name with 'static' or 'cal') or name it in session.toml [trials] static")
+    out = model_path(session)
+    inputs = _calibration_inputs(session)
+    options = {"hip_method": session.config.options.hip_method}
+    if out.is_file() and not force:
+        try:
+            model = load_model(out)
+            if model.calibration.get("inputs") == inputs and model.calibration.get("options") == options:
+                return model, out, False
+        except InputError:
+            pass   # a damaged model file is simply recalibrated
+    progress("calibrate", 0.0)
+    static = _read(session, session.static)
+    functional = None
+    if session.config.options.hip_method == "functional" or session.functional_knee_left or session.functional_knee_right:
+        hip_trials = {}
+        if session.config.options.hip_method == "functional":
+            hip_trials = {s: _read(session, p) for s, p in (("L", session.functional_hip_left),
+                                                             ("R", session.functional_hip_right)) if p}
+            if not hip_trials:
+                raise InputError(session.folder, "asks for functional hip centres but has no functional hip trial",
+                                 "add the star-arc trials or set [options] hip_method = \"harrington\"")
+        knee_trials = {s: _read(session, p) for s, p in (("L", session.functional_knee_left),
+                                                          ("R", session.functional_knee_right)) if p}
+        functional = functional_centres(hip_trials, knee_trials, static)
+    subject = dict(session.subject)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", GaitWarning)
+        model = calibrate_static(static, subject, functional=functional)
+    model.calibration["inputs"] = inputs
+    model.calibration["options"] = options
+    model.calibration["functional"] = functional.report if functional else {}
+    model.calibration["conflicts"] = list(session.conflicts)
+    model.calibration.setdefault("warnings", [])
+    for w in caught:
+        if str(w.message) not in model.calibration["warnings"]:
+            model.calibration["warnings"].append(str(w.message))
+    save_model(model, out)
+    progress("calibrate", 1.0)
+    return model, out, True
+
+
+# ---------------------------------------------------------------------------------------- solve
+
+def _foot_points(trial: Trial) -> dict[str, np.ndarray]:
+    nan = np.full((trial.n_frames, 3), np.nan)
+    return {s: np.stack([trial.markers.get(f"{s}{n}", nan) for n in ("HEE", "MT2", "MT5")], axis=1) for s in "RL"}
+
+
+def _cache_path(session: Session, trial_path: Path) -> Path:
+    return session.out_dir / f"{Path(trial_path).stem}.solve.npz"
+
+
+def _save_cache(path: Path, key: str, kin: Kinematics, dyn: Dynamics | None, mus: MuscleResult | None) -> None:
+    arrays = {"key": np.array(key), "q": kin.q, "qd": kin.qd, "qdd": kin.qdd, "q_raw": kin.q_raw,
+              "marker_residuals": kin.marker_residuals, "frame_rms": kin.frame_rms, "dof_status": kin.dof_status,
+              "iterations": kin.iterations, "marker_labels": np.array(kin.marker_labels),
+              "outliers": np.array(json.dumps([list(o) for o in kin.outliers])),
+              "kin_meta": np.array(json.dumps({"rate": kin.rate, "cutoff_hz": kin.cutoff_hz, "filter_mode": kin.filter_mode}))}
+    if dyn is not None:
+        arrays["tau"] = dyn.tau
+        for s in "RL":
+            if s in dyn.foot_loads:
+                arrays[f"load_{s}"] = dyn.foot_loads[s]
+            arrays[f"valid_{s}"] = dyn.kinetics_valid[s]
+    if mus is not None:
+        arrays["muscle_names"] = np.array(mus.names)
+        for s in "RL":
+            arrays[f"force_{s}"] = mus.force[s]
+            arrays[f"activation_{s}"] = mus.activation[s]
+            arrays[f"reserve_{s}"] = mus.reserve[s]
+    with atomic_path(path, suffix=".npz") as tmp:
+        np.savez_compressed(tmp, **arrays)
+
+
+def _load_cache(path: Path, key: str, trial: Trial, mass: float):
+    """(Kinematics, Dynamics|None, MuscleResult|None) from the cache, or None when stale/absent."""
+    if not path.is_file():
+        return None
+    try:
+        z = np.load(path, allow_pickle=False)
+        if str(z["key"]) != key:
+            return None
+        meta = json.loads(str(z["kin_meta"]))
+        kin = Kinematics(q=z["q"], qd=z["qd"], qdd=z["qdd"], rate=meta["rate"], time=trial.time, q_raw=z["q_raw"],
+                         marker_labels=tuple(str(s) for s in z["marker_labels"]),
+                         marker_residuals=z["marker_residuals"], frame_rms=z["frame_rms"], dof_status=z["dof_status"],
+                         outliers=tuple(tuple(o) for o in json.loads(str(z["outliers"]))), iterations=z["iterations"],
+                         cutoff_hz=meta["cutoff_hz"], filter_mode=meta["filter_mode"])
+        dyn = mus = None
+        if "tau" in z:
+            qd = kin.qd
+            power = z["tau"] * qd
+            power[:, :6] = np.nan
+            dyn = Dynamics(tau=z["tau"], power=power,
+                           foot_loads={s: z[f"load_{s}"] for s in "RL" if f"load_{s}" in z},
+                           kinetics_valid={s: z[f"valid_{s}"] for s in "RL"}, mass=mass)
+        if "muscle_names" in z:
+            from gaittool.model.dofs import MUSCLE_DOFS
+            mus = MuscleResult(names=tuple(str(s) for s in z["muscle_names"]),
+                               force={s: z[f"force_{s}"] for s in "RL"}, activation={s: z[f"activation_{s}"] for s in "RL"},
+                               reserve={s: z[f"reserve_{s}"] for s in "RL"}, muscle_dofs=dict(MUSCLE_DOFS))
+        return kin, dyn, mus
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Path, *,
+                options: SolveOptions, force: bool = False, progress: Progress = _noop) -> TrialOutputs:
+    """Solve one walking trial and write its results (module docstring)."""
+    from gaittool.dynamics.forceplates import foot_wrenches, ground_reactions
+    from gaittool.dynamics.inverse import inverse_dynamics
+    from gaittool.gait.parameters import analyse_gait, foot_progression
+    from gaittool.kinematics.solve import compute_kinematics
+    from gaittool.results.channels import build_channels
+    from gaittool.results.store import make_sidecar, make_trial_results, write_results
+
+    name = Path(trial_path).stem
+    progress(f"{name}: read", 0.0)
+    trial = _read(session, trial_path)
+    model_hash = file_hash(model_file)
+    inputs = {str(trial_path): trial.source_hash or file_hash(trial_path), str(model_file): model_hash}
+    toml = session.folder / "session.toml"
+    if toml.is_file():
+        inputs[str(toml)] = file_hash(toml)
+    solve_key = json.dumps({"inputs": inputs, "cutoff": options.cutoff_hz, "mode": options.filter_mode,
+                            "muscles": options.muscles, "belt": options.assign_plates_by_belt,
+                            "threshold": options.threshold_n, "version": __version__}, sort_keys=True)
+    cache = _cache_path(session, trial_path)
+    cached = None if force else _load_cache(cache, solve_key, trial, model.body_mass)
+
+    grf = None
+    valid = None
+    if trial.force_plates:
+        grf = ground_reactions(trial, foot_points=_foot_points(trial), cutoff_hz=options.cutoff_hz,
+                               threshold_n=options.threshold_n, filter_mode=options.filter_mode,
+                               assign_by_belt=options.assign_plates_by_belt and bool(trial.belt_speeds))
+    if cached is not None:
+        kin, dyn, mus = cached
+    else:
+        kin = compute_kinematics(model, trial, cutoff_hz=options.cutoff_hz, filter_mode=options.filter_mode,
+                                 progress=lambda f: progress(f"{name}: kinematics", f))
+        dyn = mus = None
+        if grf is not None:
+            progress(f"{name}: dynamics", 0.0)
+            loads, valid = foot_wrenches(grf)
+            dyn = inverse_dynamics(model, kin.q, kin.qd, kin.qdd, foot_loads=loads, kinetics_valid=valid)
+            if options.muscles:
+                from gaittool.muscles.optimize import solve_muscles
+                from gaittool.muscles.polynomial import load_muscle_model
+                progress(f"{name}: muscles", 0.0)
+                mm = load_muscle_model(scale=model_scale(model))
+                mus = solve_muscles(mm, kin.q, dyn.tau, progress=lambda f: progress(f"{name}: muscles", f))
+        _save_cache(cache, solve_key, kin, dyn, mus)
+    progress(f"{name}: events", 0.0)
+    gait = analyse_gait(trial, grf=grf, kinematics=kin, use_file_events=options.use_file_events,
+                        kinetics_valid=dyn.kinetics_valid if dyn is not None else None,
+                        threshold_n=options.threshold_n)
+    fp = foot_progression(trial.markers)
+    channels = build_channels(kinematics=kin, dynamics=dyn, muscles=mus, grf=grf, gait=gait,
+                              mass=model.body_mass, belt_speeds=trial.belt_speeds or None, foot_progression=fp)
+    subject = {k: v for k, v in model.subject.items() if isinstance(v, (int, float, str))}
+    opts = options.as_dict()
+    opts["hip_method"] = model.calibration.get("methods", {}).get("hip")
+    opts["medial_markers"] = model.calibration.get("medial_markers")
+    sidecar = make_sidecar(subject=subject, inputs=inputs, options=opts, model_file=str(model_file),
+                           model_sha256=model_hash, gait=gait, kinematics=kin, dynamics=dyn, muscles=mus)
+    sidecar["quality"]["calibration_warnings"] = list(model.calibration.get("warnings", []))
+    speed = gait.parameters.get("walking_speed", {}).get("", [None])[0]
+    header = {"patient": {k: session.subject.get(k) for k in ("name", "id", "birth_date") if session.subject.get(k)},
+              "trial": {"name": name, "file": Path(trial_path).name, "session": session.folder.name},
+              "walking_velocity": speed}
+    results = make_trial_results(name, header, channels, sidecar)
+    path = write_results(session.out_dir, results)
+    progress(f"{name}: done", 1.0)
+    return TrialOutputs(trial, kin, grf, dyn, mus, gait, results, path)
+
+
+def model_scale(model: Model) -> dict[str, float]:
+    """Segment lengths of the subject over gait2392's (for scaling the muscle paths)."""
+    from gaittool.muscles.polynomial import reference_lengths
+    ref = reference_lengths()
+    own = model.segment_lengths
+    return {k: own[k] / ref[k] for k in ref if k in own and ref[k] > 0}
+
+
+def solve_session(session: Session | str | Path, *, force: bool = False, options: SolveOptions | None = None,
+                  trials: list[Path] | None = None, progress: Progress = _noop) -> list[TrialOutputs]:
+    """Calibrate (if stale) and solve every walking trial of a session."""
+    session = session if isinstance(session, Session) else load_session(session)
+    model, mfile, _ = calibrate_session(session, force=force, progress=progress)
+    options = options or session_options(session)
+    todo = trials or list(session.walking)
+    if not todo:
+        raise InputError(session.folder, "has no walking trial", "add one or name it in session.toml [trials] walking")
+    return [solve_trial(session, model, mfile, Path(p), options=options, force=force, progress=progress) for p in todo]
+
+
+def results_paths(session: Session) -> list[Path]:
+    """The .mox files of the session's walking trials (existing or not)."""
+    return [session.out_dir / f"{Path(p).stem}.mox" for p in session.walking]
+
+
+def trial_is_up_to_date(session: Session, trial_path: Path, options: SolveOptions) -> bool:
+    """Whether a trial's results exist and were made from the current inputs and options."""
+    from gaittool.results.store import is_stale
+    mox = session.out_dir / f"{Path(trial_path).stem}.mox"
+    mfile = model_path(session)
+    if not mox.is_file() or not mfile.is_file():
+        return False
+    cal = _calibration_inputs(session)
+    try:
+        from gaittool.model.modelfile import load_model
+        if load_model(mfile).calibration.get("inputs") != cal:
+            return False
+    except InputError:
+        return False
+    inputs = {str(trial_path): file_hash(trial_path), str(mfile): file_hash(mfile)}
+    toml = session.folder / "session.toml"
+    if toml.is_file():
+        inputs[str(toml)] = file_hash(toml)
+    opts = options.as_dict()
+    try:
+        stale = is_stale(mox, inputs=inputs, options=opts)
+    except InputError:
+        return False
+    return not stale
+
+
+def default_report_path(session: Session) -> Path:
+    return session.out_dir / f"{session.folder.name}_report.pdf"
+
+
+def session_is_up_to_date(session_dir: str | Path, *, template: str = "clinical") -> bool:
+    """Whether the session's report exists and every stage behind it is up to date."""
+    try:
+        session = load_session(session_dir)
+    except GaitError:
+        return False
+    pdf = default_report_path(session)
+    if not pdf.is_file() or not session.walking:
+        return False
+    options = session_options(session)
+    if not all(trial_is_up_to_date(session, p, options) for p in session.walking):
+        return False
+    stamp = pdf.with_suffix(".json")
+    try:
+        info = json.loads(stamp.read_text())
+    except (OSError, ValueError):
+        return False
+    newest = max(m.stat().st_mtime for m in results_paths(session))
+    return info.get("template") == template and pdf.stat().st_mtime >= newest
+
+
+def report_session(session_dir: str | Path, *, out_pdf: str | Path | None = None, template: str = "clinical",
+                   normative: str | Path | None = None, force: bool = False, progress: Progress = _noop) -> Path:
+    """Run every out-of-date stage of a session and write its PDF report."""
+    from gaittool.report.pdf import write_report
+    from gaittool.report.template import load_template
+    from gaittool.results.store import read_results
+
+    session = load_session(session_dir)
+    options = session_options(session)
+    model, mfile, _ = calibrate_session(session, force=force, progress=progress)
+    results = []
+    for p in session.walking:
+        if not force and trial_is_up_to_date(session, p, options):
+            results.append(read_results(session.out_dir / f"{Path(p).stem}.mox"))
+        else:
+            results.append(solve_trial(session, model, mfile, Path(p), options=options, force=force,
+                                       progress=progress).results)
+    if not results:
+        raise InputError(session.folder, "has no walking trial", "add one or name it in session.toml [trials] walking")
+    progress("report", 0.0)
+    tpl = load_template(template)
+    norm = None
+    if normative is not None:
+        from gaittool.gait.normative import load_normative
+        norm = load_normative(normative)
+    info = {"folder": str(session.folder), "name": session.folder.name,
+            "subject": {k: v for k, v in session.subject.items()},
+            "model": {"hip_method": model.calibration.get("methods", {}).get("hip"),
+                      "medial_markers": model.calibration.get("medial_markers"),
+                      "methods": model.calibration.get("methods", {}),
+                      "filter": f"{options.cutoff_hz:g} Hz {options.filter_mode} Butterworth (2nd order)",
+                      "warnings": model.calibration.get("warnings", [])},
+            "conflicts": list(session.conflicts)}
+    out = Path(out_pdf) if out_pdf else default_report_path(session)
+    path = write_report(results, session=info, template=tpl, normative=norm, out_pdf=out)
+    if out_pdf is None:
+        from gaittool.io.atomic import atomic_write_text
+        atomic_write_text(out.with_suffix(".json"), json.dumps({"template": template, "gaittool_version": __version__}))
+    progress("report", 1.0)
+    return path

@@ -1,0 +1,377 @@
+"""Sessions: a folder of trials plus an optional ``session.toml``, parsed into frozen dataclasses.
+
+A session folder holds one static trial, optional functional hip/knee trials,
+walking trials and ``session.toml``::
+
+    [subject]                 # SI units: kg, m
+    mass = 72.0
+    height = 1.78
+    sex = "male"
+    left_knee_width = 0.105
+    [trials]
+    static = "static.c3d"
+    walking = ["walk01.c3d", "walk02.c3d"]
+    [frame]
+    vertical = "y"            # override the detected up axis (file axes)
+    [labels]
+    "Jo:KNEE_L" = "LLEK"      # file label -> HBM-Gait name
+
+Every section and key is optional. An unknown key is an InputError naming the
+closest valid key. Trials not named in ``[trials]`` are found by name (static/cal
+-> static; hip/star -> functional hip; knee -> functional knee; others walking).
+Subject values the toml leaves out are filled from the static trial's file
+(C3D PROCESSING parameters); where both give a value and they differ by more
+than 1 %, the toml wins and :attr:`Session.conflicts` says so.
+"""
+from __future__ import annotations
+
+import difflib
+import re
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+from gaittool.errors import InputError
+
+SESSION_FILE = "session.toml"
+OUTPUT_DIR = "gaittool"
+TRIAL_SUFFIXES = (".c3d", ".trc", ".txt", ".tsv")
+
+
+@dataclass(frozen=True)
+class SubjectConfig:
+    """``[subject]``: the subject's measurements, SI units."""
+
+    mass: float | None = None
+    """Body mass, kg (0 < mass < 500)."""
+    height: float | None = None
+    """Standing height, m (0.3 to 3)."""
+    sex: str | None = None
+    """``"male"`` or ``"female"`` (selects the de Leva 1996 segment table)."""
+    left_knee_width: float | None = None
+    """Knee width between the femoral epicondyles, m."""
+    right_knee_width: float | None = None
+    """Knee width between the femoral epicondyles, m."""
+    left_ankle_width: float | None = None
+    """Ankle width between the malleoli, m."""
+    right_ankle_width: float | None = None
+    """Ankle width between the malleoli, m."""
+    marker_diameter: float | None = None
+    """Marker diameter, m (e.g. 0.014)."""
+    name: str | None = None
+    """Subject name, for reports."""
+    id: str | None = None
+    """Subject or patient identifier."""
+    birth_date: str | None = None
+    """Birth date (ISO 8601, ``"1990-05-17"``)."""
+
+
+@dataclass(frozen=True)
+class TrialsConfig:
+    """``[trials]``: which file plays which role (paths relative to the session folder)."""
+
+    static: str | None = None
+    """The static (calibration) trial."""
+    functional_hip_left: str | None = None
+    """Functional hip trial (star arc / circumduction) of the left leg."""
+    functional_hip_right: str | None = None
+    """Functional hip trial of the right leg."""
+    functional_knee_left: str | None = None
+    """Functional knee trial (flexion-extension) of the left leg."""
+    functional_knee_right: str | None = None
+    """Functional knee trial of the right leg."""
+    walking: tuple[str, ...] = ()
+    """Walking trials, in order."""
+
+
+@dataclass(frozen=True)
+class TreadmillConfig:
+    """``[treadmill]``: instrumented-treadmill settings."""
+
+    enabled: bool | None = None
+    """True for treadmill walking; None: decide from the data (belt speeds, pelvis displacement)."""
+    assign_plates_by_belt: bool = True
+    """Assign the left belt's plate to the left foot and the right belt's to the right."""
+
+
+@dataclass(frozen=True)
+class FilterConfig:
+    """``[filter]``: low-pass filter of kinematics and force-plate data."""
+
+    cutoff_hz: float = 6.0
+    """Butterworth cut-off frequency, Hz."""
+    mode: str = "zero-lag"
+    """``"zero-lag"`` (forward-backward, offline default) or ``"state-variable"`` (real-time faithful)."""
+
+
+@dataclass(frozen=True)
+class FrameConfig:
+    """``[frame]``: overrides of the detected lab frame (file axes: ``"x"``, ``"-y"`` ...)."""
+
+    vertical: str | None = None
+    """The file's up axis."""
+    forward: str | None = None
+    """The file's direction of progression."""
+
+
+@dataclass(frozen=True)
+class OptionsConfig:
+    """``[options]``: model and pipeline choices."""
+
+    hip_method: str = "harrington"
+    """Hip joint centre: ``"harrington"`` (Harrington 2007 regression) or ``"functional"`` (sphere fit)."""
+    muscles: bool = True
+    """Estimate muscle forces (static optimisation)."""
+
+
+@dataclass(frozen=True)
+class SessionConfig:
+    """The whole ``session.toml``."""
+
+    subject: SubjectConfig = field(default_factory=SubjectConfig)
+    """``[subject]``."""
+    trials: TrialsConfig = field(default_factory=TrialsConfig)
+    """``[trials]``."""
+    treadmill: TreadmillConfig = field(default_factory=TreadmillConfig)
+    """``[treadmill]``."""
+    filter: FilterConfig = field(default_factory=FilterConfig)
+    """``[filter]``."""
+    frame: FrameConfig = field(default_factory=FrameConfig)
+    """``[frame]``."""
+    labels: dict[str, str] = field(default_factory=dict)
+    """``[labels]``: file label -> HBM-Gait marker name."""
+    options: OptionsConfig = field(default_factory=OptionsConfig)
+    """``[options]``."""
+
+
+_SECTIONS = {"subject": SubjectConfig, "trials": TrialsConfig, "treadmill": TreadmillConfig,
+             "filter": FilterConfig, "frame": FrameConfig, "options": OptionsConfig}
+_RANGES = {"mass": (0.0, 500.0, "kg"), "height": (0.3, 3.0, "m"), "left_knee_width": (0.0, 0.4, "m"),
+           "right_knee_width": (0.0, 0.4, "m"), "left_ankle_width": (0.0, 0.3, "m"),
+           "right_ankle_width": (0.0, 0.3, "m"), "marker_diameter": (0.0, 0.05, "m"), "cutoff_hz": (0.0, 1000.0, "Hz")}
+_CHOICES = {"sex": ("male", "female"), "mode": ("zero-lag", "state-variable"),
+            "hip_method": ("harrington", "functional")}
+
+
+def _unknown(path, where: str, key: str, valid) -> InputError:
+    close = difflib.get_close_matches(key, list(valid), n=1, cutoff=0.5)
+    hint = f"did you mean {close[0]!r}" if close else "valid keys are " + ", ".join(valid)
+    return InputError(path, f"has an unknown key {key!r} in {where}", hint)
+
+
+def _check_value(path, section: str, key: str, value, typ):
+    where = f"[{section}] {key}"
+    if key in _RANGES and value is not None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(path, f"has {where} = {value!r}, not a number", f"write {key} as a number in {_RANGES[key][2]}")
+        lo, hi, unit = _RANGES[key]
+        if not lo < value <= hi:
+            raise InputError(path, f"has {where} = {value}, outside the plausible range ({lo}, {hi}] {unit}",
+                             f"give {key} in {unit}" + (" (SI units, not mm or cm)" if unit == "m" else ""))
+        return float(value)
+    if key in _CHOICES:
+        if value not in _CHOICES[key]:
+            raise InputError(path, f"has {where} = {value!r}", "use one of " + ", ".join(repr(c) for c in _CHOICES[key]))
+        return value
+    if key == "walking":
+        if isinstance(value, str):
+            value = [value]
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise InputError(path, f"has {where} that is not a list of file names", 'write walking = ["walk1.c3d", ...]')
+        return tuple(value)
+    if typ in ("bool", "bool | None"):
+        if not isinstance(value, bool):
+            raise InputError(path, f"has {where} = {value!r}, not true or false", f"write {key} = true or false")
+        return value
+    if typ == "str | None" and not isinstance(value, str):
+        if key in ("id", "birth_date") and (isinstance(value, int) or hasattr(value, "isoformat")):
+            return str(value)  # TOML dates and numeric ids
+        raise InputError(path, f"has {where} = {value!r}, not a string", f'write {key} = "..."')
+    return value
+
+
+def parse_session_toml(path: str | Path) -> SessionConfig:
+    """Parse a ``session.toml`` into a :class:`SessionConfig` (validated, SI units).
+
+    Raises
+    ------
+    InputError
+        TOML syntax errors, unknown sections or keys (naming the closest valid one),
+        values of the wrong type, implausible values (mass <= 0, height > 3 m ...).
+    """
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(path, f"is not valid TOML ({exc})", "fix the syntax (key = value, [section])") from None
+    except OSError as exc:
+        raise InputError(path, f"cannot be read ({exc.strerror})", "check the file and its permissions") from None
+    parts: dict = {}
+    for section, body in raw.items():
+        if section == "labels":
+            if not isinstance(body, dict) or not all(isinstance(v, str) for v in body.values()):
+                raise InputError(path, "has a [labels] table whose values are not marker names",
+                                 'write "FILE_LABEL" = "HBM_NAME" lines under [labels]')
+            parts["labels"] = {str(k): v for k, v in body.items()}
+            continue
+        if section not in _SECTIONS:
+            raise _unknown(path, "the top level", section, list(_SECTIONS) + ["labels"])
+        if not isinstance(body, dict):
+            raise InputError(path, f"has {section} = ... instead of a [{section}] table", f"write [{section}] on its own line")
+        cls = _SECTIONS[section]
+        valid = {f.name: f.type for f in fields(cls)}
+        kwargs = {}
+        for key, value in body.items():
+            if key not in valid:
+                raise _unknown(path, f"[{section}]", key, list(valid))
+            kwargs[key] = _check_value(path, section, key, value, str(valid[key]))
+        parts[section] = cls(**kwargs)
+    return SessionConfig(**parts)
+
+
+@dataclass(frozen=True)
+class Session:
+    """A session folder: its configuration, its trial files by role, the subject and any conflicts."""
+
+    folder: Path
+    """The session folder."""
+    config: SessionConfig
+    """session.toml (defaults where it is absent)."""
+    static: Path | None = None
+    """The static trial."""
+    functional_hip_left: Path | None = None
+    """Functional hip trial of the left leg."""
+    functional_hip_right: Path | None = None
+    """Functional hip trial of the right leg."""
+    functional_knee_left: Path | None = None
+    """Functional knee trial of the left leg."""
+    functional_knee_right: Path | None = None
+    """Functional knee trial of the right leg."""
+    walking: tuple[Path, ...] = ()
+    """Walking trials."""
+    subject: dict = field(default_factory=dict)
+    """Subject parameters: session.toml, filled from the static trial's file (SI units)."""
+    conflicts: list[str] = field(default_factory=list)
+    """Subject values on which session.toml and the static trial disagree (session.toml used)."""
+    out_dir: Path = Path(".")
+    """Where outputs go: ``SESSION/gaittool/``."""
+
+    @property
+    def trials(self) -> tuple[Path, ...]:
+        """Every trial file of the session, static first."""
+        seen: list[Path] = []
+        for p in (self.static, self.functional_hip_left, self.functional_hip_right,
+                  self.functional_knee_left, self.functional_knee_right, *self.walking):
+            if p is not None and p not in seen:
+                seen.append(p)
+        return tuple(seen)
+
+
+def _word(stem: str, *words: str) -> bool:
+    s = stem.lower()
+    return any(re.search(rf"(?<![a-z]){w}(?![a-z])", s) for w in words)
+
+
+def _is_trial_file(p: Path) -> bool:
+    if p.suffix.lower() not in TRIAL_SUFFIXES or p.name.startswith("."):
+        return False
+    if p.suffix.lower() in (".txt", ".tsv"):
+        if "record-module" in p.name:
+            return False
+        with open(p, "r", encoding="utf-8", errors="replace") as fh:
+            return "timestamp" in fh.readline().lower()
+    return True
+
+
+def _side(stem: str) -> str:
+    if _word(stem, "left", "l", "links", "lt"):
+        return "L"
+    if _word(stem, "right", "r", "rechts", "rt"):
+        return "R"
+    return ""
+
+
+def discover_trials(folder: Path, trials: TrialsConfig, *, source=None) -> dict:
+    """Trial files by role: those named in ``[trials]`` (must exist), the rest by file name."""
+    roles: dict = {"static": None, "functional_hip_left": None, "functional_hip_right": None,
+                   "functional_knee_left": None, "functional_knee_right": None, "walking": ()}
+    named: set[Path] = set()
+    for f in fields(TrialsConfig):
+        value = getattr(trials, f.name)
+        items = value if isinstance(value, tuple) else (value,) if value else ()
+        paths = []
+        for item in items:
+            p = (folder / item).resolve()
+            if not p.is_file():
+                raise InputError(source or folder, f"names the {f.name} trial {item!r}, which is not in {folder}",
+                                 "correct the file name in [trials]")
+            paths.append(p)
+            named.add(p)
+        if paths:
+            roles[f.name] = tuple(paths) if f.name == "walking" else paths[0]
+    files = sorted(p.resolve() for p in folder.iterdir() if p.is_file() and _is_trial_file(p))
+    walking = list(roles["walking"])
+    for p in files:
+        if p in named:
+            continue
+        stem = p.stem
+        if _word(stem, "static", "cal", "calib", "calibration"):
+            if roles["static"] is None:
+                roles["static"] = p
+            continue
+        kind = "hip" if _word(stem, "hip", "star", "hjc") else "knee" if _word(stem, "knee", "kjc") else ""
+        if kind:
+            side = _side(stem)
+            for s, key in (("L", f"functional_{kind}_left"), ("R", f"functional_{kind}_right")):
+                if side in (s, "") and roles[key] is None:
+                    roles[key] = p
+            continue
+        if not trials.walking:
+            walking.append(p)
+    roles["walking"] = tuple(walking)
+    return roles
+
+
+def load_session(path: str | Path) -> Session:
+    """Load a session from its folder (or its session.toml): configuration, trial files, subject.
+
+    Parameters
+    ----------
+    path : str or Path
+        The session folder, or its ``session.toml``.
+
+    Returns
+    -------
+    Session
+
+    Raises
+    ------
+    InputError
+        Missing folder, invalid session.toml, named trials that do not exist, or an unreadable static trial.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise InputError(path, "does not exist", "give a session folder or its session.toml")
+    folder = path.parent if path.is_file() else path
+    toml = path if path.is_file() else folder / SESSION_FILE
+    config = parse_session_toml(toml) if toml.is_file() else SessionConfig()
+    roles = discover_trials(folder, config.trials, source=toml if toml.is_file() else folder)
+    subject = {k: v for k, v in vars(config.subject).items() if v is not None}
+    conflicts: list[str] = []
+    if roles["static"] is not None:
+        from gaittool.io.read import read_trial
+
+        found = read_trial(roles["static"], label_map=config.labels or None, vertical=config.frame.vertical,
+                           forward=config.frame.forward).subject
+        for key, value in found.items():
+            if key not in subject:
+                subject[key] = value
+            elif isinstance(value, float) and isinstance(subject[key], (int, float)):
+                if abs(value - subject[key]) > 0.01 * abs(subject[key]):
+                    conflicts.append(f"subject {key}: {SESSION_FILE} says {subject[key]:g}, "
+                                     f"{roles['static'].name} says {value:g} ({SESSION_FILE} used)")
+            elif str(value) != str(subject[key]):
+                conflicts.append(f"subject {key}: {SESSION_FILE} says {subject[key]!r}, "
+                                 f"{roles['static'].name} says {value!r} ({SESSION_FILE} used)")
+    return Session(folder=folder.resolve(), config=config, subject=subject, conflicts=conflicts,
+                   out_dir=(folder / OUTPUT_DIR).resolve(), **roles)

@@ -1,0 +1,127 @@
+"""Ground reaction loads and true joint moments from whole-body Newton-Euler equations.
+
+Written independently of ``gaittool.dynamics`` (so each checks the other): it uses only the
+model's forward kinematics and mass properties.
+
+Total external wrench on the body (Newton-Euler for the 9 segments, world frame, about the
+world origin; e.g. Winter 2009 ch. 5, Kajita et al. 2003 eq. 2):
+    F = sum_i m_i (a_i - g),    M = sum_i [c_i x m_i (a_i - g) + dH_i/dt],
+with H_i = R_i I_i R_i^T w_i the angular momentum about the segment's centre of mass.
+All of it enters through the feet. On the floor (z = 0) the centre of pressure p and the
+free moment T_z satisfy M = p x F + T_z e_z, so p_x = -M_y / F_z, p_y = M_x / F_z,
+T_z = M_z - (p_x F_y - p_y F_x).
+
+True generalised forces by the principle of virtual work (d'Alembert, e.g. Murray, Li &
+Sastry 1994 ch. 4): tau_k = sum_i [J_v,i,k . m_i (a_i - g) + J_w,i,k . dH_i/dt]
+- sum_feet [J_v,foot,k(p) . F_foot + J_w,foot,k . T_foot e_z], with J by central finite
+differences of the forward kinematics (h = 1e-6). tau[:, :6] is replaced by the residual
+wrench of the outside world on the pelvis in world Cartesian components (DESIGN §5), ~0.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from gaittool.kinematics.fk import forward_kinematics
+from gaittool.model.dofs import N_DOF, SEGMENT
+from gaittool.model.skeleton import Model
+
+GRAVITY = np.array([0.0, 0.0, -9.81])
+FOOT = (SEGMENT["RFoot"], SEGMENT["LFoot"])
+
+
+def _spectral(x, period, order):
+    from gaittool.simulate.motion import spectral_derivative
+    return spectral_derivative(x, period=period, order=order)
+
+
+def whole_body_wrench(model: Model, q: np.ndarray, *, period: float, speed: float = 0.0) -> dict:
+    """Total external wrench of periodic motion q (N, 21) sampled over one period (s).
+
+    ``speed`` (m/s) is the constant progression along X included in q (removed before the
+    spectral derivatives). Returns dict with ``force`` (N, 3) N, ``moment`` (N, 3) N·m about
+    the world origin, ``cop`` (N, 3) m on z = 0, ``free_moment`` (N,) N·m, ``com`` (N, 3)
+    whole-body centre of mass, and per segment ``c`` (N, S, 3), ``a`` (N, S, 3),
+    ``Hdot`` (N, S, 3).
+    """
+    N = q.shape[0]
+    t = np.arange(N) * period / N
+    P = forward_kinematics(model, q)
+    c = P.o + np.einsum("nsij,sj->nsi", P.R, model.com)
+    trend = np.zeros((N, 1, 3))
+    trend[:, 0, 0] = speed * t
+    a = _spectral(c - trend, period, 2)
+    Rd = _spectral(P.R, period, 1)
+    w_hat = Rd @ np.swapaxes(P.R, -1, -2)
+    w = np.stack([w_hat[..., 2, 1], w_hat[..., 0, 2], w_hat[..., 1, 0]], -1)
+    Iw = P.R @ model.inertia[None] @ np.swapaxes(P.R, -1, -2)
+    H = np.einsum("nsij,nsj->nsi", Iw, w)
+    Hdot = _spectral(H, period, 1)
+    m = model.mass[None, :, None]
+    f = m * (a - GRAVITY)
+    F = f.sum(1)
+    M = (np.cross(c, f) + Hdot).sum(1)
+    cop = np.stack([-M[:, 1] / F[:, 2], M[:, 0] / F[:, 2], np.zeros(N)], -1)
+    Tz = M[:, 2] - (cop[:, 0] * F[:, 1] - cop[:, 1] * F[:, 0])
+    com = (m * c).sum(1) / model.mass.sum()
+    return {"force": F, "moment": M, "cop": cop, "free_moment": Tz, "com": com, "c": c, "a": a, "Hdot": Hdot,
+            "f": f, "poses": P}
+
+
+def split_loads(wrench: dict, share: np.ndarray, stance: np.ndarray, cop_design: np.ndarray) -> dict:
+    """Share the total wrench between the feet.
+
+    Single support: the whole wrench at the dynamic COP. Double support: F_s = w_s F,
+    p_s = p_s,design + (p - sum_s w_s p_s,design), T_s = w_s T_z, which reproduces the total
+    wrench exactly (sum_s w_s = 1). Returns ``force`` (N, 2, 3), ``cop`` (N, 2, 3) (NaN
+    without load), ``free_moment`` (N, 2).
+    """
+    F, p, Tz = wrench["force"], wrench["cop"], wrench["free_moment"]
+    N = F.shape[0]
+    force = share[:, :, None] * F[:, None, :]
+    design = np.where(np.isfinite(cop_design), cop_design, 0.0)
+    mean_design = (share[:, :, None] * design).sum(1)
+    delta = p - mean_design
+    cop = design + delta[:, None, :]
+    cop[:, :, 2] = 0.0
+    loaded = share > 0
+    cop = np.where(loaded[:, :, None], cop, np.nan)
+    return {"force": force, "cop": cop, "free_moment": share * Tz[:, None], "loaded": loaded}
+
+
+def true_joint_forces(model: Model, q: np.ndarray, wrench: dict, loads: dict, *, h: float = 1e-6) -> np.ndarray:
+    """True generalised forces tau (N, 21) by virtual work (module docstring).
+
+    tau[:, :3] is the residual force (N) and tau[:, 3:6] the residual moment (N·m, about the
+    pelvis origin) of the outside world on the pelvis, world components; both ~0 here
+    because the ground reactions balance the whole-body equations by construction.
+    """
+    N = q.shape[0]
+    P = wrench["poses"]
+    c, f, Hdot = wrench["c"], wrench["f"], wrench["Hdot"]
+    tau = np.zeros((N, N_DOF))
+    for k in range(N_DOF):
+        qp, qm = q.copy(), q.copy()
+        qp[:, k] += h
+        qm[:, k] -= h
+        Pp, Pm = forward_kinematics(model, qp), forward_kinematics(model, qm)
+        cp = Pp.o + np.einsum("nsij,sj->nsi", Pp.R, model.com)
+        cm = Pm.o + np.einsum("nsij,sj->nsi", Pm.R, model.com)
+        Jv = (cp - cm) / (2 * h)
+        dR = (Pp.R - Pm.R) / (2 * h) @ np.swapaxes(P.R, -1, -2)
+        Jw = np.stack([dR[..., 2, 1] - dR[..., 1, 2], dR[..., 0, 2] - dR[..., 2, 0], dR[..., 1, 0] - dR[..., 0, 1]], -1) / 2
+        val = np.einsum("nsi,nsi->n", Jv, f) + np.einsum("nsi,nsi->n", Jw, Hdot)
+        for i, seg in enumerate(FOOT):
+            Jo = (Pp.o[:, seg] - Pm.o[:, seg]) / (2 * h)
+            p = np.where(np.isfinite(loads["cop"][:, i]), loads["cop"][:, i], P.o[:, seg])
+            Jp = Jo + np.cross(Jw[:, seg], p - P.o[:, seg])
+            val -= np.einsum("ni,ni->n", Jp, loads["force"][:, i]) + Jw[:, seg, 2] * loads["free_moment"][:, i]
+        tau[:, k] = val
+    # pelvis: Cartesian residual wrench about the pelvis origin
+    o = P.o[:, 0]
+    Fext = loads["force"].sum(1)
+    cop = np.where(np.isfinite(loads["cop"]), loads["cop"], 0.0)
+    Mext = (np.cross(cop - o[:, None], loads["force"]).sum(1)
+            + np.stack([np.zeros(N), np.zeros(N), loads["free_moment"].sum(1)], -1))
+    tau[:, :3] = f.sum(1) - Fext
+    tau[:, 3:6] = (np.cross(c - o[:, None], f) + Hdot).sum(1) - Mext
+    return tau

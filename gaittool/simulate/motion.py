@@ -1,0 +1,469 @@
+"""One periodic stride of foot-contact-consistent walking, on a fine time grid.
+
+The gait pattern (``gait.py``) gives every joint angle; three things are then solved so that
+the motion is physically plausible (notation: s stance fraction, phi cycle phase):
+
+1. **Speed.** The sagittal hip excursion is scaled until the pattern's natural stance
+   displacement (heel pivot at contact to forefoot pivot at toe-off, plus the roll-over
+   distance) equals speed x stance time.
+2. **Stance feet planted.** Each stance foot follows a designed pose: fixed footprint
+   (position and yaw), sole level, pitch rolling about a heel pivot (loading, toe up ->
+   flat), flat, then about the forefoot pivot (heel rise) — ``forefoot`` contact rolls about
+   the forefoot pivot only. The six leg DOFs are solved exactly for that pose (Newton,
+   finite-difference Jacobian of the model's forward kinematics); in swing the correction
+   to the pattern is bridged by quintic Hermite polynomials matching value, velocity and
+   acceleration at toe-off and the next initial contact (C2).
+3. **Dynamically plausible centre of pressure.** The pelvis horizontal path is iterated
+   with the linear inverted pendulum relation p = x - (z/g) x'' (Kajita et al. 2003): on the
+   periodic stride the update of harmonic k is dx_k = e_k / (1 + z w_k^2 / g) for a centre
+   of pressure error e between a designed heel-to-toe path and the one that the whole-body
+   Newton-Euler equations (``loads.py``) give.
+
+Everything is periodic over the stride (overground: plus the constant progression v t), so
+derivatives are spectral: d/dt <-> i w_k on the grid's FFT (exact for the trigonometric
+interpolant). Treadmill walking is the same stride seen from a frame moving at the belt speed
+(Galilean: identical accelerations and loads).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gaittool.errors import SolveError
+from gaittool.kinematics.fk import forward_kinematics
+from gaittool.model.dofs import DOF, SEGMENT
+from gaittool.simulate.gait import GaitPattern, make_pattern
+from gaittool.simulate.subject import Subject
+
+G = 9.81
+LEG_DOFS = {s: [DOF[f"{s}HipFlex"], DOF[f"{s}HipAbAd"], DOF[f"{s}HipRot"], DOF[f"{s}KneeFlex"],
+                DOF[f"{s}AnkleFlex"], DOF[f"{s}AnklePron"]] for s in "RL"}
+FOOT_SEG = {"R": SEGMENT["RFoot"], "L": SEGMENT["LFoot"]}
+HS_PHASE = {"R": 0.0, "L": 0.5}
+#: stance fractions: end of the heel rocker (foot flat) and heel off
+S_FOOT_FLAT, S_HEEL_OFF = 0.12, 0.55
+#: R0: foot frame of a level foot pointing along +X (X up, Y left, Z backwards)
+R0 = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+
+
+@dataclass(frozen=True)
+class Stride:
+    """One stride (right initial contact at t = 0) on a grid of ``N = T * rate`` samples.
+
+    Attributes
+    ----------
+    pattern : GaitPattern (with the hip scale used)
+    rate : float, Hz;  T : float, s;  speed : float, m/s
+    q, qd, qdd : (N, 21) overground (PelvisX includes speed * t)
+    toe_off : float, fraction of the cycle
+    stance : (N, 2) bool, right and left foot in contact
+    share : (N, 2) load share of each foot (sum 1)
+    force : (N, 2, 3) N, ground reaction force on each foot
+    cop : (N, 2, 3) m, centre of pressure (NaN when the foot carries no load)
+    free_moment : (N, 2) N·m, vertical free moment about the COP
+    tau : (N, 21) true generalised forces (pelvis: Cartesian residual wrench, ~0)
+    footprint : dict side -> {"heel": (3,), "yaw": float} for the stance starting in [0, T)
+    cop_design : (N, 2, 3) designed COP path (NaN out of stance)
+    """
+
+    pattern: GaitPattern
+    rate: float
+    T: float
+    speed: float
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    toe_off: float
+    stance: np.ndarray
+    share: np.ndarray
+    force: np.ndarray
+    cop: np.ndarray
+    free_moment: np.ndarray
+    tau: np.ndarray
+    footprint: dict
+    cop_design: np.ndarray
+    info: dict
+
+    @property
+    def N(self) -> int:
+        return self.q.shape[0]
+
+
+def spectral_derivative(x: np.ndarray, *, period: float, order: int = 1) -> np.ndarray:
+    """d^order x / dt^order of periodic samples x (N, ...) over one period (s), by FFT.
+
+    (d/dt)^n <-> (i 2 pi k / T)^n on the discrete Fourier transform (Trefethen 2000, ch. 3);
+    the Nyquist term is dropped for odd orders.
+    """
+    N = x.shape[0]
+    X = np.fft.rfft(x, axis=0)
+    k = np.arange(X.shape[0])
+    w = (2j * np.pi * k / period) ** order
+    if order % 2 and N % 2 == 0:
+        w[-1] = 0.0
+    return np.fft.irfft(X * w.reshape((-1,) + (1,) * (x.ndim - 1)), n=N, axis=0)
+
+
+def _smootherstep(u):
+    u = np.clip(u, 0.0, 1.0)
+    return u**3 * (10 - 15 * u + 6 * u * u)
+
+
+def _rz(a):
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(np.shape(a) + (3, 3))
+    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1], out[..., 2, 2] = c, -s, s, c, 1.0
+    return out
+
+
+def _ry(a):
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(np.shape(a) + (3, 3))
+    out[..., 0, 0], out[..., 0, 2], out[..., 2, 0], out[..., 2, 2], out[..., 1, 1] = c, s, -s, c, 1.0
+    return out
+
+
+def _vee_log(R):
+    """Rotation vectors (..., 3) of rotation matrices (..., 3, 3)."""
+    c = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1) / 2, -1, 1)
+    th = np.arccos(c)
+    v = 0.5 * np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
+    f = np.where(th < 1e-6, 1.0 + th**2 / 6, th / np.where(th < 1e-6, 1.0, np.sin(th)))
+    return v * f[..., None]
+
+
+def foot_pitch_yaw(Rf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pitch (toe up > 0) and yaw of feet from their rotations (..., 3, 3), rad."""
+    fwd = -Rf[..., :, 2]
+    return np.arctan2(fwd[..., 2], np.hypot(fwd[..., 0], fwd[..., 1])), np.arctan2(fwd[..., 1], fwd[..., 0])
+
+
+class _Builder:
+    """Working state of the stride solver (internal)."""
+
+    def __init__(self, subject: Subject, pattern: GaitPattern, rate: float):
+        self.subject, self.model, self.rate = subject, subject.model, rate
+        self.N = int(round(pattern.stride_time * rate))
+        self.T = self.N / rate
+        self.phase = np.arange(self.N) / self.N
+        self.t = self.phase * self.T
+        self.pattern = pattern
+        self.to = pattern.toe_off
+        self.v = pattern.speed
+
+    # -- timing -----------------------------------------------------------------------------
+    def stance_fraction(self, side: str) -> np.ndarray:
+        """(N,) fraction of the current stance (0 at contact), NaN in swing."""
+        tau = (self.phase - HS_PHASE[side]) % 1.0
+        return np.where(tau < self.to, tau / self.to, np.nan)
+
+    def shares(self) -> np.ndarray:
+        """(N, 2) load shares of the right and left feet (smooth transfer in double support)."""
+        w = np.zeros((self.N, 2))
+        for i, side in enumerate("RL"):
+            other = "L" if side == "R" else "R"
+            s = self.stance_fraction(side)
+            so = self.stance_fraction(other)
+            ds = np.isfinite(s) & np.isfinite(so)
+            single = np.isfinite(s) & ~np.isfinite(so)
+            w[single, i] = 1.0
+            tau = (self.phase - HS_PHASE[side]) % 1.0
+            lead = ds & (tau < 0.5)          # this foot has just landed
+            ds_len = self.to - 0.5
+            w[lead, i] = _smootherstep(tau[lead] / ds_len)
+            trail = ds & (tau >= 0.5)
+            w[trail, i] = 1.0 - _smootherstep((tau[trail] - 0.5) / ds_len)
+        return w
+
+    # -- pattern kinematics -----------------------------------------------------------------
+    def pattern_q(self, pattern: GaitPattern) -> np.ndarray:
+        return pattern.q(self.phase)
+
+    def sole_world(self, P, side, key):
+        Rf, of = P.R[:, FOOT_SEG[side]], P.o[:, FOOT_SEG[side]]
+        return of + Rf @ self.subject.sole[side][key]
+
+    def natural_speed(self, pattern: GaitPattern) -> float:
+        """Mean pelvis speed over the right stance implied by the pattern and the geometry."""
+        q = self.pattern_q(pattern)
+        P = forward_kinematics(self.model, q)
+        i_to = int(round(self.to * self.N))
+        sole = self.subject.sole["R"]
+        roll = abs(sole["heel"][2] - sole["mt"][2])
+        if pattern.contact == "heel":
+            start = self.sole_world(P, "R", "heel")[0, 0]
+        else:
+            start = self.sole_world(P, "R", "mt")[0, 0]
+            roll = 0.0
+        end = self.sole_world(P, "R", "mt")[i_to, 0]
+        return (start - end + roll) / (self.to * self.T)
+
+    # -- designed stance foot pose and COP --------------------------------------------------
+    def pitch_design(self, side, s, beta_hs, beta_to, contact):
+        if contact == "heel":
+            early = beta_hs * (1 - _smootherstep(s / S_FOOT_FLAT))
+            late = beta_to * np.clip((s - S_HEEL_OFF) / (1 - S_HEEL_OFF), 0, 1) ** 3
+            return np.where(s < 0.35, early, late)
+        mid = 0.5 * beta_hs
+        u = np.clip(s / 0.4, 0, 1)
+        first = beta_hs + (mid - beta_hs) * _smootherstep(u)
+        late = mid + (beta_to - mid) * np.clip((s - 0.4) / 0.6, 0, 1) ** 3
+        return np.where(s < 0.4, first, late)
+
+    def foot_targets(self, side, fp, s, contact):
+        """World rotation (n, 3, 3) and origin (n, 3) of the stance foot at stance fractions s."""
+        sole = self.subject.sole[side]
+        beta = self.pitch_design(side, s, fp["beta_hs"], fp["beta_to"], contact)
+        Rflat = _rz(fp["yaw"]) @ R0
+        R = _rz(np.full_like(s, fp["yaw"])) @ _ry(-beta) @ R0
+        heel_w = fp["heel"]
+        mt_w = heel_w + Rflat @ (sole["mt"] - sole["heel"])
+        use_heel = (s < 0.35) if contact == "heel" else np.zeros_like(s, bool)
+        pivot_w = np.where(use_heel[:, None], heel_w, mt_w)
+        pivot_l = np.where(use_heel[:, None], sole["heel"], sole["mt"])
+        o = pivot_w - np.einsum("nij,nj->ni", R, pivot_l)
+        return R, o
+
+    def cop_path(self, side, fp, s, contact):
+        """Designed centre of pressure (n, 3) on the floor under the stance foot."""
+        sole = self.subject.sole[side]
+        sgn = 1.0 if side == "R" else -1.0
+        W = np.ptp(sole["outline"][:, 1])
+        z_end = sole["mt"][2] + 0.45 * (sole["toe"][2] - sole["mt"][2])
+        if contact == "heel":
+            u = np.clip((s - 0.5 * S_FOOT_FLAT) / (0.9 - 0.5 * S_FOOT_FLAT), 0, 1)
+            f = 0.5 * _smootherstep(u) + 0.5 * u
+            z = sole["heel"][2] + (z_end - sole["heel"][2]) * f
+        else:
+            z = sole["mt"][2] + (z_end - sole["mt"][2]) * _smootherstep(s)
+        # lateral (-sgn Y) in mid-stance, medial under the first rays at push-off
+        y = -sgn * 0.08 * W * np.sin(np.pi * np.clip(s, 0, 1)) + sgn * 0.10 * W * _smootherstep((s - 0.6) / 0.4)
+        local = np.stack([np.full_like(s, sole["sole_x"]), y, z], -1)
+        Rflat = _rz(fp["yaw"]) @ R0
+        p = fp["heel"] + (local - sole["heel"]) @ Rflat.T
+        p[:, 2] = 0.0
+        return p
+
+    # -- solver pieces ----------------------------------------------------------------------
+    def ik_stance(self, q, side, R_t, o_t, idx):
+        """Solve the 6 leg DOFs at frames idx for the foot pose (R_t, o_t); returns q updated."""
+        q = q.copy()
+        dofs = LEG_DOFS[side]
+        seg = FOOT_SEG[side]
+        h = 1e-6
+        qs = q[idx]
+        for _ in range(12):
+            base = forward_kinematics(self.model, qs)
+            e = np.concatenate([o_t - base.o[:, seg], _vee_log(R_t @ np.swapaxes(base.R[:, seg], 1, 2))], -1)
+            if np.max(np.abs(e)) < 1e-11:
+                break
+            stack = np.repeat(qs[None], 6, 0)
+            for j, d in enumerate(dofs):
+                stack[j, :, d] += h
+            P = forward_kinematics(self.model, stack.reshape(-1, qs.shape[1]))
+            Ro = P.R[:, seg].reshape(6, -1, 3, 3)
+            oo = P.o[:, seg].reshape(6, -1, 3)
+            J = np.empty((len(idx), 6, 6))
+            for j in range(6):
+                J[:, :3, j] = (oo[j] - base.o[:, seg]) / h
+                J[:, 3:, j] = _vee_log(Ro[j] @ np.swapaxes(base.R[:, seg], 1, 2)) / h
+            lam = 1e-9
+            JT = np.swapaxes(J, 1, 2)
+            dq = np.linalg.solve(JT @ J + lam * np.eye(6), np.einsum("nij,nj->ni", JT, e)[..., None])[..., 0]
+            qs[:, dofs] += np.clip(dq, -0.3, 0.3)
+        else:
+            raise SolveError(None, f"the simulated {side} stance leg could not reach its footprint "
+                             f"(residual {np.max(np.abs(e)) * 1000:.2f} mm)",
+                             "use a speed and cadence closer to the preset's defaults")
+        q[idx] = qs
+        return q
+
+    def bridge(self, c: np.ndarray, stance: np.ndarray) -> np.ndarray:
+        """Fill swing samples of a periodic correction c (N, k) with C2 quintic bridges."""
+        N, dt = self.N, 1.0 / self.rate
+        out = c.copy()
+        st = stance.astype(int)
+        starts = np.flatnonzero((st - np.roll(st, 1)) == 1)   # first stance sample
+        ends = np.flatnonzero((st - np.roll(st, -1)) == 1)    # last stance sample
+        if len(starts) != 1 or len(ends) != 1:
+            raise SolveError(None, "the simulated stance phase is not one interval per stride",
+                             "check the preset's toe-off")
+        i0, i1 = ends[0], starts[0]
+        n_swing = (i1 - i0) % N
+        m = 12
+        def jet(idx_seq):
+            tt = (np.arange(m) - (m - 1)) * dt
+            y = c[idx_seq % N]
+            V = np.vander(tt, 5, increasing=True)
+            coef, *_ = np.linalg.lstsq(V, y, rcond=None)
+            return coef[0], coef[1], 2 * coef[2]
+        y0, v0, a0 = jet(np.arange(i0 - m + 1, i0 + 1))
+        # at the next contact, time runs forwards from i1: reverse the sequence
+        yr, vr, ar = jet(np.arange(i1 + m - 1, i1 - 1, -1))
+        y1, v1, a1 = yr, -vr, ar
+        Ts = n_swing * dt
+        u = np.arange(1, n_swing) / n_swing
+        h = _quintic(u, y0, v0 * Ts, a0 * Ts**2, y1, v1 * Ts, a1 * Ts**2)
+        out[(i0 + np.arange(1, n_swing)) % N] = h
+        return out
+
+
+def _quintic(u, y0, d0, a0, y1, d1, a1):
+    """Quintic Hermite on u in [0, 1] with end values, first and second derivatives (per unit u)."""
+    u = u[:, None]
+    h00 = 1 - 10 * u**3 + 15 * u**4 - 6 * u**5
+    h10 = u - 6 * u**3 + 8 * u**4 - 3 * u**5
+    h20 = 0.5 * (u**2 - 3 * u**3 + 3 * u**4 - u**5)
+    h01 = 10 * u**3 - 15 * u**4 + 6 * u**5
+    h11 = -4 * u**3 + 7 * u**4 - 3 * u**5
+    h21 = 0.5 * (u**3 - 2 * u**4 + u**5)
+    return h00 * y0 + h10 * d0 + h20 * a0 + h01 * y1 + h11 * d1 + h21 * a1
+
+
+def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0, iterations: int = 6) -> Stride:
+    """Solve one periodic stride of the pattern for the subject (module docstring).
+
+    Parameters
+    ----------
+    subject : Subject
+    pattern : GaitPattern (its ``hip_scale`` is re-tuned here to match the speed)
+    rate : float, Hz, grid rate (the analog rate; marker frames are a sub-grid)
+    iterations : int, centre-of-pressure (pendulum) iterations
+
+    Returns
+    -------
+    Stride
+    """
+    from gaittool.simulate.loads import whole_body_wrench, split_loads, true_joint_forces
+
+    b = _Builder(subject, pattern, rate)
+    # 1. speed: scale the sagittal hip excursion
+    scale = pattern.hip_scale
+    for _ in range(4):
+        p = make_pattern(pattern.name, speed=pattern.speed, cadence=pattern.cadence, asymmetry=pattern.asymmetry,
+                         step_width=pattern.step_width, hip_scale=scale)
+        vn = b.natural_speed(p)
+        p2 = make_pattern(pattern.name, speed=pattern.speed, cadence=pattern.cadence, asymmetry=pattern.asymmetry,
+                          step_width=pattern.step_width, hip_scale=scale * 1.1)
+        vn2 = b.natural_speed(p2)
+        slope = (vn2 - vn) / (0.1 * scale)
+        scale = float(np.clip(scale + (b.v - vn) / slope, 0.3, 2.5))
+    pattern = make_pattern(pattern.name, speed=pattern.speed, cadence=pattern.cadence, asymmetry=pattern.asymmetry,
+                           step_width=pattern.step_width, hip_scale=scale)
+    b.pattern = pattern
+    q_pat = b.pattern_q(pattern)
+    N, T, v = b.N, b.T, b.v
+    share = b.shares()
+    s_frac = {s: b.stance_fraction(s) for s in "RL"}
+    stance = np.stack([np.isfinite(s_frac["R"]), np.isfinite(s_frac["L"])], 1)
+
+    # 2. initial pelvis path: progression, height from the pattern's stance legs (soft minimum)
+    P0 = forward_kinematics(b.model, q_pat)
+    low = []
+    for side in "RL":
+        pts = np.stack([b.sole_world(P0, side, "heel")[:, 2], b.sole_world(P0, side, "mt")[:, 2]], 1)
+        k = 200.0
+        low.append(-np.log(np.exp(-k * (pts - pts.min(1, keepdims=True))).sum(1)) / k + pts.min(1))
+    low = np.stack(low, 1)
+    z = -np.sum(share * low, 1)
+    z = _lowpass(z, 12)
+    xy = np.zeros((N, 2))
+    q = q_pat.copy()
+    q[:, 0] = v * b.t + xy[:, 0]
+    q[:, 2] = z
+
+    # 3. footprints from the pattern at each initial contact
+    P = forward_kinematics(b.model, q)
+    footprint = {}
+    for side in "RL":
+        i_hs = int(round(HS_PHASE[side] * N)) % N
+        i_mid = int(round((HS_PHASE[side] + 0.4 * b.to) * N)) % N
+        i_to = int(round((HS_PHASE[side] + b.to) * N)) % N
+        pitch, yaw = foot_pitch_yaw(P.R[:, FOOT_SEG[side]])
+        key = "heel" if pattern.contact == "heel" else "mt"
+        pos = b.sole_world(P, side, key)[i_hs].copy()
+        sole = subject.sole[side]
+        if key == "mt":   # footprint is stored by its heel pivot
+            Rflat = _rz(yaw[i_mid]) @ R0
+            pos = pos - Rflat @ (sole["mt"] - sole["heel"])
+        pos[1] = (-0.5 if side == "R" else 0.5) * pattern.step_width
+        pos[2] = 0.0
+        if pattern.contact == "heel":
+            beta_hs = float(np.clip(pitch[i_hs], np.radians(5), np.radians(30)))
+        else:
+            beta_hs = float(np.clip(pitch[i_hs], np.radians(-35), np.radians(-5)))
+        beta_to = float(np.clip(pitch[(i_to - 1) % N], np.radians(-70), np.radians(-15)))
+        footprint[side] = {"heel": pos, "yaw": float(yaw[i_mid]), "beta_hs": beta_hs, "beta_to": beta_to,
+                           "t_hs": HS_PHASE[side] * T}
+
+    def fp_now(side, idx):
+        """Footprint heel position for stance frames idx (shifted by a stride for earlier contacts)."""
+        fp = footprint[side]
+        started = b.t[idx] - s_frac[side][idx] * b.to * T
+        k = np.round((started - fp["t_hs"]) / T)
+        return fp["heel"][None] + np.outer(k * v * T, [1.0, 0, 0])
+
+    cop_d = np.full((N, 2, 3), np.nan)
+    for i, side in enumerate("RL"):
+        idx = np.flatnonzero(stance[:, i])
+        heels = fp_now(side, idx)
+        for shift in np.unique(heels[:, 0]):
+            sel = heels[:, 0] == shift
+            fp = dict(footprint[side], heel=heels[sel][0])
+            cop_d[idx[sel], i] = b.cop_path(side, fp, s_frac[side][idx[sel]], pattern.contact)
+    cop_total_d = np.nansum(cop_d * share[:, :, None], 1)
+
+    history = []
+    for it in range(iterations + 1):
+        q[:, 0] = v * b.t + xy[:, 0]
+        q[:, 1] = xy[:, 1]
+        q[:, 2] = z
+        # stance IK and swing bridges, per leg
+        for i, side in enumerate("RL"):
+            idx = np.flatnonzero(stance[:, i])
+            heels = fp_now(side, idx)
+            R_t = np.empty((len(idx), 3, 3))
+            o_t = np.empty((len(idx), 3))
+            for shift in np.unique(heels[:, 0]):
+                sel = heels[:, 0] == shift
+                fp = dict(footprint[side], heel=heels[sel][0])
+                R_t[sel], o_t[sel] = b.foot_targets(side, fp, s_frac[side][idx[sel]], pattern.contact)
+            q_leg = q.copy()
+            q_leg[:, LEG_DOFS[side]] = q_pat[:, LEG_DOFS[side]]
+            q_ik = b.ik_stance(q_leg, side, R_t, o_t, idx)
+            corr = q_ik[:, LEG_DOFS[side]] - q_pat[:, LEG_DOFS[side]]
+            corr = b.bridge(corr, stance[:, i])
+            q[:, LEG_DOFS[side]] = q_pat[:, LEG_DOFS[side]] + corr
+        qd = spectral_derivative(q - np.outer(b.t, _e0(v)), period=T) + _e0(v)
+        qdd = spectral_derivative(q - np.outer(b.t, _e0(v)), period=T, order=2)
+        wrench = whole_body_wrench(b.model, q, period=T, speed=v)
+        cop_dyn = wrench["cop"]
+        err = cop_total_d[:, :2] - cop_dyn[:, :2]
+        history.append(float(np.max(np.abs(err))))
+        if it == iterations:
+            break
+        zc = float(np.mean(wrench["com"][:, 2]))
+        E = np.fft.rfft(err, axis=0)
+        w = 2 * np.pi * np.arange(E.shape[0]) / T
+        xy = xy + np.fft.irfft(E / (1 + zc * w[:, None] ** 2 / G)[:, :], n=N, axis=0)
+
+    loads = split_loads(wrench, share, stance, cop_d)
+    tau = true_joint_forces(b.model, q, wrench, loads)
+    info = {"cop_error_history_m": history, "hip_scale": scale, "natural_speed": b.natural_speed(pattern)}
+    return Stride(pattern=pattern, rate=rate, T=T, speed=v, q=q, qd=qd, qdd=qdd, toe_off=b.to, stance=stance,
+                  share=share, force=loads["force"], cop=loads["cop"], free_moment=loads["free_moment"], tau=tau,
+                  footprint=footprint, cop_design=cop_d, info=info)
+
+
+def _e0(v):
+    e = np.zeros(21)
+    e[0] = v
+    return e
+
+
+def _lowpass(x: np.ndarray, harmonics: int) -> np.ndarray:
+    """Keep the first ``harmonics`` Fourier harmonics of periodic samples."""
+    X = np.fft.rfft(x, axis=0)
+    X[harmonics + 1:] = 0
+    return np.fft.irfft(X, n=x.shape[0], axis=0)

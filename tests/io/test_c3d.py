@@ -1,0 +1,125 @@
+"""C3D writer/reader: round trip, plate conventions, bad files."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gaittool.errors import InputError
+from gaittool.io.c3d import plate_axes, plate_wrench, read_c3d, write_c3d
+from gaittool.io.trial import Event, ForcePlate, Trial
+
+# corners of a 0.6 x 0.4 m plate in C3D order, plate z pointing down (x_plate = +Y lab, y_plate = +X lab)
+CORNERS = np.array([[0.6, 0.4, 0.0], [0.6, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.4, 0.0]])
+
+
+def _trial(rng, T=40, ratio=10):
+    markers = {n: rng.normal(scale=0.5, size=(T, 3)) + [0, 0, 1.0] for n in ("LASIS", "RASIS", "XTRA")}
+    markers["XTRA"][[3, 7]] = np.nan
+    ch2 = rng.normal(size=(T * ratio, 6))
+    ch4 = rng.normal(size=(T * ratio, 6))
+    cal = np.diag([500.0, 500.0, 1000.0, 800.0, 250.0, 400.0])
+    fp2 = ForcePlate(type=2, corners=CORNERS, origin=np.array([0.0, 0.0, -0.041]), channels=ch2,
+                     analog_rate=100.0 * ratio, units=("N", "N", "N", "N.m", "N.m", "N.m"), name="FP1")
+    fp4 = ForcePlate(type=4, corners=CORNERS + [1.0, 0, 0], origin=np.array([0.01, 0.02, -0.015]), channels=ch4,
+                     analog_rate=100.0 * ratio, cal_matrix=cal, units=("V",) * 6, name="FP2")
+    return Trial(markers=markers, rate=100.0, analogs={"EMG": rng.normal(size=T * ratio)},
+                 analog_rate=100.0 * ratio, force_plates=(fp2, fp4),
+                 events=(Event("Foot Strike", "L", 0.12), Event("Foot Off", "R", 0.31)),
+                 belt_speeds={"left": np.full(T, 1.25), "right": np.full(T, 1.20)},
+                 subject={"mass": 71.5, "height": 1.77, "left_knee_width": 0.104, "right_ankle_width": 0.071,
+                          "marker_diameter": 0.014, "name": "Jo"})
+
+
+def test_round_trip_values(tmp_path):
+    rng = np.random.default_rng(1)
+    tr = _trial(rng)
+    f = tmp_path / "t.c3d"
+    write_c3d(f, tr)
+    back = read_c3d(f)
+    np.testing.assert_array_equal(back.rotation, np.eye(3))
+    assert set(back.markers) == set(tr.markers)
+    for k, v in tr.markers.items():
+        np.testing.assert_array_equal(np.isnan(back.markers[k]), np.isnan(v))
+        np.testing.assert_allclose(back.markers[k], v, atol=1e-6, equal_nan=True)  # float32 mm
+    for a, b in zip(tr.force_plates, back.force_plates):
+        assert b.type == a.type
+        np.testing.assert_allclose(b.corners, a.corners, atol=1e-6)
+        np.testing.assert_allclose(b.origin, a.origin, atol=1e-6)
+        wa, wb = plate_wrench(a), plate_wrench(b)
+        np.testing.assert_allclose(wb["force"], wa["force"], rtol=1e-5, atol=1e-4)
+        np.testing.assert_allclose(wb["moment"], wa["moment"], rtol=1e-5, atol=1e-4)
+    np.testing.assert_allclose(back.analogs["EMG"], tr.analogs["EMG"], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(back.belt_speeds["left"], 1.25, rtol=1e-6)
+    np.testing.assert_allclose(back.belt_speeds["right"], 1.20, rtol=1e-6)
+    assert [(e.label, e.side) for e in back.events] == [("Foot Strike", "L"), ("Foot Off", "R")]
+    np.testing.assert_allclose([e.time for e in back.events], [0.12, 0.31], atol=1e-6)
+    for k in ("mass", "height", "left_knee_width", "right_ankle_width", "marker_diameter"):
+        assert back.subject[k] == pytest.approx(tr.subject[k], rel=1e-6)
+    assert back.subject["name"] == "Jo"
+
+
+def test_type0_plate_written_as_type2_keeps_the_wrench(tmp_path):
+    T, ratio = 20, 5
+    F = np.tile([30.0, -10.0, 700.0], (T * ratio, 1))
+    cop = np.tile([0.25, 0.1, 0.0], (T * ratio, 1))
+    tz = np.tile([0.0, 0.0, 2.0], (T * ratio, 1))
+    fp = ForcePlate(type=0, corners=CORNERS, origin=np.zeros(3), channels=np.hstack([F, cop, tz]),
+                    analog_rate=500.0, lab_forces={"force": F, "cop": cop, "free_moment": tz})
+    tr = Trial(markers={"LASIS": np.zeros((T, 3)) + 1.0}, rate=100.0, force_plates=(fp,))
+    write_c3d(tmp_path / "z.c3d", tr)
+    w = plate_wrench(read_c3d(tmp_path / "z.c3d").force_plates[0])
+    np.testing.assert_allclose(w["force"], F, atol=1e-3)
+    np.testing.assert_allclose(w["cop"], cop, atol=1e-6)
+    np.testing.assert_allclose(w["free_moment"], tz, atol=1e-4)
+
+
+def test_plate_wrench_type2_analytic_cop():
+    # a 700 N vertical load at plate coordinates (0.05, -0.1) on a plate whose axes are (+Y, +X, -Z) in the lab
+    A = plate_axes(CORNERS)
+    np.testing.assert_allclose(A, [[0, 1, 0], [1, 0, 0], [0, 0, -1]], atol=1e-12)
+    Fp = np.array([0.0, 0.0, -700.0])          # GRF up = -z_plate
+    r = np.array([0.05, -0.1, 0.0])
+    Mp = np.cross(r, Fp)                       # moment about the surface centre (origin 0)
+    plate = ForcePlate(type=2, corners=CORNERS, origin=np.zeros(3), channels=np.tile(np.r_[Fp, Mp], (3, 1)),
+                       analog_rate=1000.0)
+    w = plate_wrench(plate)
+    centre = CORNERS.mean(axis=0)
+    np.testing.assert_allclose(w["force"][0], [0, 0, 700.0])
+    np.testing.assert_allclose(w["cop"][0], centre + A @ r, atol=1e-12)
+    np.testing.assert_allclose(w["free_moment"][0], 0.0, atol=1e-9)
+
+
+def test_plate_wrench_type3_kistler_equations():
+    # Kistler: Fz split over 4 sensors at (±a, ±b): equal loads put the COP at the centre
+    ch = np.tile([0, 0, 0, 0, -200.0, -200.0, -200.0, -200.0], (2, 1))  # GRF up = -z_plate
+    plate = ForcePlate(type=3, corners=CORNERS, origin=np.array([0.12, 0.2, 0.0]), channels=ch, analog_rate=500.0)
+    w = plate_wrench(plate)
+    assert w["force"][0, 2] == pytest.approx(800.0)
+    np.testing.assert_allclose(w["cop"][0, :2], CORNERS.mean(axis=0)[:2], atol=1e-12)
+
+
+def test_missing_truncated_and_foreign_files(tmp_path):
+    with pytest.raises(InputError, match="does not exist"):
+        read_c3d(tmp_path / "nope.c3d")
+    f = tmp_path / "text.c3d"
+    f.write_text("this is not a c3d file\n" * 40)
+    with pytest.raises(InputError, match="is not a C3D file"):
+        read_c3d(f)
+    good = tmp_path / "good.c3d"
+    write_c3d(good, _trial(np.random.default_rng(2), T=200))
+    data = good.read_bytes()
+    cut = tmp_path / "cut.c3d"
+    cut.write_bytes(data[: len(data) // 2])
+    with pytest.raises(InputError, match="truncated"):
+        read_c3d(cut)
+    tiny = tmp_path / "tiny.c3d"
+    tiny.write_bytes(data[:3000])
+    with pytest.raises(InputError, match=r"truncated|corrupt"):
+        read_c3d(tiny)
+
+
+def test_analog_length_mismatch_is_refused(tmp_path):
+    tr = Trial(markers={"A": np.zeros((10, 3))}, rate=100.0, analogs={"x": np.zeros(95)}, analog_rate=1000.0)
+    with pytest.raises(InputError, match="analog channels"):
+        write_c3d(tmp_path / "bad.c3d", tr)
+    assert not (tmp_path / "bad.c3d").exists()

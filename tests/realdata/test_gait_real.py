@@ -1,0 +1,124 @@
+"""Gait events and parameters on recorded trials against the events stored in the files (../shared/data).
+
+Figures (measured 2026-12-13, printed by ``pytest -s``): see docs/gait.md.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests_gait_real_helpers import fukuchi_grf
+from gaittool.gait.events import (
+    FOOT_OFF, FOOT_STRIKE, match_events, normalise_event_labels, plate_events, velocity_events, zeni_events,
+)
+from gaittool.gait.parameters import analyse_gait
+
+read = pytest.importorskip("gaittool.io.read")
+FUKUCHI = ("fukuchi-wbds", "WBDS01walkT01.c3d")
+QUALISYS = ("WithForceData__processed__Gait_CGM2_1.c3d", "ClinicalGaitExample__processed__Gait_CGM2_2.c3d",
+            "WithNewPafFields__processed__Gait_CGM2_3.c3d")
+
+
+def _file_events(trial):
+    return [e for e in normalise_event_labels(trial.events) if e.label in (FOOT_STRIKE, FOOT_OFF) and e.side]
+
+
+def _offsets(reference, detected, rate, label):
+    """(offsets in frames of the matched events of one kind, number of reference events of that kind)."""
+    pairs = match_events(reference, detected, window_s=0.25)
+    d = np.array([dt * rate for a, _, dt in pairs if a.label == label])
+    return d, sum(e.label == label for e in reference)
+
+
+def _summary(name, d, n):
+    within = 100.0 * np.sum(np.abs(d) <= 2) / n
+    print(f"{name}: {d.size}/{n} matched, median offset {np.median(d):+.1f} frames, {within:.0f} % within 2 frames")
+    return within
+
+
+@pytest.fixture(scope="module")
+def fukuchi(shared_data):
+    path = shared_data.joinpath(*FUKUCHI)
+    if not path.exists():
+        pytest.skip(f"{path} is absent")
+    return read.read_trial(path), path
+
+
+def test_fukuchi_stored_events(fukuchi):
+    trial, _ = fukuchi
+    ref = _file_events(trial)
+    # SOURCES.md: 133 events, of which LHS 17, RHS 15, LTO 17, RTO 17 are strikes and offs
+    assert len(trial.events) == 133
+    assert sum(e.label == FOOT_STRIKE for e in ref) == 32 and sum(e.label == FOOT_OFF for e in ref) == 34
+
+
+def test_fukuchi_zeni_against_stored_events(fukuchi):
+    trial, _ = fukuchi
+    ref = _file_events(trial)
+    det = zeni_events(trial.markers, rate_hz=trial.rate)
+    d_hs, n_hs = _offsets(ref, det, trial.rate, FOOT_STRIKE)
+    d_to, n_to = _offsets(ref, det, trial.rate, FOOT_OFF)
+    _summary("Fukuchi Zeni heel strike", d_hs, n_hs)
+    _summary("Fukuchi Zeni toe off", d_to, n_to)
+    # every stored event found; Zeni at 0.49 m/s: strikes early and offs late by a few frames at 150 Hz
+    assert d_hs.size == n_hs and d_to.size == n_to
+    assert -9.0 < np.median(d_hs) < -2.0
+    assert 2.0 < np.median(d_to) < 9.0
+
+
+def test_fukuchi_plates_against_stored_events(fukuchi):
+    trial, path = fukuchi
+    grf = fukuchi_grf(trial, path)
+    ref = _file_events(trial)
+    plate = plate_events(grf, rate_hz=trial.rate)
+    within = {}
+    for side in ("L", "R"):
+        ref_s = [e for e in ref if e.side == side]
+        for label, kind in ((FOOT_STRIKE, "heel strike"), (FOOT_OFF, "toe off")):
+            d, n = _offsets(ref_s, plate, trial.rate, label)
+            within[side, label] = _summary(f"Fukuchi plate {side} {kind}", d, n), np.median(d)
+    # left belt (no offset when unloaded): the stored strikes/offs are its 20 N contact events
+    assert within["L", FOOT_STRIKE][0] >= 90 and abs(within["L", FOOT_STRIKE][1]) <= 1.0
+    assert within["L", FOOT_OFF][0] >= 50 and abs(within["L", FOOT_OFF][1]) <= 2.0
+    # right belt: stored events were found on the un-zeroed signal (-33 N offset), so our zeroed
+    # toe offs come later; about half of the right strikes load the left belt first (~7 frames)
+    assert 2.0 < within["R", FOOT_OFF][1] < 7.0
+    vel = velocity_events(trial.markers, rate_hz=trial.rate, calibrate_from=plate)
+    d_hs, n_hs = _offsets(ref, vel, trial.rate, FOOT_STRIKE)
+    d_to, n_to = _offsets(ref, vel, trial.rate, FOOT_OFF)
+    _summary("Fukuchi calibrated foot velocity heel strike", d_hs, n_hs)
+    _summary("Fukuchi calibrated foot velocity toe off", d_to, n_to)
+    assert d_hs.size == n_hs and d_to.size == n_to
+    assert abs(np.median(d_hs)) <= 3.0 and abs(np.median(d_to)) <= 3.0
+
+
+def test_fukuchi_walking_speed_matches_the_belt(fukuchi):
+    trial, _ = fukuchi
+    gait = analyse_gait(trial)
+    speed = gait.parameters["walking_speed"][""][0]
+    print(f"Fukuchi walking speed {speed:.3f} m/s (belt 0.49 m/s); notes: {gait.notes}")
+    assert speed == pytest.approx(0.49, abs=0.015)
+    assert any("belt speed estimated" in n for n in gait.notes)
+    # 30 s at ~0.56 strides/s: about 16 strides per side
+    assert 14 <= gait.parameters["stride_time"]["R"][2] <= 17
+
+
+@pytest.mark.parametrize("name", QUALISYS)
+def test_qualisys_zeni_against_pycgm2_events(shared_data, name):
+    path = shared_data / "qualisys-cgm2" / name
+    if not path.exists():
+        pytest.skip(f"{path} is absent")
+    trial = read.read_trial(path)
+    ref = _file_events(trial)
+    det = zeni_events(trial.markers, rate_hz=trial.rate)
+    d_hs, n_hs = _offsets(ref, det, trial.rate, FOOT_STRIKE)
+    d_to, n_to = _offsets(ref, det, trial.rate, FOOT_OFF)
+    w_hs = _summary(f"{name} Zeni heel strike", d_hs, n_hs)
+    _summary(f"{name} Zeni toe off", d_to, n_to)
+    assert d_hs.size == n_hs and d_to.size == n_to
+    assert w_hs == 100.0                   # heel strikes within 2 frames of pyCGM2's
+    assert np.all(np.abs(d_to) <= 5.0)     # toe offs within 5 frames (pyCGM2 uses another toe marker)
+    gait = analyse_gait(trial, use_file_events=True)
+    assert {e.method for e in gait.events} == {"file"}
+    # overground walking of a healthy adult: 1.1-1.4 m/s
+    assert 1.1 < gait.parameters["walking_speed"][""][0] < 1.4
