@@ -54,12 +54,12 @@ def _c3d(path, subject):
 
 def test_discovery_fill_and_conflicts(tmp_path):
     _c3d(tmp_path / "Static01.c3d", {"mass": 80.0, "height": 1.80, "left_knee_width": 0.11})
-    for n in ("Walk01.c3d", "Walk02.c3d", "HipStar_L.c3d", "Knee_R.c3d", "ClinicalGait__1.c3d"):
+    for n in ("Walk01.c3d", "Walk02.c3d", "Hip_Star_L.c3d", "Knee_R.c3d", "ClinicalGait__1.c3d"):
         _c3d(tmp_path / n, {})
     (tmp_path / "session.toml").write_text("[subject]\nmass = 75.0\nheight = 1.80\n")
     s = load_session(tmp_path)
     assert s.static.name == "Static01.c3d"
-    assert s.functional_hip_left.name == "HipStar_L.c3d" and s.functional_hip_right is None
+    assert s.functional_hip_left.name == "Hip_Star_L.c3d" and s.functional_hip_right is None
     assert s.functional_knee_right.name == "Knee_R.c3d"
     assert [p.name for p in s.walking] == ["ClinicalGait__1.c3d", "Walk01.c3d", "Walk02.c3d"]
     assert s.subject["mass"] == 75.0 and s.subject["left_knee_width"] == pytest.approx(0.11)

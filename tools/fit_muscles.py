@@ -220,6 +220,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     import opensim as osim  # the optional 'tools' extra
 
+    osim.Logger.removeFileSink()          # no opensim.log in the working directory
     t0 = time.time()
     rng = np.random.default_rng(args.seed)
     sp = Sampler(osim, osim.Model(str(args.model)))

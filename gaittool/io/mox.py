@@ -16,9 +16,11 @@ Conventions (docs/mox.md):
   a channel with no finite sample as zeros with ``<show>false</show>``. :func:`missing_runs`
   gives the runs that were filled; ``results/store.py`` records them in the sidecar and restores
   the NaN on reading.
-* **VITC**: ``vitc_start`` is 0 and a time t (s from the first frame) is the 25 Hz video field
-  number round(25 t), as in the MoXie sample (its 100 Hz Timecode channel steps every 4 samples).
-  Exact cycle times are in the sidecar.
+* **VITC**: a time t (s from the first frame) is the 25 Hz video field number
+  ``vitc_start + round(25 t)``, as in the MoXie sample (its 100 Hz Timecode channel steps every
+  4 samples); ``vitc_start`` is the header's (0 for gaittool's results). Cycle boundaries come from
+  ``cycle_times``, else from the VITC pairs read from a file (``header["cycles"][label]["vitc"]``),
+  so a file read and written again keeps them. Exact cycle times are in the sidecar.
 * A non-integer rate is written rounded (the schema wants an integer); the sidecar keeps it exact.
 
 The reader ignores namespaces (files in the wild misspell them), finds children by local tag name
@@ -176,15 +178,26 @@ def _header_xml(header: Mapping, channels: Mapping[str, Channel], filename: str,
     n_samples = max((len(c.data) for c in channels.values() if c.rate > 0), default=0)
     parts.append(f"\t\t<nr_of_channels>{len(channels)}</nr_of_channels>")
     parts.append(f"\t\t<nr_of_samples>{n_samples}</nr_of_samples>")
-    parts.append("\t\t<vitc_start>\n\t\t\t<vitc>0</vitc>\n\t\t</vitc_start>")
+    parts.append(f"\t\t<vitc_start>\n\t\t\t<vitc>{_vitc_start(header)}</vitc>\n\t\t</vitc_start>")
+    dlt = header.get("dlt_matrices") or []
+    if dlt:
+        rows = "".join(f"\t\t\t<dlt_matrix>{format_decimals(np.asarray(m, dtype=float), 6)}</dlt_matrix>\n" for m in dlt)
+        parts.append(f"\t\t<coordinate_transformations>\n{rows}\t\t</coordinate_transformations>")
     return "\t<viewer_header>\n" + "\n".join(parts) + "\n\t</viewer_header>\n"
 
 
-def _vitc(t: float) -> int:
-    return max(0, int(round(float(t) * VITC_RATE))) if math.isfinite(t) else 0
+def _vitc_start(header: Mapping) -> int:
+    try:
+        return max(0, int(header.get("vitc_start") or 0))
+    except (TypeError, ValueError):
+        return 0
 
 
-def _channel_xml(ch: Channel, decimals: int, times) -> str:
+def _vitc(t: float, start: int) -> int:
+    return start + max(0, int(round(float(t) * VITC_RATE))) if math.isfinite(t) else start
+
+
+def _channel_xml(ch: Channel, decimals: int, times, vitc_start: int, stored_vitc) -> str:
     spec = L.lookup(ch.label)
     parts = [f"\t\t\t<channel_label>{_text(ch.label)}</channel_label>"]
     if spec is not None:
@@ -211,9 +224,11 @@ def _channel_xml(ch: Channel, decimals: int, times) -> str:
         rows = []
         for k, row in enumerate(cyc):
             if times is not None and k < len(times):
-                a, b = _vitc(times[k][0]), _vitc(times[k][1])
+                a, b = _vitc(times[k][0], vitc_start), _vitc(times[k][1], vitc_start)
+            elif stored_vitc is not None and k < len(stored_vitc) and len(stored_vitc[k]) == 2:
+                a, b = (max(0, int(v)) for v in stored_vitc[k])
             else:
-                a, b = k, k + 1
+                a, b = vitc_start + k, vitc_start + k + 1
             rows.append(f"\t\t\t\t<cycle>\n\t\t\t\t\t<cycle_boundaries>\n\t\t\t\t\t\t<vitc>{a}</vitc>\n"
                         f"\t\t\t\t\t\t<vitc>{b}</vitc>\n\t\t\t\t\t</cycle_boundaries>\n"
                         f"\t\t\t\t\t<cycle_data>{format_decimals(_filled(row), decimals)}</cycle_data>\n"
@@ -248,7 +263,8 @@ def mox_bytes(header: Mapping, channels: Mapping[str, Channel], *, filename: str
         if label != ch.label:
             raise ValueError(f"channel key {label!r} differs from its label {ch.label!r}")
         times = cycle_times.get(label) if cycle_times else None
-        out.append(_channel_xml(ch, channel_decimals(label), times))
+        stored = ((header.get("cycles") or {}).get(label) or {}).get("vitc")
+        out.append(_channel_xml(ch, channel_decimals(label), times, _vitc_start(header), stored))
     out.append(f"\t</viewer_data>\n</{ROOT}>\n")
     return "".join(out).encode("utf-8")
 

@@ -45,7 +45,7 @@ class IKResult:
 
 
 def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: float = 1e-8,
-             chunk: int = 2000, outlier_mm: float = 30.0,
+             chunk: int = 500, outlier_mm: float = 30.0,
              progress: Callable[[float], None] | None = None) -> IKResult:
     """Fit the model to measured markers in every frame.
 
@@ -75,13 +75,14 @@ def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: floa
     w = np.where(valid, model.marker_weight[None, :], 0.0)
     q = np.empty((T, N_DOF))
     iters = np.zeros(T, int)
-    for a in range(0, T, chunk):
-        b = min(T, a + chunk)
+    res = np.empty((T, M))
+    chunks = [(a, min(T, a + chunk)) for a in range(0, T, chunk)]
+    for a, b in chunks:
         q0 = initial_guess(model, markers[a:b], w[a:b])
         q[a:b], iters[a:b] = _lm(model, markers[a:b], w[a:b], q0, max_iter=max_iter, tol=tol)
+        res[a:b] = _residuals(model, q[a:b], markers[a:b])
         if progress:
             progress(0.8 * b / T)
-    res = _residuals(model, q, markers)
     # swaps/ghosts: large residuals relative to the marker's typical fit; drop the worst marker of
     # each offending frame, refit, and repeat (a ghost also drags its neighbours' residuals up)
     fitted = (w > 0).sum(axis=0) > 0
@@ -98,17 +99,21 @@ def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: floa
         worst = ratio[frames].argmax(axis=1)
         dropped[frames, worst] = True
         w[frames, worst] = 0.0
-        qf, it = _lm(model, markers[frames], w[frames], q[frames], max_iter=max_iter, tol=tol)
-        q[frames], iters[frames] = qf, iters[frames] + it
-        res[frames] = _residuals(model, q[frames], markers[frames])
+        for i in range(0, frames.size, chunk):
+            f = frames[i:i + chunk]
+            qf, it = _lm(model, markers[f], w[f], q[f], max_iter=max_iter, tol=tol)
+            q[f], iters[f] = qf, iters[f] + it
+            res[f] = _residuals(model, q[f], markers[f])
     outliers = [(model.marker_names[m_idx], int(first), int(last))
                 for m_idx in np.flatnonzero(dropped.any(axis=0)) for first, last in _runs(dropped[:, m_idx])]
     # report angles on the branch nearest the static pose (LM may land 2 pi away)
     rot = np.arange(3, N_DOF)
     q[:, rot] = model.q_static[rot] + (q[:, rot] - model.q_static[rot] + np.pi) % (2 * np.pi) - np.pi
+    und = np.concatenate([undetermined_dofs(model, w[a:b], q[a:b]) for a, b in chunks]) if T else np.zeros((0, N_DOF), bool)
+    if und[:, :6].any():   # no pelvis in a frame: nothing is determined there
+        und |= und[:, :1]
     if progress:
         progress(1.0)
-    und = undetermined_dofs(model, w, q)
     q = np.where(und, np.nan, q)
     return IKResult(q=q, residuals=np.where(valid, res, np.nan), iterations=iters, undetermined=und,
                     outliers=tuple(outliers), weights=w)
@@ -207,8 +212,6 @@ def undetermined_dofs(model: Model, w: np.ndarray, q: np.ndarray) -> np.ndarray:
             continue
         smin2 = np.linalg.eigvalsh(H[:, dofs][:, :, dofs])[:, 0]
         und[:, dofs] |= (smin2 < (2e-3) ** 2)[:, None]
-    if und[:, :6].any():
-        und |= und[:, :1]
     return und
 
 

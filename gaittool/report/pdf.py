@@ -112,6 +112,7 @@ def _numbered_canvas(footer_left: str):
         """Canvas that writes "page i of n" once n is known (reportlab's two-pass recipe)."""
 
         def __init__(self, *args, **kwargs):
+            kwargs.setdefault("initialFontName", FONT)  # not reportlab's non-embedded Helvetica
             super().__init__(*args, **kwargs)
             self._saved = []
 

@@ -7,6 +7,7 @@
   is X forward, Y left, Z up). The pelvis orientation is re-decomposed exactly into gait2392's
   tilt-list-rotation sequence; the joints map by sign (the sequences agree, the segment frames
   are the two models' own). The table is :data:`COORDINATES` and docs/mox.md.
+  A frame with a missing value is left out of .mot and .sto (OpenSim's Storage cannot read NaN).
 * ``.sto``: the joint moments in N·m as gait2392 generalised forces (``hip_flexion_r_moment``...),
   with the sign of the coordinate they act on, and the pelvis residual forces as
   ``pelvis_t?_force``; the residual moments keep gaittool's names (lab frame).
@@ -125,7 +126,13 @@ def pelvis_to_osim(tilt_deg: np.ndarray, obl_deg: np.ndarray, rot_deg: np.ndarra
 
 
 def _opensim_text(title: str, names: list[str], data: np.ndarray, *, in_degrees: bool, note: str) -> str:
-    rows = "\n".join("\t".join("NaN" if not np.isfinite(v) else f"{v:.8f}" for v in r) for r in data.tolist())
+    """OpenSim text table; frames with a missing value are left out (OpenSim's Storage reads "NaN"
+    as 0 and shifts the rest of the row, so a NaN cannot be written) and counted in the header."""
+    keep = np.isfinite(data).all(axis=1)
+    dropped = int(np.sum(~keep))
+    data = data[keep]
+    rows = "\n".join("\t".join(f"{v:.8f}" for v in r) for r in data.tolist())
+    note += f"\nFrames left out because a value was missing: {dropped}."
     return (f"{title}\nversion=1\nnRows={data.shape[0]}\nnColumns={data.shape[1]}\n"
             f"inDegrees={'yes' if in_degrees else 'no'}\n\n{note}\n\nendheader\n" + "\t".join(names) + "\n" + rows + "\n")
 
@@ -134,15 +141,15 @@ def mot_columns(results: TrialResults) -> tuple[list[str], np.ndarray]:
     """(column names, (T, 1 + k) data) of the .mot: time, then gait2392 coordinates in deg / m."""
     rate, n = _time_base(results)
     names, cols = ["time"], [np.arange(n) / rate]
-    pelvis = [_series(results, L.angle_label(d), n) for d in _PELVIS]
-    if any(np.isfinite(p).any() for p in pelvis):
+    if all(L.angle_label(d) in results.channels for d in _PELVIS):
+        pelvis = [_series(results, L.angle_label(d), n) for d in _PELVIS]
         pel = pelvis_to_osim(*pelvis)
         names += ["pelvis_tilt", "pelvis_list", "pelvis_rotation"]
         cols += [pel[:, 0], pel[:, 1], pel[:, 2]]
-    pos = {d: _series(results, L.position_label(d), n) for d in ("PelvisX", "PelvisY", "PelvisZ")}
-    if any(np.isfinite(p).any() for p in pos.values()):
-        names += ["pelvis_tx", "pelvis_ty", "pelvis_tz"]
-        cols += [pos["PelvisX"], pos["PelvisZ"], -pos["PelvisY"]]
+    for coord, dof, sign in (("pelvis_tx", "PelvisX", 1.0), ("pelvis_ty", "PelvisZ", 1.0), ("pelvis_tz", "PelvisY", -1.0)):
+        if L.position_label(dof) in results.channels:
+            names.append(coord)
+            cols.append(sign * _series(results, L.position_label(dof), n))
     for coord, (dof, sign) in COORDINATES.items():
         if L.angle_label(dof) in results.channels:
             names.append(coord)
@@ -175,10 +182,11 @@ def sto_columns(results: TrialResults) -> tuple[list[str], np.ndarray]:
                          "re-run gaittool solve with the subject mass in session.toml")
     rate, n = _time_base(results)
     names, cols = ["time"], [np.arange(n) / rate]
-    force = {a: _series(results, L.pelvis_residual_label("Force", a), n) for a in "XYZ"}
-    if any(np.isfinite(f).any() for f in force.values()):
-        names += ["pelvis_tx_force", "pelvis_ty_force", "pelvis_tz_force"]
-        cols += [force["X"], force["Z"], -force["Y"]]
+    for coord, axis, sign in (("pelvis_tx_force", "X", 1.0), ("pelvis_ty_force", "Z", 1.0), ("pelvis_tz_force", "Y", -1.0)):
+        label = L.pelvis_residual_label("Force", axis)
+        if label in results.channels:
+            names.append(coord)
+            cols.append(sign * _series(results, label, n))
     for coord, (dof, sign) in COORDINATES.items():
         label = L.moment_label(dof)
         if label in results.channels:

@@ -184,20 +184,35 @@ class _Builder:
         Rf, of = P.R[:, FOOT_SEG[side]], P.o[:, FOOT_SEG[side]]
         return of + Rf @ self.subject.sole[side][key]
 
-    def natural_speed(self, pattern: GaitPattern) -> float:
-        """Mean pelvis speed over the right stance implied by the pattern and the geometry."""
+    def flat_offset(self, side, yaw):
+        """World vector heel pivot -> forefoot pivot of a level foot with this yaw."""
+        sole = self.subject.sole[side]
+        return (_rz(yaw) @ R0) @ (sole["mt"] - sole["heel"])
+
+    def natural_stride(self, pattern: GaitPattern) -> tuple[float, dict]:
+        """Stride length (m) that the pattern implies, and the footprints' relative x.
+
+        At each initial contact the leading foot's pivot (heel, or forefoot for toe walking)
+        and the trailing forefoot pivot are both on their footprints, so the footprints are
+        separated by the pattern's pivot distance at that instant (the nearly straight
+        leading leg could not reach further; the flexed trailing leg absorbs the rest).
+        """
         q = self.pattern_q(pattern)
         P = forward_kinematics(self.model, q)
-        i_to = int(round(self.to * self.N))
-        sole = self.subject.sole["R"]
-        roll = abs(sole["heel"][2] - sole["mt"][2])
-        if pattern.contact == "heel":
-            start = self.sole_world(P, "R", "heel")[0, 0]
-        else:
-            start = self.sole_world(P, "R", "mt")[0, 0]
-            roll = 0.0
-        end = self.sole_world(P, "R", "mt")[i_to, 0]
-        return (start - end + roll) / (self.to * self.T)
+        N = self.N
+        lead = "heel" if pattern.contact == "heel" else "mt"
+        rel = {(s, k): self.sole_world(P, s, k) for s in "RL" for k in ("heel", "mt")}
+        i1, i2 = 0, N // 2     # at each initial contact (the leading leg is nearly straight)
+        yaw = {}
+        for side in "RL":
+            i_mid = int(round((HS_PHASE[side] + 0.4 * self.to) * N)) % N
+            yaw[side] = float(foot_pitch_yaw(P.R[i_mid, FOOT_SEG[side]])[1])
+        d = {s: self.flat_offset(s, yaw[s]) for s in "RL"}
+        lead_off = {s: (np.zeros(3) if lead == "heel" else d[s]) for s in "RL"}
+        # heel_L = heel_R + d_R + (r_L,lead - r_R,mt)(t2) - lead_off_L
+        step_rl = d["R"][0] + rel[("L", lead)][i2, 0] - rel[("R", "mt")][i2, 0] - lead_off["L"][0]
+        step_lr = d["L"][0] + rel[("R", lead)][i1, 0] - rel[("L", "mt")][i1, 0] - lead_off["R"][0]
+        return float(step_rl + step_lr), {"step_rl": float(step_rl), "yaw": yaw, "P": P, "rel": rel}
 
     # -- designed stance foot pose and COP --------------------------------------------------
     def pitch_design(self, side, s, beta_hs, beta_to, contact):
@@ -338,19 +353,19 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
     from gaittool.simulate.loads import whole_body_wrench, split_loads, true_joint_forces
 
     b = _Builder(subject, pattern, rate)
-    # 1. speed: scale the sagittal hip excursion
+    # 1. speed: scale the sagittal hip excursion until the natural stride is speed x T
     scale = pattern.hip_scale
-    for _ in range(4):
-        p = make_pattern(pattern.name, speed=pattern.speed, cadence=pattern.cadence, asymmetry=pattern.asymmetry,
-                         step_width=pattern.step_width, hip_scale=scale)
-        vn = b.natural_speed(p)
-        p2 = make_pattern(pattern.name, speed=pattern.speed, cadence=pattern.cadence, asymmetry=pattern.asymmetry,
-                          step_width=pattern.step_width, hip_scale=scale * 1.1)
-        vn2 = b.natural_speed(p2)
-        slope = (vn2 - vn) / (0.1 * scale)
-        scale = float(np.clip(scale + (b.v - vn) / slope, 0.3, 2.5))
-    pattern = make_pattern(pattern.name, speed=pattern.speed, cadence=pattern.cadence, asymmetry=pattern.asymmetry,
-                           step_width=pattern.step_width, hip_scale=scale)
+    target = b.v * b.T
+
+    def remake(k):
+        return make_pattern(pattern.name, speed=pattern.speed, cadence=pattern.cadence, asymmetry=pattern.asymmetry,
+                            step_width=pattern.step_width, hip_scale=k)
+    for _ in range(5):
+        s1 = b.natural_stride(remake(scale))[0]
+        s2 = b.natural_stride(remake(scale * 1.05))[0]
+        scale = float(np.clip(scale + (target - s1) * 0.05 * scale / (s2 - s1), 0.3, 2.5))
+    pattern = remake(scale)
+    stride_nat, nat = b.natural_stride(pattern)
     b.pattern = pattern
     q_pat = b.pattern_q(pattern)
     N, T, v = b.N, b.T, b.v
@@ -373,28 +388,21 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
     q[:, 0] = v * b.t + xy[:, 0]
     q[:, 2] = z
 
-    # 3. footprints from the pattern at each initial contact
+    # 3. footprints: right heel pivot under its pattern position at contact, left one step on
     P = forward_kinematics(b.model, q)
     footprint = {}
+    x_heel = {"R": float(nat["rel"][("R", "heel")][0, 0]), "L": float(nat["rel"][("R", "heel")][0, 0] + nat["step_rl"])}
     for side in "RL":
         i_hs = int(round(HS_PHASE[side] * N)) % N
-        i_mid = int(round((HS_PHASE[side] + 0.4 * b.to) * N)) % N
         i_to = int(round((HS_PHASE[side] + b.to) * N)) % N
-        pitch, yaw = foot_pitch_yaw(P.R[:, FOOT_SEG[side]])
-        key = "heel" if pattern.contact == "heel" else "mt"
-        pos = b.sole_world(P, side, key)[i_hs].copy()
-        sole = subject.sole[side]
-        if key == "mt":   # footprint is stored by its heel pivot
-            Rflat = _rz(yaw[i_mid]) @ R0
-            pos = pos - Rflat @ (sole["mt"] - sole["heel"])
-        pos[1] = (-0.5 if side == "R" else 0.5) * pattern.step_width
-        pos[2] = 0.0
+        pitch, _ = foot_pitch_yaw(P.R[:, FOOT_SEG[side]])
+        pos = np.array([x_heel[side], (-0.5 if side == "R" else 0.5) * pattern.step_width, 0.0])
         if pattern.contact == "heel":
             beta_hs = float(np.clip(pitch[i_hs], np.radians(5), np.radians(30)))
         else:
             beta_hs = float(np.clip(pitch[i_hs], np.radians(-35), np.radians(-5)))
-        beta_to = float(np.clip(pitch[(i_to - 1) % N], np.radians(-70), np.radians(-15)))
-        footprint[side] = {"heel": pos, "yaw": float(yaw[i_mid]), "beta_hs": beta_hs, "beta_to": beta_to,
+        beta_to = float(np.clip(pitch[(i_to - 1) % N], np.radians(-50), np.radians(-15)))
+        footprint[side] = {"heel": pos, "yaw": nat["yaw"][side], "beta_hs": beta_hs, "beta_to": beta_to,
                            "t_hs": HS_PHASE[side] * T}
 
     def fp_now(side, idx):
@@ -413,6 +421,20 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
             fp = dict(footprint[side], heel=heels[sel][0])
             cop_d[idx[sel], i] = b.cop_path(side, fp, s_frac[side][idx[sel]], pattern.contact)
     cop_total_d = np.nansum(cop_d * share[:, :, None], 1)
+
+    # 4. initial horizontal pelvis path: the pattern's stance pivots held on their footprints
+    contact_xy = np.zeros((N, 2))
+    for i, side in enumerate("RL"):
+        idx = np.flatnonzero(stance[:, i])
+        heels = fp_now(side, idx)
+        sole = subject.sole[side]
+        Rflat = _rz(footprint[side]["yaw"]) @ R0
+        use_heel = (s_frac[side][idx] < 0.35) if pattern.contact == "heel" else np.zeros(len(idx), bool)
+        pivot_w = np.where(use_heel[:, None], heels, heels + Rflat @ (sole["mt"] - sole["heel"]))
+        rel = np.where(use_heel[:, None], b.sole_world(P, side, "heel")[idx], b.sole_world(P, side, "mt")[idx])
+        rel = rel - q[idx, :3]
+        contact_xy[idx] += share[idx, i, None] * (pivot_w - rel)[:, :2]
+    xy = _lowpass(contact_xy - np.outer(b.t, [v, 0.0]), 12)
 
     history = []
     for it in range(iterations + 1):
@@ -450,7 +472,7 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
 
     loads = split_loads(wrench, share, stance, cop_d)
     tau = true_joint_forces(b.model, q, wrench, loads)
-    info = {"cop_error_history_m": history, "hip_scale": scale, "natural_speed": b.natural_speed(pattern)}
+    info = {"cop_error_history_m": history, "hip_scale": scale, "natural_stride": stride_nat}
     return Stride(pattern=pattern, rate=rate, T=T, speed=v, q=q, qd=qd, qdd=qdd, toe_off=b.to, stance=stance,
                   share=share, force=loads["force"], cop=loads["cop"], free_moment=loads["free_moment"], tau=tau,
                   footprint=footprint, cop_design=cop_d, info=info)

@@ -34,8 +34,8 @@ from textual.widgets.option_list import Option
 from gaittool.errors import GaitError
 from gaittool.results.data import TrialResults
 from gaittool.tui.channels import ChannelGroup, default_group, filter_groups, group_channels
-from gaittool.tui.sessions import (BrowseTree, SessionEntry, TrialEntry, describe_error, provenance_stale, read_trial,
-                                   rediscover)
+from gaittool.tui.sessions import (BrowseTree, SessionEntry, TrialEntry, describe_error, pipeline_stale,
+                                   provenance_stale, read_trial, rediscover)
 from gaittool.tui.views import (CYCLE_COLUMNS, EVENT_COLUMNS, PARAMETER_COLUMNS, build_curve, cycle_rows,
                                 event_rows, parameter_rows, quality_rows, summary_lines)
 from gaittool.tui.widgets import CurvePlot, EventStrip, HelpScreen
@@ -297,6 +297,7 @@ class GaitBrowser(App[None]):
     def load_trials(self, keys: list[str]) -> None:
         """Read the results of ``keys`` (the selected trial first), one message per trial."""
         worker = get_current_worker()
+        sessions_seen: dict = {}
         keys = sorted(keys, key=lambda k: k != self.current_key)
         for key in keys:
             if worker.is_cancelled:
@@ -305,13 +306,18 @@ class GaitBrowser(App[None]):
             if entry is None:
                 continue
             session = self.session_tree.session_of(key)
+            folder = session.path if session is not None and entry.results is None else None
             try:
                 results = read_trial(entry)
-                stale = entry.stale or provenance_stale(results, session.path if session is not None else None)
             except Exception as exc:  # shown in the UI as an error row: a broken file must not crash it
                 self.post_message(TrialFailed(key, describe_error(exc)))
-            else:
-                self.post_message(TrialLoaded(key, results, stale))
+                continue
+            try:
+                stale = (entry.stale or provenance_stale(results, folder)
+                         or pipeline_stale(folder, entry.name, sessions_seen))
+            except Exception as exc:  # the results are fine; only the up-to-date test could not run
+                stale = f"could not check whether it is up to date ({describe_error(exc)})"
+            self.post_message(TrialLoaded(key, results, stale))
 
     def on_trial_loaded(self, message: TrialLoaded) -> None:
         self.results[message.key] = message.results

@@ -317,6 +317,36 @@ def provenance_stale(results: TrialResults, session_dir: Path | None) -> str:
     return ""
 
 
+def pipeline_stale(session_dir: Path | None, trial_name: str, cache: dict) -> str:
+    """Whether the session pipeline would recompute this trial, by its own test, or "".
+
+    Uses :func:`gaittool.pipeline.trial_is_up_to_date` (input and model hashes, options, version)
+    for the walking trial named ``trial_name`` of the session; a folder the pipeline cannot load
+    as a session, or a trial it does not list as walking, is not judged (""). ``cache`` keeps the
+    loaded session per folder across the trials of one scan.
+    """
+    if session_dir is None or not session_dir.is_dir():
+        return ""
+    from gaittool import pipeline
+    from gaittool.session import load_session
+
+    if session_dir not in cache:
+        try:
+            session = load_session(session_dir)
+            cache[session_dir] = (session, pipeline.session_options(session))
+        except GaitError:
+            cache[session_dir] = None
+    if cache[session_dir] is None:
+        return ""
+    session, options = cache[session_dir]
+    trial = next((Path(p) for p in session.walking if Path(p).stem == trial_name), None)
+    if trial is None:
+        return ""
+    if pipeline.trial_is_up_to_date(session, trial, options):
+        return ""
+    return "the pipeline would recompute it (its inputs, model or options changed): re-run the report"
+
+
 def _find_input(path: Path, session_dir: Path | None) -> Path | None:
     candidates = [path]
     if session_dir is not None and not path.is_absolute():

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 from typer.testing import CliRunner
@@ -36,7 +37,7 @@ def test_inspect_json(tmp_path):
 def test_inspect_table_and_session(tmp_path):
     f = _file(tmp_path)
     r = CliRunner().invoke(app, ["inspect", str(f)])
-    assert r.exit_code == 0 and "LHEE    LHEE                86.0            7" in r.output
+    assert r.exit_code == 0 and re.search(r"LHEE\s+LHEE\s+86\.0\s+7\n", r.output)
     r = CliRunner().invoke(app, ["inspect", str(tmp_path)])
     assert r.exit_code == 0 and "1 walking trial(s)" in r.output
 
@@ -51,6 +52,20 @@ def test_bad_inputs_exit_non_zero(tmp_path, capsys):
     (tmp_path / "session.toml").write_text("[subject]\nmass = -3\n")
     assert main(["inspect", str(tmp_path)]) == 2
     assert "mass = -3" in capsys.readouterr().err
+    (tmp_path / "session.toml").write_text("[subject]\nhieght = 1.8\n")
+    assert main(["inspect", str(tmp_path)]) == 2
+    assert "did you mean 'height'" in capsys.readouterr().err
     empty = tmp_path / "e.trc"
     empty.write_text("")
     assert main(["inspect", str(empty)]) == 2
+    assert capsys.readouterr().err.startswith(f"error: {empty}: is empty or has no TRC header;")
+    dflow = tmp_path / "d.txt"
+    dflow.write_text("TimeStamp\tLASIS.PosX\tLASIS.PosZ\n1.0\t0.1\t0.2\n1.01\t0.1\t0.2\n")
+    assert main(["inspect", str(dflow)]) == 2
+    assert "without its LASIS.PosY column" in capsys.readouterr().err
+    good = _file(tmp_path)
+    cut = tmp_path / "cut.c3d"
+    cut.write_bytes(good.read_bytes()[:-600])
+    assert main(["inspect", str(cut)]) == 2
+    assert "is truncated" in capsys.readouterr().err
+    assert main(["inspect", str(tmp_path / "missing.c3d")]) == 2

@@ -1,6 +1,6 @@
 """Gait events and parameters on recorded trials against the events stored in the files (../shared/data).
 
-Figures (measured 2026-12-13, printed by ``pytest -s``): see docs/gait.md.
+Figures (printed by ``pytest -s tests/realdata/test_gait_real.py``) are tabulated in docs/gait.md.
 """
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ from gaittool.gait.events import (
     FOOT_OFF, FOOT_STRIKE, match_events, normalise_event_labels, plate_events, velocity_events, zeni_events,
 )
 from gaittool.gait.parameters import analyse_gait
+from gaittool.io.trial import Event
 
 read = pytest.importorskip("gaittool.io.read")
 FUKUCHI = ("fukuchi-wbds", "WBDS01walkT01.c3d")
@@ -69,20 +70,27 @@ def test_fukuchi_zeni_against_stored_events(fukuchi):
 def test_fukuchi_plates_against_stored_events(fukuchi):
     trial, path = fukuchi
     grf = fukuchi_grf(trial, path)
-    ref = _file_events(trial)
     plate = plate_events(grf, rate_hz=trial.rate)
+    # LON/RON and LOFF/ROFF are the file's force-plate contact events (Visual3D)
+    onoff = [Event(FOOT_STRIKE if e.label.endswith("ON") else FOOT_OFF, e.side, e.time, "file")
+             for e in trial.events if e.label in ("LON", "RON", "LOFF", "ROFF")]
+    assert len(onoff) == 67
+    for side in ("L", "R"):
+        ref_s = [e for e in onoff if e.side == side]
+        for label, kind in ((FOOT_STRIKE, "contact on"), (FOOT_OFF, "contact off")):
+            d, n = _offsets(ref_s, plate, trial.rate, label)
+            within = _summary(f"Fukuchi plate {side} {kind} vs stored {side}ON/OFF", d, n)
+            # all but a contact cut by the trial's start or end; every one within 2 frames
+            assert d.size >= n - 1 and within >= 100.0 * (n - 1) / n and abs(np.median(d)) <= 1.5
+    ref = _file_events(trial)
     within = {}
     for side in ("L", "R"):
         ref_s = [e for e in ref if e.side == side]
         for label, kind in ((FOOT_STRIKE, "heel strike"), (FOOT_OFF, "toe off")):
             d, n = _offsets(ref_s, plate, trial.rate, label)
-            within[side, label] = _summary(f"Fukuchi plate {side} {kind}", d, n), np.median(d)
-    # left belt (no offset when unloaded): the stored strikes/offs are its 20 N contact events
-    assert within["L", FOOT_STRIKE][0] >= 90 and abs(within["L", FOOT_STRIKE][1]) <= 1.0
-    assert within["L", FOOT_OFF][0] >= 50 and abs(within["L", FOOT_OFF][1]) <= 2.0
-    # right belt: stored events were found on the un-zeroed signal (-33 N offset), so our zeroed
-    # toe offs come later; about half of the right strikes load the left belt first (~7 frames)
-    assert 2.0 < within["R", FOOT_OFF][1] < 7.0
+            within[side, label] = _summary(f"Fukuchi plate {side} {kind} vs stored {side}HS/TO", d, n)
+    # 8 of the 15 stored right heel strikes lie 8-9 frames before RON (not a plate event; see docs/gait.md)
+    assert within["L", FOOT_STRIKE] >= 90 and within["R", FOOT_STRIKE] >= 30
     vel = velocity_events(trial.markers, rate_hz=trial.rate, calibrate_from=plate)
     d_hs, n_hs = _offsets(ref, vel, trial.rate, FOOT_STRIKE)
     d_to, n_to = _offsets(ref, vel, trial.rate, FOOT_OFF)

@@ -129,6 +129,7 @@ def test_scaled_polynomials_match_opensim_subject01(shared_data):
 
 def _compare_with_opensim(osim, path, model, *, length_factor, n):
     """Lengths and OpenSim's own moment arms (computeMomentArm) vs ours at n random gait poses."""
+    osim.Logger.removeFileSink()          # no opensim.log in the working directory
     rng = np.random.default_rng(11)
     gait = model.metadata["gait_range_deg"]
     u = np.column_stack([np.radians(rng.uniform(*gait[v], n)) for v in VARIABLES])

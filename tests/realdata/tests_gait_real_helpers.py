@@ -3,9 +3,9 @@
 ezc3d computes the type-4 plates' lab-frame force (with the CAL_MATRIX); it is rotated into the
 trial's canonical frame and brought to the marker times by a centred (1/4, 1/2, 1/4) average of the 300 Hz samples. On the
 dual-belt treadmill each belt carries one foot: the belt whose centre is nearer the left heel
-is the left one. The file's FORCE_PLATFORM:ZERO is [0, 0] (no baseline range) and the right
-belt reads about -33 N unloaded, so each plate's vertical force is zeroed by the median of its
-unloaded samples (below 100 N), as a force-plate stage would.
+is the left one. The forces are not re-zeroed: the file's FORCE_PLATFORM:ZERO is [0, 0] and the
+stored events were evidently found on these same un-zeroed forces (the right belt reads about
+-33 N unloaded).
 """
 from __future__ import annotations
 
@@ -28,8 +28,6 @@ def fukuchi_grf(trial, path) -> GroundReactions:
         pad = np.concatenate([f[:1], f, f[-1:]])               # centred triangular average: no lag, less aliasing
         i = np.arange(T) * k + 1
         force[:, p] = 0.5 * pad[i] + 0.25 * (pad[i - 1] + pad[i + 1])
-        fz = force[:, p, 2]
-        force[:, p, 2] -= np.median(fz[fz < 100.0])
         centre_y.append((trial.rotation @ np.mean(pl["corners"], axis=1))[1] / 1000.0)
     left_y = np.nanmean(trial.markers["LHEE"][:, 1])
     left_plate = int(np.argmin(np.abs(np.array(centre_y) - left_y)))

@@ -148,3 +148,19 @@ def test_cli_export(tmp_path, stored, capsys):
     assert main(["export", str(stored), "--format", "xlsx"]) == 2
     assert "error: Export format 'xlsx' is not one of csv, mot, sto; use --format csv, mot or sto." in capsys.readouterr().err
     assert main(["export", str(tmp_path / "nothing.mox"), "--format", "csv"]) == 2
+
+
+def test_frames_with_missing_values_are_left_out(tmp_path):
+    knee = np.linspace(0, 40, 50)
+    knee[10:13] = np.nan
+    res = _results({"Rotation RKneeFlex": knee, "Rotation LKneeFlex": 5.0})
+    path = export_mot(res, tmp_path / "gap.mot")
+    meta, names, data = read_opensim_table(path)
+    assert meta["nRows"] == "47" and data.shape == (47, 3)
+    assert 0.1 not in data[:, 0].round(6) and data[10, 0] == pytest.approx(0.13)
+    np.testing.assert_allclose(data[:, 1], -knee[np.isfinite(knee)])
+    assert "Frames left out because a value was missing: 3." in path.read_text()
+    opensim = pytest.importorskip("opensim")
+    storage = opensim.Storage(str(path))
+    assert storage.getSize() == 47
+    assert storage.getStateVector(10).getData().get(0) == pytest.approx(-knee[13])

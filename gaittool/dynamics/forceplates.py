@@ -1,0 +1,549 @@
+"""Force plates: analog channels -> ground reaction wrench, centre of pressure, foot assignment.
+
+Array convention: axis 0 is the frame (analog samples Ta, or marker frames T), then the
+plate P, then the components; SI units (N, N·m, m); canonical lab frame (Z up, X forward,
+Y left), in which the Trial already gives the plate corners.
+
+Conventions (checked on the C3D files in ../shared/data, see docs/forceplates.md):
+
+* Plate axes from the corners (C3D manual, FORCE_PLATFORM:CORNERS, corner 1 in the +x+y
+  quadrant, 2 in -x+y, 3 in -x-y, 4 in +x-y): x = c1 - c2, y = c1 - c4, z = x × y (then y = z × x).
+  With the corners in the C3D order the plate z axis points *down* into the plate.
+* FORCE_PLATFORM:ORIGIN (types 2 and 4) is the vector from the transducer origin to the
+  centre of the top surface in plate axes; the surface lies above the transducer, so z <= 0.
+  Files that store z > 0 (Vicon: [0, 0, 41] mm) mean the same vector with the opposite sign
+  and are negated, as ezc3d does. Verified: with this convention the COP of the Bertec
+  treadmill (origin [-243, 900, -15] mm) lies under the stance foot's heel/MT markers.
+* The analog channels, after ANALOG:SCALE, are the load the plate applies to the body:
+  in plate axes (z down) the vertical channel is negative in stance in the Qualisys (AMTI),
+  Cortex (Bertec) and Vicon files here, i.e. upward in the lab. So the force on the body
+  is R @ F_channels (no sign change), and its vertical component is positive in stance.
+"""
+from __future__ import annotations
+
+import re
+import warnings
+
+import numpy as np
+
+from gaittool.errors import GaitWarning, InputError
+from gaittool.io.trial import ForcePlate, Trial
+from gaittool.results.data import GroundReactions
+from gaittool.signal.butterworth import butter_lowpass
+
+SIDES = ("R", "L")
+"""Foot codes in ``GroundReactions.foot_assignment``: 0 right, 1 left (-1 none)."""
+
+MIN_CONTACT_S = 0.02       # contacts and holes shorter than this (raw, analog rate) are noise
+EDGE_KEEP_S = 0.01         # raw samples kept either side of a contact (the rise below threshold)
+COP_MARGIN = 0.06          # m: COP farther than this from the assigned foot's points -> suspicious
+EDGE_MARGIN = 0.02         # m: a foot point this far beyond the plate edge -> off the plate
+PLANTED_HEIGHT = 0.06      # m: a foot whose lowest point is this close to the surface may stand on it
+PLANTED_SPEED = 0.3        # m/s: ... and moves with the stance foot (relative horizontal speed)
+MIN_BAD_FRAMES = 3         # frames a condition must hold to invalidate a contact
+
+
+# ------------------------------------------------------------------------------ plate geometry
+def plate_axes(corners: np.ndarray) -> np.ndarray:
+    """(3, 3) plate x, y, z axes (columns) in the lab frame from the four corners (C3D order).
+
+    x = c1 - c2, y = c1 - c4, z = x × y, y <- z × x, normalised (C3D manual,
+    FORCE_PLATFORM:CORNERS). Degenerate corners (all equal, e.g. a .mot plate) give the identity
+    with z down: x = X, y = -Y, z = -Z.
+    """
+    c = np.asarray(corners, dtype=float)
+    x = c[0] - c[1]
+    y = c[0] - c[3]
+    z = np.cross(x, y)
+    if np.linalg.norm(z) < 1e-12:
+        return np.diag([1.0, -1.0, -1.0])
+    y = np.cross(z, x)
+    axes = np.stack([x, y, z], axis=1)
+    return axes / np.linalg.norm(axes, axis=0)
+
+
+def has_outline(plate: ForcePlate) -> bool:
+    """Whether the plate's corners span an area (False for placeholder or .mot plates)."""
+    c = np.asarray(plate.corners, dtype=float)
+    return bool(np.linalg.norm(np.cross(c[0] - c[1], c[0] - c[3])) > 1e-8)
+
+
+def surface_offset(plate: ForcePlate) -> np.ndarray:
+    """(3,) m: vector from the transducer origin to the top-surface centre, plate axes.
+
+    Types 2 and 4: FORCE_PLATFORM:ORIGIN, negated when its z is positive (module docstring).
+    Type 3 (Kistler): ORIGIN holds the sensor offsets (a, b, az0); the surface centre is at
+    (0, 0, -|az0|) from the sensor-plane centre (Kistler force plate formulae).
+    """
+    o = np.asarray(plate.origin, dtype=float).ravel()[:3]
+    if plate.type == 3:
+        return np.array([0.0, 0.0, -abs(o[2])])
+    return -o if o[2] > 0 else o.copy()
+
+
+# ------------------------------------------------------------------------------ analog -> wrench
+def plate_wrench(plate: ForcePlate, *, point_rate: float | None = None):
+    """Force and moment of one plate on the body, in plate axes about the transducer origin.
+
+    Type 2: [F; M] = channels (Fx Fy Fz Mx My Mz). Type 4: [F; M] = CAL_MATRIX @ channels.
+    Type 3 (Kistler, 8 channels fx12 fx34 fy14 fy23 fz1 fz2 fz3 fz4, sensor offsets a, b from
+    ORIGIN; Kistler "Force plate formulae", C3D manual FORCE_PLATFORM TYPE-3):
+    F = (fx12 + fx34, fy14 + fy23, fz1 + fz2 + fz3 + fz4),
+    M = (b (fz1 + fz2 - fz3 - fz4), a (-fz1 + fz2 + fz3 - fz4), b (fx34 - fx12) + a (fy14 - fy23))
+    about the centre of the sensor plane.
+
+    Parameters
+    ----------
+    plate : ForcePlate
+        Channels after ANALOG scale and offset. Units: type 2 moment channels are scaled by
+        ``plate.units[3:6]`` ("N.m"/"Nm" x1, "Nmm"/"N.mm" x0.001; the C3D reader already gives N.m);
+        type 4 calibrated outputs are taken as N and N·m (the reader scales the matrix's moment rows);
+        type 3 channels are N and the offsets m, so M is N·m.
+    point_rate : float, Hz, optional
+        Marker rate. FORCE_PLATFORM:ZERO = (first, last) is a 1-based inclusive range of marker
+        frames (C3D manual) when given, of analog samples otherwise; the channel means over it are
+        removed (baseline). (0, 0), first > last, or first < 1 mean no baseline removal; a range in
+        which the plate is loaded (|Fz| > 20 N after removal would change the contact) is not used
+        and a GaitWarning says so.
+
+    Returns
+    -------
+    force : (Ta, 3) float64, N
+    moment : (Ta, 3) float64, N·m
+        In plate axes, about the transducer origin (type 3: the sensor-plane centre). Type 0
+        plates (``plate.lab_forces``) pass through: lab-frame force and the moment about the lab
+        origin, cop × F + free moment.
+
+    Raises
+    ------
+    InputError
+        Unknown plate type, or channels of the wrong width.
+    """
+    if plate.type == 0:
+        lf = plate.lab_forces or {}
+        try:
+            F = np.asarray(lf["force"], dtype=float)
+            cop = np.asarray(lf["cop"], dtype=float)
+            Tz = np.asarray(lf["free_moment"], dtype=float)
+        except KeyError as exc:
+            raise InputError(None, f"type-0 force plate {plate.name or '?'} has no {exc.args[0]!r} in lab_forces",
+                             "give force, cop and free_moment") from None
+        return F.copy(), np.cross(np.nan_to_num(cop), F) + np.nan_to_num(Tz)
+    if plate.type not in (2, 3, 4):
+        raise InputError(None, f"force plate {plate.name or '?'} is of type {plate.type}, which gaittool cannot "
+                               "convert (types 0, 2, 3 and 4)",
+                         "export the plate as type 2 (forces and moments) from the capture software")
+    ch = np.asarray(plate.channels, dtype=float)
+    k = 8 if plate.type == 3 else 6
+    if ch.ndim != 2 or ch.shape[1] < k:
+        raise InputError(None, f"type-{plate.type} force plate {plate.name or '?'} has channels of shape "
+                               f"{ch.shape}, not (Ta, {k})", "check the FORCE_PLATFORM:CHANNEL parameter")
+    ch = _remove_baseline(ch[:, :k], plate, point_rate)
+    if plate.type == 3:
+        a, b = np.asarray(plate.origin, dtype=float)[:2]
+        fx12, fx34, fy14, fy23, fz1, fz2, fz3, fz4 = ch.T
+        F = np.stack([fx12 + fx34, fy14 + fy23, fz1 + fz2 + fz3 + fz4], axis=1)
+        M = np.stack([b * (fz1 + fz2 - fz3 - fz4), a * (-fz1 + fz2 + fz3 - fz4),
+                      b * (fx34 - fx12) + a * (fy14 - fy23)], axis=1)
+        return F, M
+    w = ch
+    if plate.type == 4:
+        if plate.cal_matrix is None:
+            raise InputError(None, f"type-4 force plate {plate.name or '?'} has no calibration matrix",
+                             "check FORCE_PLATFORM:CAL_MATRIX or export the plate as type 2")
+        w = ch @ np.asarray(plate.cal_matrix, dtype=float)[:6, :6].T
+        return w[:, :3].copy(), w[:, 3:6].copy()
+    scale = np.array([_moment_unit(u) for u in (tuple(plate.units) + ("N.m",) * 6)[3:6]])
+    return w[:, :3].copy(), w[:, 3:6] * scale
+
+
+def _moment_unit(unit: str) -> float:
+    u = unit.strip().lower().replace(" ", "").replace("·", "").replace("*", "").replace(".", "")
+    if u.endswith("mm"):
+        return 1e-3
+    return 1.0
+
+
+def _remove_baseline(ch: np.ndarray, plate: ForcePlate, point_rate: float | None) -> np.ndarray:
+    z0, z1 = (int(v) for v in plate.zero)
+    if z0 < 1 or z1 < z0:
+        return ch
+    ratio = max(int(round(plate.analog_rate / point_rate)), 1) if point_rate else 1
+    seg = ch[(z0 - 1) * ratio: z1 * ratio]
+    if len(seg) == 0:
+        return ch
+    base = seg.mean(axis=0)
+    # a loaded baseline window (subject on the plate) would remove the body weight: refuse it
+    if plate.type == 3:
+        fz = np.abs(seg[:, 4:8].sum(axis=1) - base[4:8].sum())
+    else:
+        fz = np.abs(seg[:, 2] - base[2])
+        if plate.type == 4 and plate.cal_matrix is not None:
+            fz = np.abs((seg - base) @ np.asarray(plate.cal_matrix, dtype=float)[2, :6])
+    if fz.max() > 20.0:
+        warnings.warn(f"force plate {plate.name or '?'}: the FORCE_PLATFORM:ZERO range {plate.zero} is not "
+                      "quiet; no baseline removed", GaitWarning, stacklevel=3)
+        return ch
+    return ch - base
+
+
+def lab_wrench(plate: ForcePlate, *, point_rate: float | None = None):
+    """Force on the body and moment about the top-surface centre, canonical lab frame.
+
+    F_lab = R F, M_c = R (M_o + F × s), R = :func:`plate_axes`, s = :func:`surface_offset`
+    (moment transfer M_c = M_o + (o - c) × F with c - o = s).
+
+    Returns
+    -------
+    force, moment : (Ta, 3) float64, N and N·m (about ``centre``)
+    centre : (3,) m, the top-surface centre (mean of the corners; for a type-0 plate without
+        corners, the median COP of the loaded samples)
+    normal : (3,) unit vector, the surface's upward normal (-plate z)
+    """
+    if plate.type == 0:
+        F, M0 = plate_wrench(plate)
+        cop = np.asarray(plate.lab_forces["cop"], dtype=float)
+        if has_outline(plate):
+            centre = np.asarray(plate.corners, dtype=float).mean(axis=0)
+            normal = -plate_axes(plate.corners)[:, 2]
+        else:
+            ok = np.isfinite(cop).all(axis=1) & (F[:, 2] > 20.0)
+            centre = np.median(cop[ok], axis=0) if ok.any() else np.zeros(3)
+            normal = np.array([0.0, 0.0, 1.0])
+        return F, M0 - np.cross(centre, F), centre, normal
+    F, M = plate_wrench(plate, point_rate=point_rate)
+    R = plate_axes(plate.corners)
+    Mc = M + np.cross(F, surface_offset(plate))
+    return F @ R.T, Mc @ R.T, np.asarray(plate.corners, dtype=float).mean(axis=0), -R[:, 2]
+
+
+def centre_of_pressure(force, moment, centre, normal, *, threshold_n: float = 20.0):
+    """COP on the plate surface and the free moment, from the wrench about the surface centre.
+
+    d = (n × M_c) / (n · F), COP = c + d (the point of the surface plane about which the moment is
+    parallel to n); free moment T = ((M_c - d × F) · n) n.
+
+    Parameters
+    ----------
+    force, moment : (..., 3) N, N·m (about ``centre``)
+    centre : (3,) m;  normal : (3,) unit, upward
+    threshold_n : float, N
+        Below this normal force the COP is undefined.
+
+    Returns
+    -------
+    cop : (..., 3) m, NaN where n·F < threshold
+    free_moment : (..., 3) N·m, NaN where the COP is NaN
+    """
+    F = np.asarray(force, dtype=float)
+    M = np.asarray(moment, dtype=float)
+    n = np.asarray(normal, dtype=float)
+    fn = F @ n
+    ok = fn >= threshold_n
+    d = np.cross(n, M) / np.where(ok, fn, 1.0)[..., None]
+    cop = np.where(ok[..., None], centre + d, np.nan)
+    tz = (M - np.cross(d, F)) @ n
+    free = np.where(ok[..., None], tz[..., None] * n, np.nan)
+    return cop, free
+
+
+# ------------------------------------------------------------------------------ whole trial
+def ground_reactions(trial: Trial, *, foot_points: dict[str, np.ndarray] | None = None,
+                     cutoff_hz: float = 6.0, threshold_n: float = 20.0, filter_mode: str = "zero-lag",
+                     assign_by_belt: bool = False) -> GroundReactions:
+    """Filtered ground reactions of every plate at the marker rate, with contacts assigned to feet.
+
+    Per plate: :func:`lab_wrench` at the analog rate; raw contacts = runs where the normal force
+    exceeds ``threshold_n`` (runs and holes shorter than 20 ms dropped / closed), kept with 10 ms
+    either side; the load outside contacts is set to zero (offset and noise between steps); force
+    and moment about the fixed surface centre are filtered with :func:`butter_lowpass` at the analog
+    rate (the same filter as the kinematics, Bisseling & Hof 2006; it is also the anti-alias filter)
+    and then sampled at the marker frames (analog sample k·ratio is marker frame k); the COP is
+    computed after filtering (:func:`centre_of_pressure`). Frames whose *filtered* normal force is
+    below ``threshold_n`` carry no load (force and free moment 0, COP NaN): the filter's spread of
+    each contact (tens of ms, as in the equally filtered kinematics) is kept where it is above the
+    threshold, and the step to zero at the edge is at most ``threshold_n``.
+
+    Parameters
+    ----------
+    trial : Trial
+    foot_points : dict, optional
+        ``{"R": (T, K, 3), "L": (T, K, 3)}`` canonical-frame points of each foot (e.g. heel, MT2, MT5
+        markers; NaN allowed). Without them (and without ``assign_by_belt``) contacts stay unassigned.
+    cutoff_hz : float, Hz
+    threshold_n : float, N
+    filter_mode : {"zero-lag", "causal"}
+    assign_by_belt : bool
+        Treadmill: each plate's contacts go to the side its name says ("left"/"right", "L"/"R"), or,
+        for two plates without such names, the side of the plate's centre (larger Y is left).
+        The two-feet and off-edge checks still run where ``foot_points`` are given.
+
+    Returns
+    -------
+    GroundReactions
+        ``force`` (T, P, 3) N on the body, ``cop`` (T, P, 3) m, ``free_moment`` (T, P, 3) N·m,
+        ``foot_assignment`` (T, P) int8 (0 R, 1 L, -1 none), ``invalid_contacts`` entries
+        ``(plate, side, first_frame, last_frame, reason)`` (frames inclusive; side "" = both feet).
+
+    Notes
+    -----
+    Foot assignment per contact (run of loaded frames of one plate): the foot whose points are
+    nearest to the COP (median horizontal distance to the convex hull of the foot's points).
+    The contact is invalid for kinetics when (a) "two feet on plate": for >= 3 frames the COP is
+    closer to the other foot, or more than 6 cm from the assigned foot's points, or the other foot
+    stands on the plate (all its points inside the outline, lowest point within 6 cm of the surface,
+    moving with the stance foot: relative horizontal speed < 0.3 m/s) -- both sides are listed;
+    (b) "foot off plate edge": for >= 3 frames a point of the assigned foot lies more than 2 cm beyond
+    the plate's outline; (c) "no foot markers": neither foot has points during the contact.
+    """
+    T = trial.n_frames
+    rate = float(trial.rate)
+    plates = trial.force_plates
+    P = len(plates)
+    force = np.zeros((T, P, 3))
+    cop = np.full((T, P, 3), np.nan)
+    free = np.zeros((T, P, 3))
+    geometry = []
+    for p, plate in enumerate(plates):
+        F, M, centre, normal = lab_wrench(plate, point_rate=rate)
+        fa = float(plate.analog_rate) if plate.analog_rate else rate
+        fn = F @ normal
+        contact = _clean_mask(fn > threshold_n, int(round(MIN_CONTACT_S * fa)))
+        contact = _dilate(contact, int(round(EDGE_KEEP_S * fa)))
+        W = np.where(contact[:, None], np.concatenate([F, M], axis=1), 0.0)
+        W = np.nan_to_num(W)
+        Wf, _, _ = butter_lowpass(W, cutoff_hz=cutoff_hz, rate_hz=fa, mode=filter_mode)
+        Wm = _to_marker_frames(Wf, fa, rate, T)
+        c, tz = centre_of_pressure(Wm[:, :3], Wm[:, 3:], centre, normal, threshold_n=threshold_n)
+        loaded = np.isfinite(c).all(axis=1)
+        force[:, p] = np.where(loaded[:, None], Wm[:, :3], 0.0)
+        cop[:, p] = c
+        free[:, p] = np.where(loaded[:, None], tz, 0.0)
+        geometry.append((centre, normal))
+    assignment = np.full((T, P), -1, dtype=np.int8)
+    invalid: list[tuple[int, str, int, int, str]] = []
+    belt_side = _belt_sides(plates) if assign_by_belt else None
+    for p, plate in enumerate(plates):
+        loaded = np.isfinite(cop[:, p]).all(axis=1)
+        for a, b in _runs(loaded):
+            side, problems = _assign_contact(plate, p, a, b, cop[:, p], geometry[p], foot_points, rate,
+                                             None if belt_side is None else belt_side[p])
+            if side is not None:
+                assignment[a:b, p] = SIDES.index(side)
+            for who, reason in problems:
+                invalid.append((p, who, int(a), int(b - 1), reason))
+    return GroundReactions(force=force, cop=cop, free_moment=free, plate_names=tuple(pl.name for pl in plates),
+                           foot_assignment=assignment, invalid_contacts=tuple(invalid))
+
+
+def foot_wrenches(grf: GroundReactions):
+    """Total external force and moment about the lab origin on each foot, with a validity mask.
+
+    F_side = sum_p [assigned to side] F_p; M_side = sum_p [assigned] (COP_p × F_p + T_p).
+
+    Parameters
+    ----------
+    grf : GroundReactions
+
+    Returns
+    -------
+    loads : dict side -> (T, 6) float64
+        ``"R"``/``"L"``: force (N) then moment about the lab origin (N·m), canonical frame; zero when
+        no plate contact is assigned to the foot.
+    valid : dict side -> (T,) bool
+        False over every contact listed in ``grf.invalid_contacts`` for that side (or for both sides,
+        side ""), and over unassigned contacts; True elsewhere (clean plate contact, or no plate
+        load: whether a foot touches the floor outside the plates is not known here).
+    """
+    T, P = grf.foot_assignment.shape
+    moment_all = np.cross(np.nan_to_num(grf.cop), grf.force) + grf.free_moment
+    loads, valid = {}, {}
+    for code, side in enumerate(SIDES):
+        m = (grf.foot_assignment == code)[:, :, None]
+        loads[side] = np.concatenate([(grf.force * m).sum(axis=1), (moment_all * m).sum(axis=1)], axis=1)
+        valid[side] = np.ones(T, dtype=bool)
+    for p, side, a, b, _ in grf.invalid_contacts:
+        for s in (SIDES if side == "" else (side,)):
+            valid[s][a:b + 1] = False
+    loaded = np.isfinite(grf.cop).all(axis=2)
+    unassigned = (loaded & (grf.foot_assignment < 0)).any(axis=1)
+    for s in SIDES:
+        valid[s] &= ~unassigned
+    return loads, valid
+
+
+# ------------------------------------------------------------------------------ helpers
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    m = np.concatenate(([False], np.asarray(mask, bool), [False])).astype(np.int8)
+    d = np.diff(m)
+    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist()))
+
+
+def _clean_mask(mask: np.ndarray, min_len: int) -> np.ndarray:
+    """Close holes shorter than min_len, then drop runs shorter than min_len."""
+    out = np.asarray(mask, bool).copy()
+    if min_len <= 1:
+        return out
+    for a, b in _runs(~out):
+        if a > 0 and b < len(out) and b - a < min_len:
+            out[a:b] = True
+    for a, b in _runs(out):
+        if b - a < min_len:
+            out[a:b] = False
+    return out
+
+
+def _dilate(mask: np.ndarray, k: int) -> np.ndarray:
+    if k <= 0 or not mask.any():
+        return mask
+    c = np.convolve(mask.astype(float), np.ones(2 * k + 1), mode="same")
+    return c > 0.5
+
+
+def _to_marker_frames(W: np.ndarray, fa: float, rate: float, T: int) -> np.ndarray:
+    """Sample analog-rate rows at the marker frames (sample k·fa/rate is frame k)."""
+    ratio = fa / rate
+    if abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1:
+        r = int(round(ratio))
+        out = np.zeros((T, W.shape[1]))
+        take = W[::r][:T]
+        out[:len(take)] = take
+        return out
+    ta = np.arange(W.shape[0]) / fa
+    tm = np.arange(T) / rate
+    return np.column_stack([np.interp(tm, ta, W[:, j], left=0.0, right=0.0) for j in range(W.shape[1])])
+
+
+def _belt_sides(plates) -> list[str | None]:
+    sides: list[str | None] = []
+    for pl in plates:
+        name = pl.name.lower()
+        tokens = set(re.split(r"[^a-z]+", name))
+        if "left" in name or "l" in tokens:
+            sides.append("L")
+        elif "right" in name or "r" in tokens:
+            sides.append("R")
+        else:
+            sides.append(None)
+    if None in sides and len(plates) == 2:
+        y = [np.asarray(pl.corners, dtype=float)[:, 1].mean() for pl in plates]
+        return ["L", "R"] if y[0] > y[1] else ["R", "L"]
+    return sides
+
+
+def _outline(plate: ForcePlate):
+    """(4, 2) horizontal corners ordered counter-clockwise, or None without an outline."""
+    if not has_outline(plate):
+        return None
+    c = np.asarray(plate.corners, dtype=float)[:, :2]
+    centre = c.mean(axis=0)
+    ang = np.arctan2(c[:, 1] - centre[1], c[:, 0] - centre[0])
+    return c[np.argsort(ang)]
+
+
+def _outside_distance(poly: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Signed distance (> 0 outside) of horizontal points (..., 2) from a convex CCW polygon
+    (the largest outward distance to an edge line: exact inside and along the edges)."""
+    a = poly
+    b = np.roll(poly, -1, axis=0)
+    e = b - a
+    nrm = np.stack([e[:, 1], -e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]   # outward for CCW
+    return np.max(((pts[..., None, :] - a) * nrm).sum(axis=-1), axis=-1)
+
+
+def _hull_distance(q: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """(n,) horizontal distance of points q (n, 2) to the convex hull of pts (n, K, 2) per frame,
+    0 inside; NaN points are ignored; NaN where a frame has no points."""
+    n, K, _ = pts.shape
+    ok = np.isfinite(pts).all(axis=2)
+    d = np.full(n, np.inf)
+    # distance to every segment (and vertex) between pairs of points
+    for i in range(K):
+        for j in range(i, K):
+            a, b = pts[:, i], pts[:, j]
+            ab = b - a
+            L2 = (ab * ab).sum(axis=1)
+            t = np.clip(((q - a) * ab).sum(axis=1) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
+            dist = np.linalg.norm(q - (a + t[:, None] * ab), axis=1)
+            good = ok[:, i] & ok[:, j]
+            d = np.where(good, np.minimum(d, dist), d)
+    # inside any triangle of three points -> inside the hull
+    for i in range(K):
+        for j in range(i + 1, K):
+            for k in range(j + 1, K):
+                a, b, c = pts[:, i], pts[:, j], pts[:, k]
+                good = ok[:, i] & ok[:, j] & ok[:, k]
+                s1 = _cross2(b - a, q - a)
+                s2 = _cross2(c - b, q - b)
+                s3 = _cross2(a - c, q - c)
+                inside = ((s1 >= 0) & (s2 >= 0) & (s3 >= 0)) | ((s1 <= 0) & (s2 <= 0) & (s3 <= 0))
+                d = np.where(good & inside, 0.0, d)
+    return np.where(np.isinf(d), np.nan, d)
+
+
+def _cross2(u, v):
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def _assign_contact(plate, p, a, b, cop_p, geom, foot_points, rate, belt_side):
+    """(side or None, [(side, reason)]) for the contact frames [a, b) of plate p."""
+    problems: list[tuple[str, str]] = []
+    q = cop_p[a:b, :2]
+    pts = {}
+    if foot_points:
+        for s in SIDES:
+            if s in foot_points and foot_points[s] is not None:
+                fp = np.asarray(foot_points[s], dtype=float)
+                if fp.ndim == 2:
+                    fp = fp[:, None, :]
+                pts[s] = fp[a:b]
+    dist = {s: _hull_distance(q, v[:, :, :2]) for s, v in pts.items()}
+    med = {s: float(np.nanmedian(d)) if np.isfinite(d).any() else np.nan for s, d in dist.items()}
+    if belt_side is not None:
+        side = belt_side
+    else:
+        known = {s: m for s, m in med.items() if np.isfinite(m)}
+        if not known:
+            return None, [("", "no foot markers to assign the contact")]
+        side = min(known, key=known.get)
+    if side not in pts:
+        return side, problems
+    other = "L" if side == "R" else "R"
+    d_own = dist[side]
+    bad_cop = np.isfinite(d_own) & (d_own > COP_MARGIN)
+    if other in dist:
+        d_oth = dist[other]
+        bad_cop |= np.isfinite(d_own) & np.isfinite(d_oth) & (d_oth < d_own)
+    two_feet = int(bad_cop.sum()) >= MIN_BAD_FRAMES
+    poly = _outline(plate)
+    if poly is not None and other in pts and not two_feet:
+        two_feet = _other_foot_planted(poly, pts[side], pts[other], geom, rate)
+    if two_feet:
+        problems += [(side, "two feet on plate"), (other, "two feet on plate")]
+    if poly is not None:
+        own = pts[side][:, :, :2]
+        out = _outside_distance(poly, own)
+        beyond = np.where(np.isfinite(out), out, -np.inf).max(axis=1) > EDGE_MARGIN
+        if int(beyond.sum()) >= MIN_BAD_FRAMES:
+            problems.append((side, "foot off plate edge"))
+    return side, problems
+
+
+def _other_foot_planted(poly, own, oth, geom, rate) -> bool:
+    """Whether the other foot stands on the plate for >= MIN_BAD_FRAMES frames of the contact."""
+    centre, normal = geom
+    ok = np.isfinite(oth).all(axis=2)
+    if not ok.any():
+        return False
+    inside = np.where(ok, _outside_distance(poly, oth[:, :, :2]) <= 0.0, True).all(axis=1) & ok.any(axis=1)
+    height = np.where(ok, (oth - centre) @ normal, np.inf).min(axis=1)
+    low = height < PLANTED_HEIGHT
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)   # frames without points give NaN
+        c_own = np.nanmean(own, axis=1)[:, :2]
+        c_oth = np.nanmean(oth, axis=1)[:, :2]
+    if len(c_own) < 3:
+        return False
+    rel = np.gradient(c_oth - c_own, 1.0 / rate, axis=0)
+    slow = np.linalg.norm(rel, axis=1) < PLANTED_SPEED
+    return int((inside & low & slow).sum()) >= MIN_BAD_FRAMES

@@ -1,0 +1,113 @@
+"""The C3D reader on the real recordings in ../shared/data (values from its SOURCES.md)."""
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from gaittool.errors import InputError
+from gaittool.io.c3d import plate_wrench, read_c3d, read_c3d_model_outputs
+from tests.conftest import shared_file
+
+Y_UP = np.array([0.0, 1.0, 0.0])
+Z_UP = np.array([0.0, 0.0, 1.0])
+
+
+def _peaks(trial):
+    """Peak |F| per plate (N), the figure SOURCES.md lists from ezc3d."""
+    return [float(np.nanmax(np.linalg.norm(plate_wrench(p, point_rate=trial.rate)["force"], axis=1)))
+            for p in trial.force_plates]
+
+
+def test_fukuchi_treadmill_trial():
+    t = read_c3d(shared_file("fukuchi-wbds", "WBDS01walkT01.c3d"))
+    assert (t.n_frames, t.rate, t.analog_rate) == (4500, 150.0, 300.0)
+    assert {"LASIS", "RASIS", "LPSIS", "RPSIS", "LLEK", "RLEK", "LLM", "RLM", "LHEE", "RHEE", "LMT5", "RMT5"} <= set(t.markers)
+    assert len(t.markers) == 22
+    np.testing.assert_allclose(t.rotation[2], Y_UP)           # Y-up lab
+    np.testing.assert_allclose(t.rotation[0], [1, 0, 0])      # faces file +X on the treadmill
+    assert [p.type for p in t.force_plates] == [4, 4]
+    np.testing.assert_allclose(_peaks(t), [754.0, 751.0], rtol=0.02)
+    assert all(p.cal_matrix is not None for p in t.force_plates)
+    np.testing.assert_allclose(t.force_plates[0].origin, [-0.243, 0.900, -0.015])
+    counts = Counter((e.label, e.side) for e in t.events)
+    assert len(t.events) == 133
+    assert counts[("Foot Strike", "L")] == 17 and counts[("Foot Strike", "R")] == 15
+    assert counts[("Foot Off", "L")] == 17 and counts[("RON", "R")] == 16
+    first_lhs = min(e.time for e in t.events if (e.label, e.side) == ("Foot Strike", "L"))
+    assert first_lhs == pytest.approx(0.7533, abs=1e-3)
+    # treadmill: the right forefoot moves backwards at ~0.49 m/s while on the belt (SOURCES.md)
+    v = np.diff(t.markers["RMT5"][:, 0]) * t.rate
+    low = t.markers["RMT5"][1:, 2] < np.nanpercentile(t.markers["RMT5"][:, 2], 30)
+    assert np.median(v[low]) == pytest.approx(-0.49, abs=0.03)
+
+
+def test_fukuchi_static_has_medial_markers_and_no_plates():
+    t = read_c3d(shared_file("fukuchi-wbds", "WBDS01static1.c3d"))
+    assert (t.n_frames, t.rate, len(t.markers)) == (150, 150.0, 28)
+    assert {"LMEK", "RMEK", "LMM", "RMM", "LMT2", "RMT2"} <= set(t.markers)
+    assert t.force_plates == ()
+    np.testing.assert_allclose(t.rotation[2], Y_UP)
+
+
+def test_qualisys_cgm2_static_and_walking():
+    s = read_c3d(shared_file("qualisys-cgm2", "ClinicalGaitExample__Static_CGM2_1.c3d"))
+    assert (s.n_frames, s.rate, len(s.markers)) == (300, 100.0, 53)
+    assert s.original_labels["LMEK"] == "LKNM" and s.original_labels["RMM"] == "RMED"
+    assert s.original_labels["LMT2"] == "LSMH" and s.original_labels["LMT5"] == "LVMH"
+    assert s.subject == pytest.approx({"height": 1.76, "mass": 60.0, "marker_diameter": 0.014})
+    assert all(p.cal_matrix is None for p in s.force_plates)  # CAL_MATRIX present but all zeros
+    np.testing.assert_allclose(s.rotation[2], Z_UP)
+    w = read_c3d(shared_file("qualisys-cgm2", "ClinicalGaitExample__Gait_CGM2_1.c3d"))
+    assert (w.n_frames, [p.type for p in w.force_plates]) == (344, [2, 2])
+    np.testing.assert_allclose(_peaks(w), [689.0, 661.0], rtol=0.02)
+    np.testing.assert_allclose(w.rotation[2], Z_UP)
+    np.testing.assert_allclose(w.rotation[0], [-1, 0, 0])     # walks towards file -X
+    assert np.nanmean(np.diff(w.markers["LASIS"][:, 0])) > 0  # canonical X is the walking direction
+
+
+def test_qualisys_processed_events_and_model_outputs():
+    f = shared_file("qualisys-cgm2", "ClinicalGaitExample__processed__Gait_CGM2_2.c3d")
+    t = read_c3d(f)
+    c = Counter((e.label, e.side) for e in t.events)
+    assert c == {("Foot Strike", "L"): 4, ("Foot Off", "L"): 3, ("Foot Strike", "R"): 3, ("Foot Off", "R"): 4,
+                 ("Right-FP", ""): 1}
+    # event times are relative to the first frame (592 at 100 Hz): the first left strike at 6.02 s -> 0.10 s
+    assert min(e.time for e in t.events if (e.label, e.side) == ("Foot Strike", "L")) == pytest.approx(0.10, abs=1e-6)
+    assert "LKneeAngles" not in t.markers and "LHipMoment" not in t.markers
+    out = read_c3d_model_outputs(f)
+    assert {"LKneeAngles", "LKneeMoment", "LKneePower"} <= set(out)
+    import ezc3d  # raw values as stored, read independently
+
+    c = ezc3d.c3d(str(f))
+    i = [s.split(":")[-1] for s in c["parameters"]["POINT"]["LABELS"]["value"]].index("LKneeAngles")
+    np.testing.assert_array_equal(out["LKneeAngles"], c["data"]["points"][:3, i].T)
+    assert out["LKneeAngles"].shape == (408, 3)
+
+
+def test_type3_kistler_plates():
+    t = read_c3d(shared_file("qualisys-cgm2", "GaitWithFunctionalKnee__Gait_FB_CGM2_2.c3d"))
+    assert [p.type for p in t.force_plates] == [3, 3]
+    np.testing.assert_allclose(_peaks(t), [898.0, 882.0], rtol=0.02)
+
+
+def test_type5_plates_are_refused_by_name():
+    with pytest.raises(InputError, match=r"FORCE_PLATFORM:TYPE 5"):
+        read_c3d(shared_file("qualisys-cgm2", "WithNewPafFields__Gait_CGM2_1.c3d"))
+
+
+def test_vicon_stairs_subject_and_raised_plates():
+    t = read_c3d(shared_file("cadop-pyCGM", "Movement_trial.c3d"))
+    assert (t.n_frames, t.rate, len(t.force_plates)) == (323, 120.0, 4)
+    np.testing.assert_allclose(_peaks(t), [1216.0, 1135.0, 1110.0, 1168.0], rtol=0.02)
+    np.testing.assert_allclose([p.corners[:, 2].mean() for p in t.force_plates], [0.0, 0.1955, 0.3889, 0.5838],
+                               atol=1e-3)
+    for k, v in {"mass": 85.0, "height": 1.679, "left_leg_length": 0.877, "right_leg_length": 0.866,
+                 "left_knee_width": 0.144, "right_knee_width": 0.139, "left_ankle_width": 0.085,
+                 "right_ankle_width": 0.089}.items():
+        assert t.subject[k] == pytest.approx(v)
+    np.testing.assert_allclose(t.rotation[2], Z_UP)
+    assert {"LASIS", "RASIS", "LPSIS", "RPSIS", "LLEK", "LLM", "LMT2", "C7", "T10", "JN", "XIPH"} <= set(t.markers)
+    assert not any(k.startswith("*") for k in t.markers)
+    assert "LKneeAngles" not in t.markers
