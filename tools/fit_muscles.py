@@ -4,7 +4,7 @@ Writes ``gaittool/muscles/data/gait2392_polynomials.json`` (HBM-Gait manual §5.
 van den Bogert et al. 2013). Needs the optional ``opensim`` package (``pip install opensim==4.6``,
 the ``tools`` extra); gaittool itself never imports OpenSim.
 
-Usage (from the repository root; about 20 s on 2 cores)::
+Usage (from the repository root; 25-60 s on 2 cores, deterministic for a given seed)::
 
     python tools/fit_muscles.py [--model PATH] [--subject PATH] [--out PATH] [--seed 0]
 

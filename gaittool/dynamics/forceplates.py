@@ -41,6 +41,7 @@ EDGE_MARGIN = 0.02         # m: a foot point this far beyond the plate edge -> o
 PLANTED_HEIGHT = 0.06      # m: a foot whose lowest point is this close to the surface may stand on it
 PLANTED_SPEED = 0.3        # m/s: ... and moves with the stance foot (relative horizontal speed)
 MIN_BAD_FRAMES = 3         # frames a condition must hold to invalidate a contact
+CORE_FRACTION = 0.2        # checks use the contact's frames loaded above this fraction of its peak
 
 
 # ------------------------------------------------------------------------------ plate geometry
@@ -326,7 +327,9 @@ def ground_reactions(trial: Trial, *, foot_points: dict[str, np.ndarray] | None 
     for p, plate in enumerate(plates):
         loaded = np.isfinite(cop[:, p]).all(axis=1)
         for a, b in _runs(loaded):
-            side, problems = _assign_contact(plate, p, a, b, cop[:, p], geometry[p], foot_points, rate,
+            fn = force[a:b, p] @ geometry[p][1]
+            core = fn >= max(threshold_n, CORE_FRACTION * fn.max())
+            side, problems = _assign_contact(plate, a, b, core, cop[:, p], geometry[p], foot_points, rate,
                                              None if belt_side is None else belt_side[p])
             if side is not None:
                 assignment[a:b, p] = SIDES.index(side)
@@ -485,10 +488,16 @@ def _cross2(u, v):
     return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
 
 
-def _assign_contact(plate, p, a, b, cop_p, geom, foot_points, rate, belt_side):
-    """(side or None, [(side, reason)]) for the contact frames [a, b) of plate p."""
+def _assign_contact(plate, a, b, core, cop_p, geom, foot_points, rate, belt_side):
+    """(side or None, [(side, reason)]) for the contact frames [a, b) of a plate.
+
+    Only the contact's ``core`` frames (normal force above 20 % of its peak) are examined: at the
+    edges of a filtered contact the COP is the ratio of two small filtered quantities, and the
+    zero-lag filter's negative side lobes can put it far from the foot.
+    """
     problems: list[tuple[str, str]] = []
-    q = cop_p[a:b, :2]
+    idx = np.arange(a, b)[core]
+    q = cop_p[idx, :2]
     pts = {}
     if foot_points:
         for s in SIDES:
@@ -496,7 +505,7 @@ def _assign_contact(plate, p, a, b, cop_p, geom, foot_points, rate, belt_side):
                 fp = np.asarray(foot_points[s], dtype=float)
                 if fp.ndim == 2:
                     fp = fp[:, None, :]
-                pts[s] = fp[a:b]
+                pts[s] = fp[idx]
     dist = {s: _hull_distance(q, v[:, :, :2]) for s, v in pts.items()}
     med = {s: float(np.nanmedian(d)) if np.isfinite(d).any() else np.nan for s, d in dist.items()}
     if belt_side is not None:

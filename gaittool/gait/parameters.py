@@ -93,7 +93,7 @@ def belt_travel(belt: np.ndarray | None, t0: float, t1: float, *, rate_hz: float
     inner = (t > t0) & (t < t1)
     ts = np.concatenate(([t0], t[inner], [t1]))
     vs = np.interp(ts, t, belt)
-    return float(np.trapezoid(vs, ts))
+    return float(np.sum(0.5 * (vs[1:] + vs[:-1]) * np.diff(ts)))
 
 
 def foot_progression(markers: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -342,7 +342,7 @@ def analyse_gait(trial: Trial, *, grf: GroundReactions | None = None, kinematics
     else:
         notes.append("no force plates: kinematic events only, no kinetic cycles")
 
-    treadmill = is_treadmill(markers, rate_hz=rate, belt_speeds=trial.belt_speeds) if missing != ["LHEE", "RHEE"] else False
+    treadmill = is_treadmill(markers, rate_hz=rate, belt_speeds=trial.belt_speeds) if len(missing) < 2 else False
     belt_speeds = dict(trial.belt_speeds) if trial.belt_speeds else None
     if plate and sum(e.label == FOOT_STRIKE for e in plate) >= 1 and sum(e.label == FOOT_OFF for e in plate) >= 1:
         kinematic = velocity_events(markers, rate_hz=rate, calibrate_from=plate, belt_speeds=belt_speeds)

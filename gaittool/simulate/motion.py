@@ -261,6 +261,33 @@ class _Builder:
         return p
 
     # -- solver pieces ----------------------------------------------------------------------
+    def pelvis_height(self, q, q_pat, R_pelvis, targets, *, min_knee_deg: float = 6.0, harmonics: int = 30):
+        """Pelvis height (N,) that keeps each stance knee at its pattern flexion (at least min_knee).
+
+        For a leg with hip centre h (pelvis frame) and target ankle centre A, the hip-ankle
+        distance at knee flexion k is L(k) = sqrt(L1^2 + L2^2 + 2 L1 L2 cos k); the height
+        follows from |p + R_pelvis h - A| = L(k). With two stance legs the lower (binding)
+        height is used (smooth minimum), then the path is kept to ``harmonics`` harmonics.
+        """
+        g = self.subject.geometry
+        big = 10.0
+        zs = np.full((self.N, 2), big)
+        for i, side in enumerate("RL"):
+            idx, _, _, A = targets[side]
+            L1, L2 = g.thigh_length[side], g.shank_length[side]
+            k = q_pat[idx, DOF[f"{side}KneeFlex"]]
+            m = np.radians(min_knee_deg)
+            k = m + np.log1p(np.exp(40 * (k - m))) / 40      # smooth max(k, min_knee)
+            Leff = np.sqrt(L1**2 + L2**2 + 2 * L1 * L2 * np.cos(k))
+            h = np.einsum("nij,j->ni", R_pelvis[idx], g.hip[side])
+            dxy = q[idx, :2] + h[:, :2] - A[:, :2]
+            dz = np.sqrt(np.maximum(Leff**2 - (dxy**2).sum(1), 1e-6))
+            zs[idx, i] = A[:, 2] + dz - h[:, 2]
+        kk = 400.0
+        zmin = zs.min(1, keepdims=True)
+        z = zmin[:, 0] - np.log(np.exp(-kk * (zs - zmin)).sum(1)) / kk
+        return _lowpass(z, harmonics)
+
     def ik_stance(self, q, side, R_t, o_t, idx):
         """Solve the 6 leg DOFs at frames idx for the foot pose (R_t, o_t); returns q updated."""
         q = q.copy()
@@ -436,21 +463,28 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
         contact_xy[idx] += share[idx, i, None] * (pivot_w - rel)[:, :2]
     xy = _lowpass(contact_xy - np.outer(b.t, [v, 0.0]), 12)
 
+    targets = {}
+    for i, side in enumerate("RL"):
+        idx = np.flatnonzero(stance[:, i])
+        heels = fp_now(side, idx)
+        R_t = np.empty((len(idx), 3, 3))
+        o_t = np.empty((len(idx), 3))
+        for shift in np.unique(heels[:, 0]):
+            sel = heels[:, 0] == shift
+            fp = dict(footprint[side], heel=heels[sel][0])
+            R_t[sel], o_t[sel] = b.foot_targets(side, fp, s_frac[side][idx[sel]], pattern.contact)
+        ankle_t = o_t + R_t[:, :, 0] * subject.geometry.stj_offset[side]
+        targets[side] = (idx, R_t, o_t, ankle_t)
+    R_pelvis = P0.R[:, 0]
+
     history = []
     for it in range(iterations + 1):
         q[:, 0] = v * b.t + xy[:, 0]
         q[:, 1] = xy[:, 1]
-        q[:, 2] = z
+        q[:, 2] = b.pelvis_height(q, q_pat, R_pelvis, targets)
         # stance IK and swing bridges, per leg
         for i, side in enumerate("RL"):
-            idx = np.flatnonzero(stance[:, i])
-            heels = fp_now(side, idx)
-            R_t = np.empty((len(idx), 3, 3))
-            o_t = np.empty((len(idx), 3))
-            for shift in np.unique(heels[:, 0]):
-                sel = heels[:, 0] == shift
-                fp = dict(footprint[side], heel=heels[sel][0])
-                R_t[sel], o_t[sel] = b.foot_targets(side, fp, s_frac[side][idx[sel]], pattern.contact)
+            idx, R_t, o_t, _ = targets[side]
             q_leg = q.copy()
             q_leg[:, LEG_DOFS[side]] = q_pat[:, LEG_DOFS[side]]
             q_ik = b.ik_stance(q_leg, side, R_t, o_t, idx)

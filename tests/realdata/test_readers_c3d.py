@@ -111,3 +111,28 @@ def test_vicon_stairs_subject_and_raised_plates():
     assert {"LASIS", "RASIS", "LPSIS", "RPSIS", "LLEK", "LLM", "LMT2", "C7", "T10", "JN", "XIPH"} <= set(t.markers)
     assert not any(k.startswith("*") for k in t.markers)
     assert "LKneeAngles" not in t.markers
+
+
+@pytest.mark.parametrize("parts", [
+    ("fukuchi-wbds", "WBDS01walkT01.c3d"),                                   # type 4, Y-up, offset origin
+    ("qualisys-cgm2", "ClinicalGaitExample__Gait_CGM2_1.c3d"),               # type 2, Z-up
+    ("qualisys-cgm2", "GaitWithFunctionalKnee__Gait_FB_CGM2_2.c3d"),         # type 3
+    ("cadop-pyCGM", "Movement_trial.c3d"),                                   # type 2, raised plates
+])
+def test_plate_wrench_matches_ezc3d(parts):
+    """Our force, surface-centre moment and COP equal ezc3d's own plate computation, rotated into the canonical frame."""
+    import ezc3d
+
+    f = shared_file(*parts)
+    t = read_c3d(f)
+    ref = ezc3d.c3d(str(f), extract_forceplat_data=True)["data"]["platform"]
+    R = t.rotation
+    for p, e in zip(t.force_plates, ref):
+        w = plate_wrench(p)
+        F = e["force"].T @ R.T
+        np.testing.assert_allclose(w["force"], F, atol=1e-3 * np.abs(F).max())
+        M = e["moment"].T @ R.T / 1000.0
+        np.testing.assert_allclose(w["moment"], M, atol=1e-3 * np.abs(M).max())
+        ok = np.isfinite(w["cop"]).all(axis=1)
+        assert ok.sum() > 50
+        np.testing.assert_allclose(w["cop"][ok], (e["center_of_pressure"].T @ R.T / 1000.0)[ok], atol=1e-4)
