@@ -36,12 +36,12 @@ SIDES = ("R", "L")
 
 MIN_CONTACT_S = 0.02       # contacts and holes shorter than this (raw, analog rate) are noise
 EDGE_KEEP_S = 0.01         # raw samples kept either side of a contact (the rise below threshold)
-COP_MARGIN = 0.06          # m: COP farther than this from the assigned foot's points -> suspicious
+COP_MARGIN = 0.08          # m: COP farther than this from the assigned foot's points -> suspicious
 EDGE_MARGIN = 0.02         # m: a foot point this far beyond the plate edge -> off the plate
 PLANTED_HEIGHT = 0.06      # m: a foot whose lowest point is this close to the surface may stand on it
 PLANTED_SPEED = 0.3        # m/s: ... and moves with the stance foot (relative horizontal speed)
 MIN_BAD_FRAMES = 3         # frames a condition must hold to invalidate a contact
-CORE_FRACTION = 0.2        # checks use the contact's frames loaded above this fraction of its peak
+CORE_FRACTION = 0.2        # checks use the frames loaded above this fraction of the plate's peak
 
 
 # ------------------------------------------------------------------------------ plate geometry
@@ -289,9 +289,11 @@ def ground_reactions(trial: Trial, *, foot_points: dict[str, np.ndarray] | None 
     Notes
     -----
     Foot assignment per contact (run of loaded frames of one plate): the foot whose points are
-    nearest to the COP (median horizontal distance to the convex hull of the foot's points).
+    nearest to the COP (median horizontal distance to the convex hull of the foot's points). The
+    checks below use the contact's frames loaded above 20 % of the plate's peak normal force (at
+    the edges of a filtered contact the COP is a ratio of small numbers and strays).
     The contact is invalid for kinetics when (a) "two feet on plate": for >= 3 frames the COP is
-    closer to the other foot, or more than 6 cm from the assigned foot's points, or the other foot
+    closer to the other foot, or more than 8 cm from the assigned foot's points, or the other foot
     stands on the plate (all its points inside the outline, lowest point within 6 cm of the surface,
     moving with the stance foot: relative horizontal speed < 0.3 m/s) -- both sides are listed;
     (b) "foot off plate edge": for >= 3 frames a point of the assigned foot lies more than 2 cm beyond
@@ -326,9 +328,12 @@ def ground_reactions(trial: Trial, *, foot_points: dict[str, np.ndarray] | None 
     belt_side = _belt_sides(plates) if assign_by_belt else None
     for p, plate in enumerate(plates):
         loaded = np.isfinite(cop[:, p]).all(axis=1)
+        fn_all = force[:, p] @ geometry[p][1]
+        core_n = max(threshold_n, CORE_FRACTION * float(fn_all.max(initial=0.0)))
         for a, b in _runs(loaded):
-            fn = force[a:b, p] @ geometry[p][1]
-            core = fn >= max(threshold_n, CORE_FRACTION * fn.max())
+            core = fn_all[a:b] >= core_n
+            if not core.any():
+                core = fn_all[a:b] >= fn_all[a:b].max()
             side, problems = _assign_contact(plate, a, b, core, cop[:, p], geometry[p], foot_points, rate,
                                              None if belt_side is None else belt_side[p])
             if side is not None:
@@ -491,7 +496,7 @@ def _cross2(u, v):
 def _assign_contact(plate, a, b, core, cop_p, geom, foot_points, rate, belt_side):
     """(side or None, [(side, reason)]) for the contact frames [a, b) of a plate.
 
-    Only the contact's ``core`` frames (normal force above 20 % of its peak) are examined: at the
+    Only the contact's ``core`` frames (normal force above 20 % of the plate's peak) are examined: at the
     edges of a filtered contact the COP is the ratio of two small filtered quantities, and the
     zero-lag filter's negative side lobes can put it far from the foot.
     """

@@ -21,6 +21,7 @@ import numpy as np
 
 from gaittool.kinematics.fk import forward_kinematics
 from gaittool.model.dofs import N_DOF, SEGMENT, SEGMENT_NAMES, SEGMENT_PARENT
+from gaittool.model.rotations import cross
 from gaittool.model.skeleton import Model
 from gaittool.results.data import Dynamics
 
@@ -68,7 +69,7 @@ def inverse_dynamics(model: Model, q: np.ndarray, qd: np.ndarray, qdd: np.ndarra
             om, al = omega[:, parent].copy(), alpha[:, parent].copy()
             pt = P.o[:, parent] + P.R[:, parent] @ model.joint_offset[s]
             d = pt - P.o[:, parent]
-            a = acc_o[:, parent] + np.cross(al, d) + np.cross(om, np.cross(om, d))
+            a = acc_o[:, parent] + cross(al, d) + cross(om, cross(om, d))
         for op in model.ops[s]:
             kind = op[0]
             if kind == "R":
@@ -79,26 +80,26 @@ def inverse_dynamics(model: Model, q: np.ndarray, qd: np.ndarray, qdd: np.ndarra
             s_, dof, coef, k, w, point = next(ax_iter)
             op_axes.append((s_, dof, coef, k, w, point))
             d = point - pt
-            a = a + np.cross(al, d) + np.cross(om, np.cross(om, d))
+            a = a + cross(al, d) + cross(om, cross(om, d))
             pt = point
             if k == "t":
-                a = a + 2 * np.cross(om, w * qd[:, dof, None]) + w * qdd[:, dof, None]
+                a = a + 2 * cross(om, w * qd[:, dof, None]) + w * qdd[:, dof, None]
                 # the point moves along w; its new position is reached through the next point
             else:
                 wq = coef * w * qd[:, dof, None]
-                al = al + coef * w * qdd[:, dof, None] + np.cross(om, wq)
+                al = al + coef * w * qdd[:, dof, None] + cross(om, wq)
                 om = om + wq
         d = P.o[:, s] - pt
-        a = a + np.cross(al, d) + np.cross(om, np.cross(om, d))
+        a = a + cross(al, d) + cross(om, cross(om, d))
         omega[:, s], alpha[:, s], acc_o[:, s] = om, al, a
     # inertial wrench of each segment about the world origin
     c = P.o + np.einsum("tsij,sj->tsi", P.R, model.com)
     r_c = c - P.o
-    a_c = acc_o + np.cross(alpha, r_c) + np.cross(omega, np.cross(omega, r_c))
+    a_c = acc_o + cross(alpha, r_c) + cross(omega, cross(omega, r_c))
     F = model.mass[None, :, None] * (a_c - gravity)
     Iw = P.R @ model.inertia[None] @ np.swapaxes(P.R, 2, 3)
     Iom = np.einsum("tsij,tsj->tsi", Iw, omega)
-    N = np.einsum("tsij,tsj->tsi", Iw, alpha) + np.cross(omega, Iom) + np.cross(c, F)
+    N = np.einsum("tsij,tsj->tsi", Iw, alpha) + cross(omega, Iom) + cross(c, F)
     if foot_loads:
         for side, load in foot_loads.items():
             s = SEGMENT[f"{side}Foot"]
@@ -117,11 +118,11 @@ def inverse_dynamics(model: Model, q: np.ndarray, qd: np.ndarray, qdd: np.ndarra
         if k == "t":
             tau[:, dof] += np.einsum("ti,ti->t", w, f[:, s])
         else:
-            tau[:, dof] += coef * np.einsum("ti,ti->t", w, n[:, s] - np.cross(point, f[:, s]))
+            tau[:, dof] += coef * np.einsum("ti,ti->t", w, n[:, s] - cross(point, f[:, s]))
     # pelvis: residual wrench in world components, moment about the pelvis origin
     if pelvis_cartesian:
         tau[:, 0:3] = f[:, 0]
-        tau[:, 3:6] = n[:, 0] - np.cross(P.o[:, 0], f[:, 0])
+        tau[:, 3:6] = n[:, 0] - cross(P.o[:, 0], f[:, 0])
     power = tau * qd
     power[:, :6] = np.nan
     valid = kinetics_valid or {s: np.ones(T, bool) for s in "RL"}

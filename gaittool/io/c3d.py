@@ -30,6 +30,7 @@ Quirks handled on reading (each checked against the files in ../shared/data):
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -179,6 +180,34 @@ def _unique(names: list[str]) -> list[str]:
 
 
 # ------------------------------------------------------------------------------------ force plates
+@dataclass(frozen=True)
+class KistlerPlate(ForcePlate):
+    """A type-3 (8-channel Kistler) plate with its COP correction polynomial.
+
+    Attributes
+    ----------
+    cop_poly : (12,) float64 or None
+        FORCE_PLATFORM:FPCOPPOLY converted to metres: the COP is corrected by
+        Δx = (c0 y⁴ + c1 y² + c2) x³ + (c3 y⁴ + c4 y² + c5) x and
+        Δy = (c6 x⁴ + c7 x² + c8) y³ + (c9 x⁴ + c10 x² + c11) y (plate coordinates, m),
+        COP ← COP − Δ (Kistler manual, as ezc3d applies it).
+    """
+
+    cop_poly: np.ndarray | None = None
+
+
+# exponent (p of x, q of y) of each FPCOPPOLY term in the Δx and Δy polynomials
+_COP_POLY_PQ = ((3, 4), (3, 2), (3, 0), (1, 4), (1, 2), (1, 0), (4, 3), (2, 3), (0, 3), (4, 1), (2, 1), (0, 1))
+
+
+def _cop_correction(cop_p: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Δ (T, 2) of the Kistler COP polynomial at plate-frame COP (T, 2), m."""
+    x, y = cop_p[:, 0], cop_p[:, 1]
+    dx = (c[0] * y**4 + c[1] * y**2 + c[2]) * x**3 + (c[3] * y**4 + c[4] * y**2 + c[5]) * x
+    dy = (c[6] * x**4 + c[7] * x**2 + c[8]) * y**3 + (c[9] * x**4 + c[10] * x**2 + c[11]) * y
+    return np.stack([dx, dy], axis=1)
+
+
 def plate_axes(corners: np.ndarray) -> np.ndarray:
     """Plate axes in the lab frame from its corners (C3D order), as ezc3d computes them.
 
@@ -261,6 +290,9 @@ def plate_wrench(plate: ForcePlate, *, point_rate: float | None = None) -> dict[
     fz = np.where(loaded, F[:, 2], 1.0)
     cop_p = np.stack([np.where(loaded, -M[:, 1] / fz, 0.0), np.where(loaded, M[:, 0] / fz, 0.0),
                       np.zeros(len(F))], axis=1)
+    poly = getattr(plate, "cop_poly", None)
+    if plate.type == 3 and poly is not None:
+        cop_p[:, :2] -= _cop_correction(cop_p, poly)
     T = M - np.cross(cop_p, F)
     out_cop = cop_p @ A.T + centre
     out_cop[~(F_lab[:, 2] >= COP_MIN_FORCE)] = np.nan
@@ -282,6 +314,8 @@ def _read_plates(params, analogs: np.ndarray, units: list[str], length_scale: fl
     channel = channel.reshape(channel.shape[0], -1)
     cal = _pvalue(params, "FORCE_PLATFORM", "CAL_MATRIX")
     cal = None if cal is None or np.size(cal) == 0 else np.asarray(cal, dtype=float)
+    poly = _pvalue(params, "FORCE_PLATFORM", "FPCOPPOLY")
+    poly = None if poly is None or np.size(poly) == 0 else np.reshape(poly, -1, order="F")
     zero_p = np.ravel(_pvalue(params, "FORCE_PLATFORM", "ZERO", np.zeros(2))).astype(int)
     zero = (int(zero_p[0]), int(zero_p[1])) if len(zero_p) >= 2 else (0, 0)
     plates: list[ForcePlate] = []
@@ -322,10 +356,13 @@ def _read_plates(params, analogs: np.ndarray, units: list[str], length_scale: fl
         elif typ == 4:
             cal_i = cal_i[:6, :6].copy()
             cal_i[3:6] *= _moment_scale(ch_units[3], length_scale)
-        plates.append(ForcePlate(
-            type=typ, corners=c, origin=origins[:, i] * length_scale, channels=ch, analog_rate=rate_a,
-            cal_matrix=cal_i, zero=zero, units=ch_units, name=f"FP{i + 1}",
-        ))
+        kw = dict(type=typ, corners=c, origin=origins[:, i] * length_scale, channels=ch, analog_rate=rate_a,
+                  cal_matrix=cal_i, zero=zero, units=ch_units, name=f"FP{i + 1}")
+        if typ == 3 and poly is not None and len(poly) >= 12 * (i + 1) and np.any(poly[12 * i: 12 * i + 12]):
+            scale = np.array([length_scale ** (1 - p - q) for p, q in _COP_POLY_PQ])
+            plates.append(KistlerPlate(**kw, cop_poly=poly[12 * i: 12 * i + 12] * scale))
+        else:
+            plates.append(ForcePlate(**kw))
         taken.update(int(j) for j in idx)
     return plates, taken
 
@@ -484,9 +521,7 @@ def read_c3d(
                             plate_corners=[p.corners for p in plates],
                             screen_up=y_screen[0] if y_screen else None, source=str(path)).rotation
     markers = {k: rotate(R, v) for k, v in markers.items()}
-    plates = [ForcePlate(type=p.type, corners=rotate(R, p.corners), origin=p.origin, channels=p.channels,
-                         analog_rate=p.analog_rate, cal_matrix=p.cal_matrix, zero=p.zero, units=p.units,
-                         name=p.name) for p in plates]
+    plates = [replace(p, corners=rotate(R, p.corners)) for p in plates]
 
     first_frame = int(header["points"]["first_frame"])
     events = _read_events(params, first_frame / rate)

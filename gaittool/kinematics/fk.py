@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaittool.model.dofs import N_DOF, SEGMENT_NAMES, SEGMENT_PARENT
-from gaittool.model.rotations import axis_angle
+from gaittool.model.rotations import axis_angle, cross
 from gaittool.model.skeleton import Model
 
 
@@ -97,7 +97,7 @@ def marker_jacobian(model: Model, poses: Poses, markers: np.ndarray | None = Non
         if kind == "t":
             Jd[:, idx] += w[:, None, :]
         else:
-            Jd[:, idx] += coef * np.cross(w[:, None, :], markers[:, idx] - point[:, None, :])
+            Jd[:, idx] += coef * cross(w[:, None, :], markers[:, idx] - point[:, None, :])
     return J
 
 
