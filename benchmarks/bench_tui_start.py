@@ -9,7 +9,7 @@ written with the results store to a temporary folder. The app runs headless (tex
 
 * import: a fresh interpreter importing ``gaittool.tui.app`` (textual, plotext, numpy);
 * discover: finding the sessions and trials on disk;
-* first screen: ``GaitBrowser(tree)`` until the app is mounted and has drawn its first frame;
+* first screen: ``GaitBrowser(tree)`` until textual's ``Ready`` event (first screen composed and painted);
 * first trial: until the selected trial's results are read (thread worker) and its curve plotted;
 * peak memory of one run (tracemalloc).
 
@@ -55,8 +55,9 @@ async def _one_run(tree) -> tuple[float, float]:
     t0 = time.perf_counter()
     app = GaitBrowser(tree)
     async with app.run_test(size=(80, 24)) as pilot:
-        await pilot.pause()
-        t_screen = time.perf_counter() - t0
+        while app.ready_at is None:  # textual's Ready event: the first screen is composed and painted
+            await pilot.pause(0.002)
+        t_screen = app.ready_at - t0
         plot = app.query_one(CurvePlot)
         while plot.curve is None and not app.errors and time.perf_counter() - t0 < 30:
             await pilot.pause(0.005)

@@ -266,8 +266,8 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
                 mus = solve_muscles(mm, kin.q, dyn.tau, progress=lambda f: progress(f"{name}: muscles", f))
         _save_cache(cache, solve_key, kin, dyn, mus)
     progress(f"{name}: events", 0.0)
+    # cycle kinetics validity comes from the clean plate contacts of each stance (gait/parameters)
     gait = analyse_gait(trial, grf=grf, kinematics=kin, use_file_events=options.use_file_events,
-                        kinetics_valid=dyn.kinetics_valid if dyn is not None else None,
                         threshold_n=options.threshold_n)
     fp = foot_progression(trial.markers)
     channels = build_channels(kinematics=kin, dynamics=dyn, muscles=mus, grf=grf, gait=gait,

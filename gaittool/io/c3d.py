@@ -702,6 +702,14 @@ def write_c3d(path: str | Path, trial: Trial, *, mark_canonical: bool = True) ->
         _set_param(c, "FORCE_PLATFORM", "CHANNEL", channel)
         _set_param(c, "FORCE_PLATFORM", "CAL_MATRIX", cal)
         _set_param(c, "FORCE_PLATFORM", "ZERO", np.array(plate_rows[0][5], dtype=np.int64))
+        polys = [getattr(p, "cop_poly", None) for p in trial.force_plates]
+        if any(q is not None for q in polys):
+            to_mm = np.array([1e-3 ** (p + q - 1) for p, q in _COP_POLY_PQ])
+            table = np.zeros((12, n))
+            for i, q in enumerate(polys):
+                if q is not None:
+                    table[:, i] = np.asarray(q, dtype=float) * to_mm
+            _set_param(c, "FORCE_PLATFORM", "FPCOPPOLY", table)
     if trial.events:
         ev = sorted(trial.events, key=lambda e: e.time)
         _set_param(c, "EVENT", "USED", np.array([len(ev)], dtype=np.int64))

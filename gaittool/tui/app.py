@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping
@@ -122,6 +123,7 @@ class GaitBrowser(App[None]):
     """
 
     TITLE = "gaittool browse"
+    HORIZONTAL_BREAKPOINTS = [(0, "-narrow"), (NARROW_WIDTH, "-wide")]
     CSS = """
     Screen { layout: vertical; }
     #body { height: 1fr; }
@@ -189,6 +191,8 @@ class GaitBrowser(App[None]):
         self.running: str | None = None
         self.notices: list[tuple[str, str]] = []
         self.last_output: Path | None = None
+        self.created_at = time.perf_counter()
+        self.ready_at: float | None = None
 
     # ------------------------------------------------------------------ layout
     def compose(self) -> ComposeResult:
@@ -219,6 +223,9 @@ class GaitBrowser(App[None]):
             yield ProgressBar(id="progress", total=1.0, show_eta=False)
         yield Footer()
 
+    def on_ready(self) -> None:
+        self.ready_at = time.perf_counter()
+
     def on_mount(self) -> None:
         tree = self.query_one("#trials", Tree)
         tree.show_root = False
@@ -228,7 +235,6 @@ class GaitBrowser(App[None]):
         self.query_one("#quality-table", DataTable).add_columns("Quality", "Value")
         self.query_one("#cycles-table", DataTable).add_columns(*CYCLE_COLUMNS)
         self._fill_tree()
-        self._apply_width(self.size.width)
         first = next(iter(self.session_tree.trials), None)
         if first is not None:
             self.select_trial(first.key)
@@ -236,12 +242,6 @@ class GaitBrowser(App[None]):
             self._show_nothing(self.session_tree.sessions[0].note if self.session_tree.sessions else "no sessions")
         tree.focus()
         self.load_trials([t.key for t in self.session_tree.trials])
-
-    def on_resize(self, event) -> None:
-        self._apply_width(event.size.width)
-
-    def _apply_width(self, width: int) -> None:
-        self.screen.set_class(width < NARROW_WIDTH, "-narrow")
 
     # ------------------------------------------------------------------ the session tree
     def _trial_label(self, entry: TrialEntry) -> Text:

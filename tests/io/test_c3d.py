@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from gaittool.errors import InputError
-from gaittool.io.c3d import plate_axes, plate_wrench, read_c3d, write_c3d
+from gaittool.io.c3d import KistlerPlate, plate_axes, plate_wrench, read_c3d, write_c3d
 from gaittool.io.trial import Event, ForcePlate, Trial
 
 # corners of a 0.6 x 0.4 m plate in C3D order, plate z pointing down (x_plate = +Y lab, y_plate = +X lab)
@@ -123,3 +123,31 @@ def test_analog_length_mismatch_is_refused(tmp_path):
     with pytest.raises(InputError, match="analog channels"):
         write_c3d(tmp_path / "bad.c3d", tr)
     assert not (tmp_path / "bad.c3d").exists()
+
+
+def test_kistler_cop_polynomial_applied_and_round_tripped(tmp_path):
+    # 800 N at plate (x, y) = (0.1, 0) from sensor loads; a pure linear correction Δx = 0.1 x moves the COP to 0.09
+    a, b = 0.12, 0.2
+    fz = 800.0
+    # plate moments My = -x Fz; with four sensors at (±a, ±b): My = a (F2 + F3 - F1 - F4) (Kistler sign convention)
+    x = 0.1
+    d = -x * -fz / a / 2.0  # split so that a*(F2+F3-F1-F4) = -x*Fz_plate with Fz_plate = -800
+    loads = np.array([-200.0 - d / 2, -200.0 + d / 2, -200.0 + d / 2, -200.0 - d / 2])
+    ch = np.tile(np.r_[0, 0, 0, 0, loads], (10, 1))
+    poly = np.zeros(12)
+    poly[5] = 0.1
+    plate = KistlerPlate(type=3, corners=CORNERS, origin=np.array([a, b, 0.0]), channels=ch, analog_rate=1000.0,
+                         cop_poly=poly)
+    A = plate_axes(CORNERS)
+    plain = plate_wrench(ForcePlate(type=3, corners=CORNERS, origin=np.array([a, b, 0.0]), channels=ch,
+                                    analog_rate=1000.0))
+    centre = CORNERS.mean(axis=0)
+    np.testing.assert_allclose(A.T @ (plain["cop"][0] - centre), [x, 0, 0], atol=1e-12)
+    w = plate_wrench(plate)
+    np.testing.assert_allclose(A.T @ (w["cop"][0] - centre), [0.9 * x, 0, 0], atol=1e-12)
+    tr = Trial(markers={"LASIS": np.ones((10, 3))}, rate=1000.0, force_plates=(plate,))
+    write_c3d(tmp_path / "k.c3d", tr)
+    back = read_c3d(tmp_path / "k.c3d").force_plates[0]
+    assert isinstance(back, KistlerPlate)
+    np.testing.assert_allclose(back.cop_poly, poly, rtol=1e-6)
+    np.testing.assert_allclose(plate_wrench(back)["cop"], w["cop"], atol=1e-6)

@@ -7,17 +7,52 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests_gait_real_helpers import fukuchi_grf
 from gaittool.gait.events import (
     FOOT_OFF, FOOT_STRIKE, match_events, normalise_event_labels, plate_events, velocity_events, zeni_events,
 )
 from gaittool.gait.parameters import analyse_gait
 from gaittool.io.trial import Event
+from gaittool.results.data import GroundReactions
 
 read = pytest.importorskip("gaittool.io.read")
 FUKUCHI = ("fukuchi-wbds", "WBDS01walkT01.c3d")
 QUALISYS = ("WithForceData__processed__Gait_CGM2_1.c3d", "ClinicalGaitExample__processed__Gait_CGM2_2.c3d",
             "WithNewPafFields__processed__Gait_CGM2_3.c3d")
+
+
+def _fukuchi_grf(trial, path) -> GroundReactions:
+    """The Fukuchi treadmill plates' vertical loads as GroundReactions, straight from ezc3d (test-only).
+
+    ezc3d computes the type-4 plates' lab-frame force (with the CAL_MATRIX); it is rotated into
+    the trial's canonical frame and brought to the marker times by a centred (1/4, 1/2, 1/4)
+    average of the 300 Hz samples, unfiltered, so that the events are found on the signal the
+    file's own force-plate events (LON/LOFF, RON/ROFF) were found on. On the dual-belt treadmill
+    each belt carries one foot: the belt whose centre is nearer the left heel is the left one.
+    The forces are not re-zeroed: FORCE_PLATFORM:ZERO is [0, 0], the right belt reads about
+    -33 N unloaded, and the stored events agree with the un-zeroed forces.
+    """
+    import ezc3d
+
+    c = ezc3d.c3d(str(path), extract_forceplat_data=True)
+    T = trial.n_frames
+    plates = c["data"]["platform"]
+    force = np.zeros((T, len(plates), 3))
+    centre_y = []
+    for p, pl in enumerate(plates):
+        f = (trial.rotation @ np.asarray(pl["force"])).T          # (Ta, 3) N, canonical frame
+        k = f.shape[0] // T
+        pad = np.concatenate([f[:1], f, f[-1:]])               # centred triangular average: no lag, less aliasing
+        i = np.arange(T) * k + 1
+        force[:, p] = 0.5 * pad[i] + 0.25 * (pad[i - 1] + pad[i + 1])
+        centre_y.append((trial.rotation @ np.mean(pl["corners"], axis=1))[1] / 1000.0)
+    left_y = np.nanmean(trial.markers["LHEE"][:, 1])
+    left_plate = int(np.argmin(np.abs(np.array(centre_y) - left_y)))
+    assign = np.full((T, len(plates)), -1, np.int8)
+    for p in range(len(plates)):
+        assign[force[:, p, 2] > 20.0, p] = 1 if p == left_plate else 0
+    return GroundReactions(force=force, cop=np.full((T, len(plates), 3), np.nan),
+                           free_moment=np.zeros((T, len(plates), 3)),
+                           plate_names=tuple(f"FP{p + 1}" for p in range(len(plates))), foot_assignment=assign)
 
 
 def _file_events(trial):
@@ -69,7 +104,7 @@ def test_fukuchi_zeni_against_stored_events(fukuchi):
 
 def test_fukuchi_plates_against_stored_events(fukuchi):
     trial, path = fukuchi
-    grf = fukuchi_grf(trial, path)
+    grf = _fukuchi_grf(trial, path)
     plate = plate_events(grf, rate_hz=trial.rate)
     # LON/RON and LOFF/ROFF are the file's force-plate contact events (Visual3D)
     onoff = [Event(FOOT_STRIKE if e.label.endswith("ON") else FOOT_OFF, e.side, e.time, "file")

@@ -135,4 +135,6 @@ def test_plate_wrench_matches_ezc3d(parts):
         np.testing.assert_allclose(w["moment"], M, atol=1e-3 * np.abs(M).max())
         ok = np.isfinite(w["cop"]).all(axis=1)
         assert ok.sum() > 50
-        np.testing.assert_allclose(w["cop"][ok], (e["center_of_pressure"].T @ R.T / 1000.0)[ok], atol=1e-4)
+        with np.errstate(invalid="ignore"):  # ezc3d's COP is NaN where F_z = 0
+            ref_cop = e["center_of_pressure"].T @ R.T / 1000.0
+        np.testing.assert_allclose(w["cop"][ok], ref_cop[ok], atol=1e-4)
