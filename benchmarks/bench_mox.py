@@ -71,23 +71,25 @@ def main(sizes: list[float]) -> None:
         results = trial(seconds)
         n = int(seconds * RATE)
         with tempfile.TemporaryDirectory() as tmp:
-            tracemalloc.start()
             t0 = time.perf_counter()
             path = write_results(tmp, results)
             t_write = time.perf_counter() - t0
-            _, peak_w = tracemalloc.get_traced_memory()
-            tracemalloc.reset_peak()
             t0 = time.perf_counter()
             back = read_results(path)
             t_read = time.perf_counter() - t0
-            _, peak_r = tracemalloc.get_traced_memory()
-            tracemalloc.stop()
             t0 = time.perf_counter()
             export_csv(back, Path(tmp) / "walk.csv")
             t_csv = time.perf_counter() - t0
             t0 = time.perf_counter()
             export_mot(back, Path(tmp) / "walk.mot")
             t_mot = time.perf_counter() - t0
+            tracemalloc.start()             # second pass for memory only (tracemalloc slows allocation)
+            write_results(tmp, results)
+            _, peak_w = tracemalloc.get_traced_memory()
+            tracemalloc.reset_peak()
+            read_results(path)
+            _, peak_r = tracemalloc.get_traced_memory()
+            tracemalloc.stop()
             size = path.stat().st_size / 1e6
             side = path.with_name("walk.gaittool.json").stat().st_size / 1e3
             n_cyc = sum(1 for c in results.channels.values() if c.cycles is not None)

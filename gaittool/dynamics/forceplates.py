@@ -534,7 +534,7 @@ def _assign_contact(plate, a, b, core, cop_p, geom, foot_points, rate, belt_side
         two_feet = _other_foot_planted(poly, pts[side], pts[other], geom, rate)
     if two_feet:
         problems += [(side, "two feet on plate"), (other, "two feet on plate")]
-    if poly is not None:
+    elif poly is not None:
         own = pts[side][:, :, :2]
         out = _outside_distance(poly, own)
         beyond = np.where(np.isfinite(out), out, -np.inf).max(axis=1) > EDGE_MARGIN

@@ -246,8 +246,7 @@ def plate_contacts(grf: GroundReactions, *, rate_hz: float, threshold_n: float =
             k = above[-1]
             start = np.nan if a == 0 else (a - 1 + _crossing(fz[a - 1], fz[a], threshold_n)) / rate_hz
             end = np.nan if k >= T - 1 else (k + _crossing(fz[k], fz[k + 1], threshold_n)) / rate_hz
-            dur_frames = (k - a + 1)
-            if dur_frames / rate_hz < min_contact_s:
+            if (k - a + 1) / rate_hz < min_contact_s:
                 continue
             sides = assign[a:b + 1, p]
             sides = sides[sides >= 0]
@@ -257,7 +256,7 @@ def plate_contacts(grf: GroundReactions, *, rate_hz: float, threshold_n: float =
             reasons = []
             if not side:
                 reasons.append("not assigned to a foot")
-            for ip, iside, f0, f1, why in grf.invalid_contacts:
+            for ip, _side, f0, f1, why in grf.invalid_contacts:
                 if ip == p and f0 <= b and f1 >= a:
                     reasons.append(str(why))
             if a == 0:

@@ -156,6 +156,24 @@ def is_treadmill(markers: dict[str, np.ndarray], *, rate_hz: float, belt_speeds:
     return bool(speed < 0.15 and moving)
 
 
+def trial_walking_speed(markers: dict[str, np.ndarray], *, rate_hz: float, belt_speeds: dict | None = None) -> float:
+    """Walking speed (m/s) over the whole trial: pelvis-centre displacement between its first and last present frames / time, plus the mean belt speed.
+
+    Overground the horizontal (XY) distance, on a treadmill the X displacement (manual §6); NaN
+    when the pelvis centre is present in fewer than two frames.
+    """
+    pc = pelvis_centre(markers)
+    ok = np.flatnonzero(np.isfinite(pc).all(axis=1))
+    if ok.size < 2:
+        return float("nan")
+    dt = (ok[-1] - ok[0]) / rate_hz
+    d = pc[ok[-1]] - pc[ok[0]]
+    if not belt_speeds:
+        return float(np.hypot(d[0], d[1]) / dt)
+    belts = [_belt_array(belt_speeds, s, pc.shape[0]) for s in SIDES]
+    return float(d[0] / dt + np.mean([b.mean() for b in belts if b is not None]))
+
+
 def spatiotemporal_per_cycle(markers: dict[str, np.ndarray], events, cycles, *, rate_hz: float,
                              belt_speeds: dict | None = None) -> dict:
     """Every spatio-temporal parameter for every kinematically valid cycle (definitions in the module docstring).
@@ -389,6 +407,11 @@ def analyse_gait(trial: Trial, *, grf: GroundReactions | None = None, kinematics
     per = spatiotemporal_per_cycle(markers, events, cycles, rate_hz=rate, belt_speeds=belt_speeds) if len(missing) < 2 else \
         {k: {"L": [], "R": []} for k in list(PARAMETERS) + ["cycle_start"]}
     params = _aggregate(per)
+    if params["walking_speed"][""][2] == 0 and len(missing) < 2:
+        v = trial_walking_speed(markers, rate_hz=rate, belt_speeds=belt_speeds)
+        if np.isfinite(v):
+            params["walking_speed"][""] = (v, float("nan"), 1)
+            notes.append("no valid cycle: walking speed from the pelvis displacement over the whole trial")
     for s, name in (("L", "left"), ("R", "right")):
         n_hs = sum(e.side == s and e.label == FOOT_STRIKE for e in events)
         side_cycles = [c for c in cycles if c.side == s]
@@ -417,7 +440,8 @@ def format_gait_table(gait: GaitAnalysis) -> str:
     """Plain-text table of the spatio-temporal parameters: parameter, unit, left and right mean ± SD (clinical units).
 
     Values are converted with :data:`PARAMETERS` (angles to deg); a missing value prints
-    "-", a missing SD (single stride) prints the mean alone; the notes follow the table.
+    "-", a missing SD (single stride) prints the mean alone. The pooled walking speed (both
+    sides, or the whole trial) and the notes follow the table.
     """
     def fmt(mean, sd, n, k, digits):
         if n == 0 or not np.isfinite(mean):
@@ -437,6 +461,9 @@ def format_gait_table(gait: GaitAnalysis) -> str:
     lines = ["  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths))).rstrip()
              for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
+    ws = gait.parameters.get("walking_speed", {}).get("", (np.nan, np.nan, 0))
+    if ws[2] and np.isfinite(ws[0]):
+        lines.append(f"Walking speed, both sides: {fmt(*ws, 1.0, 2)} m/s (n = {ws[2]})")
     if gait.notes:
         lines.append("")
         lines.extend(f"note: {n}" for n in gait.notes)

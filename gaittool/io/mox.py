@@ -118,8 +118,10 @@ def _filled(x: np.ndarray) -> np.ndarray:
 
 def format_decimals(x: np.ndarray, decimals: int) -> str:
     """Space-separated fixed-point numbers (xs:decimal list); x must be finite."""
-    fmt = f"%.{int(decimals)}f"
-    return " ".join(map(fmt.__mod__, np.asarray(x, dtype=float).ravel().tolist()))
+    values = np.asarray(x, dtype=float).ravel().tolist()
+    if not values:
+        return ""
+    return ((f"%.{int(decimals)}f " * len(values)) % tuple(values))[:-1]   # one format call: fastest in CPython
 
 
 def _check(kind: str, value, field: str, path) -> str:

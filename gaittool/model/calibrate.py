@@ -269,8 +269,8 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
             seg, weight = spec.segment, spec.weight
         else:
             seg = assigned.get(name) or _nearest_segment(pos, centres, m)
-            if seg is None:
-                continue
+            if seg is None or (seg in ("Abdomen", "Thorax") and not has_trunk):
+                continue   # unassigned, or on a trunk that is not tracked (it would pull the pelvis)
             weight = EXTRA_MARKER_WEIGHT
         R, o = frames[seg]
         markers[name] = (seg, R.T @ (pos - o), weight)

@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import io
-import math
-import re
 from pathlib import Path
 
 import matplotlib
@@ -113,7 +111,7 @@ def _numbered_canvas(footer_left: str):
         """Canvas that writes "page i of n" once n is known (reportlab's two-pass recipe)."""
 
         def __init__(self, *args, **kwargs):
-            kwargs.setdefault("initialFontName", FONT)  # not reportlab's non-embedded Helvetica
+            kwargs["initialFontName"] = FONT  # not reportlab's non-embedded Helvetica
             super().__init__(*args, **kwargs)
             self._saved = []
 
@@ -436,22 +434,6 @@ class _Builder:
         return story
 
 
-def _drop_unused_fonts(writer: PdfWriter) -> None:
-    """Remove font resources that no page's content uses (reportlab always lists a non-embedded
-    Helvetica as /F1), so every font left in the file is an embedded DejaVu subset."""
-    contents = b"".join(page.get_contents().get_data() for page in writer.pages if page.get_contents() is not None)
-    for page in writer.pages:
-        fonts = page["/Resources"].get("/Font")
-        if fonts is None:
-            continue
-        fonts = fonts.get_object()
-        for name in list(fonts.keys()):
-            font = fonts[name].get_object()
-            embedded = "/FontDescriptor" in font or "/DescendantFonts" in font
-            if not embedded and not re.search(re.escape(name.encode()) + rb"[\s\[]", contents):
-                del fonts[name]
-
-
 def _resolve_normative(normative) -> Normative | None:
     if normative is None or isinstance(normative, Normative):
         return normative
@@ -522,7 +504,6 @@ def write_report(results: list, *, session: dict | None = None, template: str | 
     for page_no, x, y, fig_pdf in b.placements:
         fig_page = PdfReader(io.BytesIO(fig_pdf)).pages[0]
         writer.pages[page_no - 1].merge_transformed_page(fig_page, Transformation().translate(x, y))
-    _drop_unused_fonts(writer)
     writer.add_metadata({"/Title": tmpl.title, "/Author": "gaittool", "/Creator": f"gaittool {__version__}"})
     out_pdf = Path(out_pdf)
     with atomic_path(out_pdf, suffix=".pdf") as tmp:

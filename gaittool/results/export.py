@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation
 
 from gaittool.errors import InputError
 from gaittool.io.atomic import atomic_write_text
-from gaittool.io.mox import channel_decimals
+from gaittool.io.mox import channel_decimals, format_decimals
 from gaittool.kinematics.angles import ANGLE_SIGNS, MOMENT_SIGNS, clinical_to_q
 from gaittool.results import labels as L
 from gaittool.results.data import TrialResults
@@ -70,8 +70,12 @@ def _series(results: TrialResults, label: str, n: int) -> np.ndarray:
 
 
 def _fmt_column(x: np.ndarray, decimals: int, missing: str) -> list[str]:
-    fmt = f"%.{decimals}f"
-    return [fmt % v if np.isfinite(v) else missing for v in np.asarray(x, dtype=float).tolist()]
+    x = np.asarray(x, dtype=float)
+    ok = np.isfinite(x)
+    out = format_decimals(np.where(ok, x, 0.0), decimals).split(" ") if len(x) else []
+    for i in np.flatnonzero(~ok):
+        out[i] = missing
+    return out
 
 
 def export_csv(results: TrialResults, path: str | PathLike) -> Path:

@@ -30,7 +30,7 @@ from gaittool._version import __version__
 from gaittool.errors import InputError
 from gaittool.io.mox import missing_runs, mox_bytes, read_mox, restore_missing
 from gaittool.results.channels import channel_cycles
-from gaittool.results.data import Channel, TrialResults
+from gaittool.results.data import Channel, Cycle, TrialResults
 
 SIDECAR_SUFFIX = ".gaittool.json"
 SCHEMA_VERSION = 1
@@ -249,7 +249,8 @@ def write_results(out_dir: str | PathLike, results: TrialResults) -> Path:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     mox_path, side_path = result_paths(out_dir / f"{results.name}.mox")
-    cycles = results.sidecar.get("cycles") or []
+    cycles = [c if isinstance(c, Cycle) else Cycle(**{k: c[k] for k in Cycle.__dataclass_fields__ if k in c})
+              for c in results.sidecar.get("cycles") or []]
     times = {label: _cycle_times(ch, cycles) for label, ch in results.channels.items()}
     data = mox_bytes(results.header, results.channels, filename=mox_path.name,
                      cycle_times={k: v for k, v in times.items() if v is not None}, path=mox_path)

@@ -11,8 +11,9 @@ the motion is physically plausible (notation: s stance fraction, phi cycle phase
    flat), flat, then about the forefoot pivot (heel rise) — ``forefoot`` contact rolls about
    the forefoot pivot only. The six leg DOFs are solved exactly for that pose (Newton,
    finite-difference Jacobian of the model's forward kinematics); in swing the correction
-   to the pattern is bridged by quintic Hermite polynomials matching value, velocity and
-   acceleration at toe-off and the next initial contact (C2).
+   to the pattern is bridged: each end's second-order Taylor extrapolation (value, velocity,
+   acceleration at toe-off and at the next initial contact) faded out by a smootherstep
+   window of at most 0.12 s, so the joint paths stay C2.
 3. **Dynamically plausible centre of pressure.** The pelvis horizontal path is iterated
    with the linear inverted pendulum relation p = x - (z/g) x'' (Kajita et al. 2003): on the
    periodic stride the update of harmonic k is dx_k = e_k / (1 + z w_k^2 / g) for a centre
@@ -133,6 +134,18 @@ def _vee_log(R):
     return v * f[..., None]
 
 
+def _exp(v):
+    """Rotation matrices (..., 3, 3) of rotation vectors (..., 3) (Rodrigues)."""
+    th = np.linalg.norm(v, axis=-1)[..., None, None]
+    K = np.zeros(v.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    K = K - np.swapaxes(K, -1, -2)
+    small = th < 1e-8
+    a = np.where(small, 1.0, np.sin(th) / np.where(small, 1.0, th))
+    b = np.where(small, 0.5, (1 - np.cos(th)) / np.where(small, 1.0, th) ** 2)
+    return np.eye(3) + a * K + b * (K @ K)
+
+
 def foot_pitch_yaw(Rf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pitch (toe up > 0) and yaw of feet from their rotations (..., 3, 3), rad."""
     fwd = -Rf[..., :, 2]
@@ -215,23 +228,23 @@ class _Builder:
         return float(step_rl + step_lr), {"step_rl": float(step_rl), "yaw": yaw, "P": P, "rel": rel}
 
     # -- designed stance foot pose and COP --------------------------------------------------
-    def pitch_design(self, side, s, beta_hs, beta_to, contact):
-        if contact == "heel":
-            early = beta_hs * (1 - _smootherstep(s / S_FOOT_FLAT))
-            late = beta_to * np.clip((s - S_HEEL_OFF) / (1 - S_HEEL_OFF), 0, 1) ** 3
-            return np.where(s < 0.35, early, late)
-        mid = 0.5 * beta_hs
-        u = np.clip(s / 0.4, 0, 1)
-        first = beta_hs + (mid - beta_hs) * _smootherstep(u)
-        late = mid + (beta_to - mid) * np.clip((s - 0.4) / 0.6, 0, 1) ** 3
-        return np.where(s < 0.4, first, late)
+    def foot_targets(self, side, fp, s, contact, R_pat):
+        """World rotation (n, 3, 3) and origin (n, 3) of the stance foot at stance fractions s.
 
-    def foot_targets(self, side, fp, s, contact):
-        """World rotation (n, 3, 3) and origin (n, 3) of the stance foot at stance fractions s."""
+        Orientation: the pattern's foot orientation R_pat in the rocker phases, level with the
+        footprint's yaw in foot flat, blended on SO(3): R = R_flat exp(alpha log(R_flat^T R_pat)),
+        alpha = 1 - smootherstep(s / s_ff) before mid-stance and smootherstep((s - s_ho) / 0.15)
+        after it (``forefoot`` contact: alpha = 1, the heel never comes down). Position: the
+        rocker pivot (heel, then forefoot) stays on its footprint point.
+        """
         sole = self.subject.sole[side]
-        beta = self.pitch_design(side, s, fp["beta_hs"], fp["beta_to"], contact)
         Rflat = _rz(fp["yaw"]) @ R0
-        R = _rz(np.full_like(s, fp["yaw"])) @ _ry(-beta) @ R0
+        if contact == "heel":
+            alpha = np.where(s < 0.35, 1 - _smootherstep(s / S_FOOT_FLAT), _smootherstep((s - S_HEEL_OFF) / 0.15))
+        else:
+            alpha = np.ones_like(s)
+        rel = _vee_log(np.einsum("ji,njk->nik", Rflat, R_pat))
+        R = Rflat @ _exp(alpha[:, None] * rel)
         heel_w = fp["heel"]
         mt_w = heel_w + Rflat @ (sole["mt"] - sole["heel"])
         use_heel = (s < 0.35) if contact == "heel" else np.zeros_like(s, bool)
@@ -322,7 +335,7 @@ class _Builder:
         return q
 
     def bridge(self, c: np.ndarray, stance: np.ndarray) -> np.ndarray:
-        """Fill swing samples of a periodic correction c (N, k) with C2 quintic bridges."""
+        """Fill swing samples of a periodic correction c (N, k) with C2 windowed extrapolations."""
         N, dt = self.N, 1.0 / self.rate
         out = c.copy()
         st = stance.astype(int)
@@ -344,23 +357,17 @@ class _Builder:
         # at the next contact, time runs forwards from i1: reverse the sequence
         yr, vr, ar = jet(np.arange(i1 + m - 1, i1 - 1, -1))
         y1, v1, a1 = yr, -vr, ar
+        # each end's second-order Taylor extrapolation, faded out by a C2 window
         Ts = n_swing * dt
-        u = np.arange(1, n_swing) / n_swing
-        h = _quintic(u, y0, v0 * Ts, a0 * Ts**2, y1, v1 * Ts, a1 * Ts**2)
+        tw = min(0.12, 0.45 * Ts)
+        tau0 = np.arange(1, n_swing) * dt
+        tau1 = Ts - tau0
+        W0 = 1 - _smootherstep(tau0 / tw)
+        W1 = 1 - _smootherstep(tau1 / tw)
+        h = ((y0 + np.outer(tau0, v0) + 0.5 * np.outer(tau0**2, a0)) * W0[:, None]
+             + (y1 - np.outer(tau1, v1) + 0.5 * np.outer(tau1**2, a1)) * W1[:, None])
         out[(i0 + np.arange(1, n_swing)) % N] = h
         return out
-
-
-def _quintic(u, y0, d0, a0, y1, d1, a1):
-    """Quintic Hermite on u in [0, 1] with end values, first and second derivatives (per unit u)."""
-    u = u[:, None]
-    h00 = 1 - 10 * u**3 + 15 * u**4 - 6 * u**5
-    h10 = u - 6 * u**3 + 8 * u**4 - 3 * u**5
-    h20 = 0.5 * (u**2 - 3 * u**3 + 3 * u**4 - u**5)
-    h01 = 10 * u**3 - 15 * u**4 + 6 * u**5
-    h11 = -4 * u**3 + 7 * u**4 - 3 * u**5
-    h21 = 0.5 * (u**3 - 2 * u**4 + u**5)
-    return h00 * y0 + h10 * d0 + h20 * a0 + h01 * y1 + h11 * d1 + h21 * a1
 
 
 def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0, iterations: int = 6) -> Stride:
@@ -418,19 +425,13 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
     # 3. footprints: right heel pivot under its pattern position at contact, left one step on
     P = forward_kinematics(b.model, q)
     footprint = {}
-    x_heel = {"R": float(nat["rel"][("R", "heel")][0, 0]), "L": float(nat["rel"][("R", "heel")][0, 0] + nat["step_rl"])}
+    x0 = float(nat["rel"][("R", "heel")][0, 0])
+    if pattern.contact != "heel":
+        x0 = float(nat["rel"][("R", "mt")][0, 0] - b.flat_offset("R", nat["yaw"]["R"])[0])
+    x_heel = {"R": x0, "L": x0 + nat["step_rl"]}
     for side in "RL":
-        i_hs = int(round(HS_PHASE[side] * N)) % N
-        i_to = int(round((HS_PHASE[side] + b.to) * N)) % N
-        pitch, _ = foot_pitch_yaw(P.R[:, FOOT_SEG[side]])
         pos = np.array([x_heel[side], (-0.5 if side == "R" else 0.5) * pattern.step_width, 0.0])
-        if pattern.contact == "heel":
-            beta_hs = float(np.clip(pitch[i_hs], np.radians(5), np.radians(30)))
-        else:
-            beta_hs = float(np.clip(pitch[i_hs], np.radians(-35), np.radians(-5)))
-        beta_to = float(np.clip(pitch[(i_to - 1) % N], np.radians(-50), np.radians(-15)))
-        footprint[side] = {"heel": pos, "yaw": nat["yaw"][side], "beta_hs": beta_hs, "beta_to": beta_to,
-                           "t_hs": HS_PHASE[side] * T}
+        footprint[side] = {"heel": pos, "yaw": nat["yaw"][side], "t_hs": HS_PHASE[side] * T}
 
     def fp_now(side, idx):
         """Footprint heel position for stance frames idx (shifted by a stride for earlier contacts)."""
@@ -472,7 +473,8 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
         for shift in np.unique(heels[:, 0]):
             sel = heels[:, 0] == shift
             fp = dict(footprint[side], heel=heels[sel][0])
-            R_t[sel], o_t[sel] = b.foot_targets(side, fp, s_frac[side][idx[sel]], pattern.contact)
+            R_t[sel], o_t[sel] = b.foot_targets(side, fp, s_frac[side][idx[sel]], pattern.contact,
+                                                P0.R[idx[sel], FOOT_SEG[side]])
         ankle_t = o_t + R_t[:, :, 0] * subject.geometry.stj_offset[side]
         targets[side] = (idx, R_t, o_t, ankle_t)
     R_pelvis = P0.R[:, 0]
@@ -487,6 +489,10 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
             idx, R_t, o_t, _ = targets[side]
             q_leg = q.copy()
             q_leg[:, LEG_DOFS[side]] = q_pat[:, LEG_DOFS[side]]
+            # touch-down and lift-off: the foot joins and leaves the pattern's path smoothly
+            o_pat = forward_kinematics(b.model, q_leg[idx]).o[:, FOOT_SEG[side]]
+            lam = _landing(s_frac[side][idx])
+            o_t = o_t + lam[:, None] * (o_pat - o_t)
             q_ik = b.ik_stance(q_leg, side, R_t, o_t, idx)
             corr = q_ik[:, LEG_DOFS[side]] - q_pat[:, LEG_DOFS[side]]
             corr = b.bridge(corr, stance[:, i])
@@ -510,6 +516,15 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
     return Stride(pattern=pattern, rate=rate, T=T, speed=v, q=q, qd=qd, qdd=qdd, toe_off=b.to, stance=stance,
                   share=share, force=loads["force"], cop=loads["cop"], free_moment=loads["free_moment"], tau=tau,
                   footprint=footprint, cop_design=cop_d, info=info)
+
+
+#: stance fraction over which the foot joins (touch-down) and leaves (lift-off) the pattern's path
+S_LANDING = 0.06
+
+
+def _landing(s):
+    """Weight of the pattern's own foot path at the ends of stance (1 at contact and toe-off)."""
+    return (1 - _smootherstep(s / S_LANDING)) + _smootherstep((s - 1 + S_LANDING) / S_LANDING)
 
 
 def _e0(v):

@@ -196,6 +196,7 @@ def test_format_gait_table_units_and_values():
     stance = next(line for line in lines if line.startswith("Stance ") and " % " in line)
     assert "62.0 ± 0.0" in stance and "60.0 ± 0.0" in stance
     assert any(line.startswith("note: events from the file") for line in lines)
+    assert any(line.startswith("Walking speed, both sides: 1.25 ± 0.00 m/s") for line in lines)
 
 
 def test_kinematics_dof_status_excludes_cycles_of_that_side():
@@ -214,3 +215,14 @@ def test_kinematics_dof_status_excludes_cycles_of_that_side():
     assert [c.side for c in bad] == ["R"]
     assert bad[0].start < 3.0 < bad[0].end and "kinematics incomplete (18 %" in bad[0].reason   # 20 of 111 frames
     assert all(c.valid_kinematics for c in gait.cycles if c.side == "L")
+
+
+def test_no_cycle_still_gives_the_trial_walking_speed():
+    trial, _, truth = walking_trial(duration=0.9)           # one heel strike per side at most
+    gait = analyse_gait(trial)
+    assert not any(c.valid_kinematics for c in gait.cycles)
+    mean, sd, n = gait.parameters["walking_speed"][""]
+    # pelvis ripple 0.008 sin(4 pi t / T): displacement error at most 2 x 8 mm over 0.89 s
+    assert n == 1 and np.isnan(sd) and mean == pytest.approx(truth.speed, abs=0.016 / 0.89)
+    assert any("whole trial" in s for s in gait.notes)
+    assert gait.parameters["stride_time"]["R"][2] == 0 and "-" in format_gait_table(gait)

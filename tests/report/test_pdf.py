@@ -34,8 +34,15 @@ def _normative():
     return Normative(name="Test normals", source="unit test", curves=curves, parameters=params)
 
 
+_TEXT: dict = {}
+
+
 def _pages(path):
-    return [p.extract_text() for p in PdfReader(path).pages]
+    """Text of each page (cached: pypdf's extraction takes about a second per report)."""
+    key = (str(path), path.stat().st_mtime_ns)
+    if key not in _TEXT:
+        _TEXT[key] = [p.extract_text() for p in PdfReader(path).pages]
+    return _TEXT[key]
 
 
 @pytest.fixture(scope="module")
