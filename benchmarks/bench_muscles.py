@@ -5,6 +5,7 @@ Prints frames/s (a frame = both legs), ms/frame and peak traced memory. Never co
 """
 from __future__ import annotations
 
+import os
 import sys
 import time
 import tracemalloc
@@ -31,6 +32,7 @@ def _trial(n_frames: int, rng: np.random.Generator):
 def main() -> None:
     rng = np.random.default_rng(0)
     model = load_muscle_model(scale={"pelvis": 1.02, "thigh": 1.1, "shank": 0.99, "foot": 1.0})
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (other jobs slow this down)")
     print(f"{'frames':>7} {'stage':<22} {'frames/s':>9} {'ms/frame':>9} {'peak MB':>8}")
     for n in (600, 2000, 6000):
         q, tau = _trial(n, rng)

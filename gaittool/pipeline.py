@@ -243,11 +243,14 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
     cached = None if force else _load_cache(cache, solve_key, trial, model.body_mass)
 
     grf = None
-    valid = None
     if trial.force_plates:
+        from gaittool.gait.parameters import is_treadmill
+        treadmill = session.config.treadmill.enabled
+        if treadmill is None:
+            treadmill = is_treadmill(trial.markers, rate_hz=trial.rate, belt_speeds=trial.belt_speeds)
         grf = ground_reactions(trial, foot_points=_foot_points(trial), cutoff_hz=options.cutoff_hz,
                                threshold_n=options.threshold_n, filter_mode=options.filter_mode,
-                               assign_by_belt=options.assign_plates_by_belt and bool(trial.belt_speeds))
+                               assign_by_belt=options.assign_plates_by_belt and bool(treadmill))
     if cached is not None:
         kin, dyn, mus = cached
     else:

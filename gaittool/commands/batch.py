@@ -33,7 +33,8 @@ def register(app: typer.Typer) -> None:
 
         def show(o):
             console.print(f"{o.status:>7}  {Path(o.session).name}" + (f"  {o.reason}" if o.reason else ""),
-                          style={"done": "green", "skipped": "dim", "failed": "bold red"}[o.status], markup=False)
+                          style={"done": "green", "skipped": "dim", "failed": "bold red"}[o.status], markup=False,
+                          soft_wrap=True)
 
         summary = run_batch(root, jobs=jobs, force=force, since=when, template=template, normative=normative,
                             on_outcome=show)
@@ -42,9 +43,10 @@ def register(app: typer.Typer) -> None:
             table.add_column(col)
         for o in summary.outcomes:
             table.add_row(str(Path(o.session).relative_to(summary.root)) if o.session != summary.root else ".",
-                          o.status, f"{o.seconds:.1f}" if o.seconds else "", o.reason or o.pdf)
+                          o.status, f"{o.seconds:.1f}" if o.seconds else "",
+                          o.reason or (str(Path(o.pdf).relative_to(o.session)) if o.pdf.startswith(o.session) else o.pdf))
         console.print(table)
         console.print(f"{summary.count('done')} done, {summary.count('skipped')} skipped, "
-                      f"{summary.count('failed')} failed; summary: {summary.summary_file}", markup=False)
+                      f"{summary.count('failed')} failed; summary: {summary.summary_file}", markup=False, soft_wrap=True)
         if summary.failed:
             raise typer.Exit(1)

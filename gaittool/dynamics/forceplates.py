@@ -174,16 +174,18 @@ def _remove_baseline(ch: np.ndarray, plate: ForcePlate, point_rate: float | None
     if len(seg) == 0:
         return ch
     base = seg.mean(axis=0)
-    # a loaded baseline window (subject on the plate) would remove the body weight: refuse it
+    # A baseline taken while the subject stands on the plate would remove the body weight: the
+    # unloaded rest of the record would then pull (plate-axis Fz > 0, the body load being Fz < 0
+    # in z-down plate axes). Refuse such a window.
     if plate.type == 3:
-        fz = np.abs(seg[:, 4:8].sum(axis=1) - base[4:8].sum())
+        fz = (ch[:, 4:8] - base[4:8]).sum(axis=1)
+    elif plate.type == 4 and plate.cal_matrix is not None:
+        fz = (ch - base) @ np.asarray(plate.cal_matrix, dtype=float)[2, :6]
     else:
-        fz = np.abs(seg[:, 2] - base[2])
-        if plate.type == 4 and plate.cal_matrix is not None:
-            fz = np.abs((seg - base) @ np.asarray(plate.cal_matrix, dtype=float)[2, :6])
-    if fz.max() > 20.0:
+        fz = ch[:, 2] - base[2]
+    if np.mean(fz > 20.0) > 0.05:
         warnings.warn(f"force plate {plate.name or '?'}: the FORCE_PLATFORM:ZERO range {plate.zero} is not "
-                      "quiet; no baseline removed", GaitWarning, stacklevel=3)
+                      "quiet (the plate is loaded there); no baseline removed", GaitWarning, stacklevel=3)
         return ch
     return ch - base
 

@@ -15,9 +15,11 @@ Quirks handled on reading (each checked against the files in ../shared/data):
   are model outputs, not markers: they stay out of ``Trial.markers`` and are
   returned by :func:`read_c3d_model_outputs`. Unlabelled Vicon points (``*12``) are dropped.
 * Analog values: ezc3d returns ``(raw − ANALOG:OFFSET) · ANALOG:SCALE · ANALOG:GEN_SCALE``.
-* ``FORCE_PLATFORM`` types 2, 3 and 4; an all-zero ``CAL_MATRIX`` is None; plates
-  whose corners and channels are all zero (placeholders) are skipped; any other
-  type (5, 6, 7, 11, 12, 21 ...) is an :class:`~gaittool.errors.InputError` naming it.
+* ``FORCE_PLATFORM`` types 2, 3 and 4; type 5 (8 Kistler channels, 6 x 8
+  ``CAL_MATRIX``, which ezc3d cannot compute) is converted to a type-2 plate,
+  ``[F; M_o] = CAL · ch``; an all-zero ``CAL_MATRIX`` is None; plates whose
+  corners and channels are all zero (placeholders) are skipped; any other type
+  (6, 7, 11, 12, 21 ...) is an :class:`~gaittool.errors.InputError` naming it.
   Plate data are made SI: type-2 moment channels in N·m, the moment rows of a
   type-4 calibration matrix scaled so that ``cal @ channels`` gives N and N·m,
   corners (canonical frame) and ``ORIGIN`` (plate frame, as stored) in m.
@@ -42,7 +44,7 @@ from gaittool.io.labels import apply_label_map, strip_prefix
 from gaittool.io.trial import Event, ForcePlate, Trial, file_hash
 
 SUPPORTED_PLATE_TYPES = (2, 3, 4)
-"""FORCE_PLATFORM:TYPE values this reader converts."""
+"""FORCE_PLATFORM:TYPE values a ForcePlate carries (type 5 is converted to type 2 on reading)."""
 MODEL_OUTPUT_GROUPS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS", "MODELED_MARKERS")
 """POINT parameters that list model outputs (not markers)."""
 COP_MIN_FORCE = 20.0
@@ -330,11 +332,11 @@ def _read_plates(params, analogs: np.ndarray, units: list[str], length_scale: fl
         idx = channel[:, i]
         if not np.any(c) and not np.any(idx > 0):
             continue  # placeholder plate (e.g. Cortex static trials)
-        if typ not in SUPPORTED_PLATE_TYPES:
+        if typ not in SUPPORTED_PLATE_TYPES + (5,):
             raise InputError(source, f"has force plate {i + 1} of FORCE_PLATFORM:TYPE {typ}, which gaittool "
-                                     "cannot convert (types 2, 3 and 4 only)",
+                                     "cannot convert (types 2, 3, 4 and 5 only)",
                              "re-export the plates as type 2 (forces and moments) from the capture software")
-        k = 8 if typ == 3 else 6
+        k = 8 if typ in (3, 5) else 6
         idx = idx[:k] - 1
         if len(idx) < k or np.any(idx < 0) or np.any(idx >= n_ch):
             raise InputError(source, f"has force plate {i + 1} with FORCE_PLATFORM:CHANNEL {(idx + 1).tolist()} "
@@ -347,8 +349,21 @@ def _read_plates(params, analogs: np.ndarray, units: list[str], length_scale: fl
             m = cal[:, :, i]
             if np.any(m):
                 cal_i = m.copy()
+        if typ == 5:  # 8 Kistler channels through a 6 x 8 matrix: [F; M_o] = CAL ch, stored as type 2
+            if cal is None or cal.ndim != 3 or cal.shape[:2] != (6, 8) or cal.shape[2] <= i or not np.any(cal[:, :, i]):
+                raise InputError(source, f"has type-5 force plate {i + 1} without a 6 x 8 FORCE_PLATFORM:CAL_MATRIX",
+                                 "re-export the trial with the plate's calibration matrix")
+            ch = ch @ cal[:, :, i].T
+            ch[:, 3:6] *= length_scale
+            typ, cal_i, ch_units = 2, None, ("N", "N", "N", "N.m", "N.m", "N.m")
         if typ == 4 and cal_i is None:
-            cal_i = np.eye(6)  # Motion Analysis writes no matrix: channels are already calibrated
+            if cal is not None and cal.ndim == 3 and cal.shape[2] > i:
+                raise InputError(source, f"has type-4 force plate {i + 1} with an all-zero FORCE_PLATFORM:CAL_MATRIX",
+                                 "re-export the trial with the plate's calibration matrix")
+            if _pvalue(params, "FORCE_PLATFORM", "CAL_MATRIX") is None:
+                raise InputError(source, f"has type-4 force plate {i + 1} but no FORCE_PLATFORM:CAL_MATRIX",
+                                 "re-export the trial with the plate's calibration matrix")
+            cal_i = np.eye(6)  # an empty matrix (Motion Analysis): channels are already calibrated, as ezc3d assumes
         if typ == 2:
             ms = np.array([_moment_scale(u, length_scale) for u in ch_units[3:6]])
             ch[:, 3:6] *= ms
@@ -506,8 +521,11 @@ def read_c3d(
     for i, name in zip(free, names):
         key = name.upper().replace(" ", "")
         if key in _BELT_LABELS:
-            s = analogs[i, : T * ratio].reshape(T, ratio).mean(axis=1) if analogs.shape[1] >= T * ratio else analogs[i]
-            belts[_BELT_LABELS[key]] = s
+            if analogs.shape[1] >= T * ratio:  # mean over each frame's analog samples
+                speed = analogs[i, : T * ratio].reshape(T, ratio).mean(axis=1)
+            else:
+                speed = np.interp(np.arange(T) / rate, np.arange(analogs.shape[1]) / rate_a, analogs[i])
+            belts[_BELT_LABELS[key]] = speed
         else:
             other[name] = analogs[i].copy()
 

@@ -106,6 +106,25 @@ def read_dflow_record(path: str | Path) -> DFlowRecord:
     return DFlowRecord(time=data[:, 0], speeds=speeds, events=tuple(events))
 
 
+def _numbers(path: Path, rows: list[list[str]], width: int) -> np.ndarray:
+    """(rows, width) float64 from split text rows; empty fields are NaN."""
+    bad = next((k for k, r in enumerate(rows) if len(r) != width), None)
+    if bad is not None:
+        raise InputError(path, f"has {len(rows[bad])} columns on data row {bad + 1} but {width} in its header",
+                         "repair or re-export the D-Flow file")
+    text = np.char.strip(np.array(rows, dtype=str))
+    try:
+        return np.where(text == "", "nan", text).astype(float)
+    except ValueError:
+        raise InputError(path, "has a value that is not a number in its data rows",
+                         "repair or re-export the D-Flow file") from None
+
+
+def _plate_column(column, cj: dict[str, int], key: str, T: int) -> np.ndarray:
+    """A plate channel on the frame grid, 0 where absent (2-D export) or missing."""
+    return np.nan_to_num(column(cj[key])) if key in cj else np.zeros(T)
+
+
 def _rate_from(frames: np.ndarray, times: np.ndarray) -> float:
     span = times[-1] - times[0]
     if not span > 0:
@@ -152,18 +171,7 @@ def read_dflow(
     lower = [n.lower() for n in names]
     if "timestamp" not in lower:
         raise InputError(path, "has no TimeStamp column in its header", "export the D-Flow mocap module with its TimeStamp column")
-    rows = []
-    for k, ln in enumerate(lines[1:]):
-        parts = ln.split("\t")
-        if len(parts) != len(names):
-            raise InputError(path, f"has {len(parts)} columns on data row {k + 1} but {len(names)} in its header",
-                             "repair or re-export the D-Flow file")
-        try:
-            rows.append([float(p) if p.strip() else np.nan for p in parts])
-        except ValueError:
-            raise InputError(path, f"has a value that is not a number on data row {k + 1}",
-                             "repair or re-export the D-Flow file") from None
-    data = np.array(rows)
+    data = _numbers(path, [ln.split("\t") for ln in lines[1:]], len(names))
     times = data[:, lower.index("timestamp")]
     if "framenumber" in lower:
         fn = data[:, lower.index("framenumber")].astype(np.int64)
@@ -213,9 +221,8 @@ def read_dflow(
         if miss:
             raise InputError(path, f"has force plate {name} without its {name}.{miss[0]} column",
                              "export all force and moment columns of the plate from D-Flow")
-        g = lambda k: np.nan_to_num(column(cj[k])) if k in cj else np.zeros(T)  # noqa: E731
-        F = np.stack([g("ForX"), g("ForY"), g("ForZ")], axis=1)
-        M = np.stack([g("MomX"), g("MomY"), g("MomZ")], axis=1)
+        F = np.stack([_plate_column(column, cj, k, T) for k in ("ForX", "ForY", "ForZ")], axis=1)
+        M = np.stack([_plate_column(column, cj, k, T) for k in ("MomX", "MomY", "MomZ")], axis=1)
         with np.errstate(divide="ignore", invalid="ignore"):
             if all(f"Cop{a}" in cj for a in "XYZ"):
                 cop = np.stack([column(cj[f"Cop{a}"]) for a in "XYZ"], axis=1)

@@ -29,13 +29,6 @@ from gaittool.io.trial import Trial, file_hash
 _UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
 
 
-def _number(s: str) -> float:
-    s = s.strip()
-    if not s:
-        return np.nan
-    return float(s)
-
-
 def read_trc(
     path: str | Path,
     *,
@@ -96,13 +89,14 @@ def read_trc(
     if not rows:
         raise InputError(path, "has a header but no data rows", "export the markers again with their frames")
     width = 2 + 3 * n_markers
-    try:
-        data = np.array([[_number(v) for v in (r + [""] * (width - len(r)))[:width]] for r in rows], dtype=float)
-    except ValueError:
-        raise InputError(path, "has a value that is not a number in its data rows", "repair or re-export the TRC file") from None
-    if np.any([len([v for v in r if v.strip()]) > width for r in rows]):
+    if any(len(r) > width and any(v.strip() for v in r[width:]) for r in rows):
         raise InputError(path, f"has data rows with more than the {width} fields of {n_markers} markers",
                          "repair or re-export the TRC file")
+    text = np.char.strip(np.array([(r + [""] * (width - len(r)))[:width] for r in rows], dtype=str))
+    try:
+        data = np.where(text == "", "nan", text).astype(float)
+    except ValueError:
+        raise InputError(path, "has a value that is not a number in its data rows", "repair or re-export the TRC file") from None
     times = data[:, 1]
     xyz = data[:, 2:].reshape(len(data), n_markers, 3) * scale
     raw = {lab: xyz[:, i].copy() for i, lab in enumerate(labels)}

@@ -54,6 +54,8 @@ class _LegSolver:
         self.x_u = np.full(self.n, np.inf)
         self.A = np.zeros((N_RESERVE, self.n), order="F")
         self.A[:, self.n_mus:] = np.eye(N_RESERVE)
+        self.half_v_inv = 0.5 / np.asarray(volume_weight, dtype=float)     # a_S = B_S^T lam / (2 V_S)
+        self.r_diag = np.eye(N_RESERVE) / (2.0 * reserve_weight)          # r = lam / (2 w_r)
         self.solver: piqp.DenseSolver | None = None
 
     def _new_solver(self, b: np.ndarray) -> None:
@@ -108,14 +110,13 @@ class _LegSolver:
         free = a > z
         B = self.A[:, :self.n_mus]
         Bs = B[:, free]
-        vinv = 2.0 / np.diag(self.P)[:self.n_mus][free]               # (2 V)^-1 * 2 = 1 / V
-        w2 = np.diag(self.P)[self.n_mus:]                              # 2 w_r
-        M = (Bs * (0.5 * vinv)) @ Bs.T + np.diag(1.0 / w2)
+        hv = self.half_v_inv[free]
+        M = (Bs * hv) @ Bs.T + self.r_diag
         try:
             lam = np.linalg.solve(M, tau)
         except np.linalg.LinAlgError:
             return np.maximum(a, 0.0)
-        a_free = 0.5 * vinv * (Bs.T @ lam)
+        a_free = hv * (Bs.T @ lam)
         g_bound = B[:, ~free].T @ lam
         scale = np.abs(lam).max() * np.abs(B).max() + 1e-300
         if a_free.min(initial=0.0) < 0.0 or g_bound.max(initial=0.0) > 1e-9 * scale:

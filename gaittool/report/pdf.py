@@ -73,17 +73,17 @@ def _esc(text) -> str:
 # --------------------------------------------------------------------------- flowables
 
 class _FigureSlot(Flowable):
-    """Reserved space for a matplotlib PDF figure; records where it was drawn for the merge step."""
+    """Reserved space for a matplotlib figure; records where it was drawn for the merge step."""
 
-    def __init__(self, pdf: bytes, width: float, height: float, placements: list):
+    def __init__(self, fig, width: float, height: float, placements: list):
         super().__init__()
-        self.pdf, self.width, self.height, self._placements = pdf, width, height, placements
+        self.fig, self.width, self.height, self._placements = fig, width, height, placements
 
     def wrap(self, aw, ah):
         return self.width, self.height
 
     def drawOn(self, canvas, x, y, _sW=0):
-        self._placements.append((canvas.getPageNumber(), x, y, self.pdf))
+        self._placements.append((canvas.getPageNumber(), x, y, self.fig))
         super().drawOn(canvas, x, y, _sW)
 
     def draw(self):
@@ -364,7 +364,7 @@ class _Builder:
                                 sides=sides, norm=norm, foot_off=foot_off, ylim=p.ylim, statistic=p.statistic,
                                 message=msg)
 
-    def special_panel(self, p: Panel, width: float, height: float) -> bytes:
+    def special_panel(self, p: Panel, width: float, height: float):
         if p.type == "map":
             ind = self.indices()
             if ind is None:
@@ -420,17 +420,17 @@ class _Builder:
             norm_label = None
             if any(d.norm is not None for d in data):
                 norm_label = f"normal \u00b1 1 SD ({self.norm.name})"
-            pdf = plots.curve_grid(data, columns=page.columns, width_pt=FRAME_W, height_pt=height,
+            fig = plots.curve_grid(data, columns=page.columns, width_pt=FRAME_W, height_pt=height,
                                    norm_label=norm_label)
-            story += notes + [_FigureSlot(pdf, FRAME_W, height, self.placements)]
+            story += notes + [_FigureSlot(fig, FRAME_W, height, self.placements)]
         for p in specials:
             h = page.panel_height_mm * mm if page.panel_height_mm else 55 * mm
-            pdf = self.special_panel(p, FRAME_W, h)
+            fig = self.special_panel(p, FRAME_W, h)
             story.append(self._heading(p.title))
-            if pdf is None:
+            if fig is None:
                 story.append(Paragraph("Not shown: the Movement Analysis Profile needs normative data.", self.st["body"]))
             else:
-                story.append(KeepTogether([_FigureSlot(pdf, FRAME_W, h, self.placements)]))
+                story.append(KeepTogether([_FigureSlot(fig, FRAME_W, h, self.placements)]))
         return story
 
 
@@ -499,10 +499,9 @@ def write_report(results: list, *, session: dict | None = None, template: str | 
     footer = f"gaittool {__version__} \u00b7 {_dt.date.today().isoformat()} \u00b7 {', '.join(tr.name for tr in b.results)}"
     doc.build(story, canvasmaker=_numbered_canvas(footer[:110]))
 
-    reader = PdfReader(io.BytesIO(buf.getvalue()))
-    writer = PdfWriter(clone_from=reader)
-    for page_no, x, y, fig_pdf in b.placements:
-        fig_page = PdfReader(io.BytesIO(fig_pdf)).pages[0]
+    writer = PdfWriter(clone_from=PdfReader(io.BytesIO(buf.getvalue())))
+    figures = PdfReader(io.BytesIO(plots.figures_pdf([fig for *_, fig in b.placements])))
+    for (page_no, x, y, _), fig_page in zip(b.placements, figures.pages):
         writer.pages[page_no - 1].merge_transformed_page(fig_page, Transformation().translate(x, y))
     writer.add_metadata({"/Title": tmpl.title, "/Author": "gaittool", "/Creator": f"gaittool {__version__}"})
     out_pdf = Path(out_pdf)

@@ -1,8 +1,9 @@
 """Matplotlib figures of the report, rendered as vector PDF (TrueType fonts embedded) for placement on
 the report pages.
 
-Every function returns the bytes of a one-page PDF whose page is exactly ``width_pt`` x ``height_pt``
-points, so that the page builder can lay it onto a report page at 1:1 scale. Left and right have
+Every function returns a matplotlib Figure of exactly ``width_pt`` x ``height_pt`` points;
+:func:`figures_pdf` renders a report's figures into one multi-page PDF (fonts subset once), whose
+pages the page builder lays onto the report pages at 1:1 scale. Left and right have
 the same colour and line style everywhere (``SIDE_STYLE``): Okabe-Ito vermillion, solid for left and
 blue, dashed for right (distinguishable with colour-vision deficiency and in grey print); the
 normative band is light grey behind them.
@@ -49,10 +50,15 @@ class CurvePanel:
     message: str = ""
 
 
-def _to_pdf(fig: Figure) -> bytes:
+def figures_pdf(figures: list[Figure]) -> bytes:
+    """All figures as one PDF, one page each (TrueType fonts embedded once, as subsets)."""
+    from matplotlib.backends.backend_pdf import PdfPages
+
     buf = io.BytesIO()
     with matplotlib.rc_context({"pdf.fonttype": 42}):
-        fig.savefig(buf, format="pdf", metadata={"Creator": "gaittool", "Producer": "gaittool"})
+        with PdfPages(buf, metadata={"Creator": "gaittool", "Producer": "gaittool"}) as pdf:
+            for fig in figures:
+                pdf.savefig(fig)
     return buf.getvalue()
 
 
@@ -95,8 +101,8 @@ def _draw_curve(ax, p: CurvePanel) -> None:
 
 
 def curve_grid(panels: list[CurvePanel], *, columns: int, width_pt: float, height_pt: float,
-               legend: bool = True, norm_label: str | None = None) -> bytes:
-    """A grid of curve panels (x: % gait cycle) with one legend below; returns one-page PDF bytes."""
+               legend: bool = True, norm_label: str | None = None) -> Figure:
+    """A grid of curve panels (x: % gait cycle) with one legend below; returns the Figure."""
     rows = max(1, -(-len(panels) // columns))
     with matplotlib.rc_context(_RC):
         fig = _figure(width_pt, height_pt)
@@ -116,11 +122,11 @@ def curve_grid(panels: list[CurvePanel], *, columns: int, width_pt: float, heigh
                 handles.append(Patch(color=NORM_COLOUR, label=norm_label))
             fig.legend(handles=handles, loc="lower center", ncol=len(handles), frameon=False,
                        bbox_to_anchor=(0.5, 0.0), handlelength=2.4)
-        return _to_pdf(fig)
+        return fig
 
 
 def map_chart(gvs: dict, gps: dict, *, width_pt: float, height_pt: float, variables: tuple, labels: dict,
-              norm_gps: float | None = None) -> bytes:
+              norm_gps: float | None = None) -> Figure:
     """Movement Analysis Profile: GVS bars per variable, left and right side by side, plus the GPS."""
     names = list(variables) + ["GPS"]
     with matplotlib.rc_context(_RC):
@@ -142,14 +148,14 @@ def map_chart(gvs: dict, gps: dict, *, width_pt: float, height_pt: float, variab
         for spine in ("top", "right"):
             ax.spines[spine].set_visible(False)
         ax.legend(frameon=False, loc="upper right")
-        return _to_pdf(fig)
+        return fig
 
 
 #: marker per event method (shape differs, so methods are told apart without colour).
 METHOD_MARKERS = {"plate": "s", "zeni": "o", "velocity": "^", "file": "D"}
 
 
-def events_timeline(events: list, *, width_pt: float, height_pt: float) -> bytes:
+def events_timeline(events: list, *, width_pt: float, height_pt: float) -> Figure:
     """Events over time: one row per trial and side; filled symbols foot strike, open foot off; shape = method."""
     with matplotlib.rc_context(_RC):
         fig = _figure(width_pt, height_pt)
@@ -177,10 +183,10 @@ def events_timeline(events: list, *, width_pt: float, height_pt: float) -> bytes
         handles += [Line2D([], [], ls="none", marker="o", color="#333333", mfc="#333333", ms=3.5, label="foot strike"),
                     Line2D([], [], ls="none", marker="o", color="#333333", mfc="white", ms=3.5, label="foot off")]
         fig.legend(handles=handles, loc="lower center", ncol=len(handles), frameon=False, bbox_to_anchor=(0.5, 0.0))
-        return _to_pdf(fig)
+        return fig
 
 
-def residual_bars(residuals: dict, *, width_pt: float, height_pt: float) -> bytes:
+def residual_bars(residuals: dict, *, width_pt: float, height_pt: float) -> Figure:
     """Mean marker residual per marker (mm), sorted by name."""
     with matplotlib.rc_context(_RC):
         fig = _figure(width_pt, height_pt)
@@ -196,4 +202,4 @@ def residual_bars(residuals: dict, *, width_pt: float, height_pt: float) -> byte
         ax.set_ylabel("mean (mm)")
         for spine in ("top", "right"):
             ax.spines[spine].set_visible(False)
-        return _to_pdf(fig)
+        return fig

@@ -73,6 +73,9 @@ class GroundReactions:
         -1 no contact / unassigned, 0 right foot, 1 left foot.
     invalid_contacts : tuple[tuple[int, str, int, int, str], ...]
         (plate, side, first_frame, last_frame, reason) of contacts that must not be used for kinetics.
+    vertical_unfiltered : (T, P) float64 or None, N
+        Vertical force at the marker rate before the low-pass filter, for contact (event) timing:
+        the filter smears the heel-strike edge by a frame or two.
     """
 
     force: np.ndarray
@@ -81,6 +84,7 @@ class GroundReactions:
     plate_names: tuple[str, ...]
     foot_assignment: np.ndarray
     invalid_contacts: tuple = ()
+    vertical_unfiltered: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,7 @@ from gaittool.errors import InputError
 from gaittool.io.atomic import atomic_write_text
 from gaittool.io.mox import channel_decimals, format_decimals
 from gaittool.kinematics.angles import ANGLE_SIGNS, MOMENT_SIGNS, clinical_to_q
+from gaittool.model.dofs import DOF
 from gaittool.results import labels as L
 from gaittool.results.data import TrialResults
 
@@ -118,7 +119,6 @@ def pelvis_to_osim(tilt_deg: np.ndarray, obl_deg: np.ndarray, rot_deg: np.ndarra
     Returns (T, 3) deg; NaN rows where any input angle is NaN.
     """
     q = clinical_to_q({"PelvicTilt": tilt_deg, "PelvicObl": obl_deg, "PelvicRot": rot_deg})
-    from gaittool.model.dofs import DOF
     ang = np.stack([q[:, DOF["PelvicRot"]], q[:, DOF["PelvicObl"]], q[:, DOF["PelvicTilt"]]], axis=1)
     out = np.full((len(ang), 3), np.nan)
     ok = np.isfinite(ang).all(axis=1) & np.isfinite(np.c_[tilt_deg, obl_deg, rot_deg]).all(axis=1)

@@ -29,6 +29,7 @@ import numpy as np
 from gaittool._version import __version__
 from gaittool.errors import InputError
 from gaittool.io.mox import missing_runs, mox_bytes, read_mox, restore_missing
+from gaittool.model.dofs import DOF_NAMES
 from gaittool.results.channels import channel_cycles
 from gaittool.results.data import Channel, Cycle, TrialResults
 
@@ -124,8 +125,6 @@ def make_sidecar(*, subject: Mapping, inputs: Mapping[str, str], options: Mappin
     Quality: marker residuals (mm), bridged / missing frames per DOF, outliers, IK iterations,
     pelvis residuals (N, N·m, % body weight), reserve moments (N·m), event disagreements and notes.
     """
-    from gaittool.model.dofs import DOF_NAMES
-
     quality: dict = {}
     if kinematics is not None:
         res = np.asarray(kinematics.marker_residuals, dtype=float) * 1000.0

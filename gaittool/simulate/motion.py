@@ -42,6 +42,8 @@ LEG_DOFS = {s: [DOF[f"{s}HipFlex"], DOF[f"{s}HipAbAd"], DOF[f"{s}HipRot"], DOF[f
                 DOF[f"{s}AnkleFlex"], DOF[f"{s}AnklePron"]] for s in "RL"}
 FOOT_SEG = {"R": SEGMENT["RFoot"], "L": SEGMENT["LFoot"]}
 HS_PHASE = {"R": 0.0, "L": 0.5}
+#: harmonics kept in the pelvis translation (stride frequency ~0.9 Hz: up to ~5.5 Hz)
+PELVIS_HARMONICS = 6
 #: stance fractions: end of the heel rocker (foot flat) and heel off
 S_FOOT_FLAT, S_HEEL_OFF = 0.12, 0.55
 #: R0: foot frame of a level foot pointing along +X (X up, Y left, Z backwards)
@@ -370,7 +372,7 @@ class _Builder:
         return out
 
 
-def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0, iterations: int = 6) -> Stride:
+def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0, iterations: int = 8) -> Stride:
     """Solve one periodic stride of the pattern for the subject (module docstring).
 
     Parameters
@@ -378,7 +380,7 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
     subject : Subject
     pattern : GaitPattern (its ``hip_scale`` is re-tuned here to match the speed)
     rate : float, Hz, grid rate (the analog rate; marker frames are a sub-grid)
-    iterations : int, centre-of-pressure (pendulum) iterations
+    iterations : int, centre-of-pressure (pendulum) iterations on the trunk
 
     Returns
     -------
@@ -399,39 +401,28 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
         s2 = b.natural_stride(remake(scale * 1.05))[0]
         scale = float(np.clip(scale + (target - s1) * 0.05 * scale / (s2 - s1), 0.3, 2.5))
     pattern = remake(scale)
-    stride_nat, nat = b.natural_stride(pattern)
     b.pattern = pattern
-    q_pat = b.pattern_q(pattern)
+    stride_nat, nat = b.natural_stride(pattern)
+    q = b.pattern_q(pattern)
     N, T, v = b.N, b.T, b.v
     share = b.shares()
     s_frac = {s: b.stance_fraction(s) for s in "RL"}
     stance = np.stack([np.isfinite(s_frac["R"]), np.isfinite(s_frac["L"])], 1)
+    P0 = forward_kinematics(b.model, q)         # pelvis translation zero: positions relative to the pelvis
 
-    # 2. initial pelvis path: progression, height from the pattern's stance legs (soft minimum)
-    P0 = forward_kinematics(b.model, q_pat)
-    low = []
-    for side in "RL":
-        pts = np.stack([b.sole_world(P0, side, "heel")[:, 2], b.sole_world(P0, side, "mt")[:, 2]], 1)
-        k = 200.0
-        low.append(-np.log(np.exp(-k * (pts - pts.min(1, keepdims=True))).sum(1)) / k + pts.min(1))
-    low = np.stack(low, 1)
-    z = -np.sum(share * low, 1)
-    z = _lowpass(z, 12)
-    xy = np.zeros((N, 2))
-    q = q_pat.copy()
-    q[:, 0] = v * b.t + xy[:, 0]
-    q[:, 2] = z
-
-    # 3. footprints: right heel pivot under its pattern position at contact, left one step on
-    P = forward_kinematics(b.model, q)
-    footprint = {}
+    # 2. footprints: right heel pivot under its pattern position at contact, left one natural step on
     x0 = float(nat["rel"][("R", "heel")][0, 0])
     if pattern.contact != "heel":
         x0 = float(nat["rel"][("R", "mt")][0, 0] - b.flat_offset("R", nat["yaw"]["R"])[0])
     x_heel = {"R": x0, "L": x0 + nat["step_rl"]}
+    footprint = {}
     for side in "RL":
-        pos = np.array([x_heel[side], (-0.5 if side == "R" else 0.5) * pattern.step_width, 0.0])
-        footprint[side] = {"heel": pos, "yaw": nat["yaw"][side], "t_hs": HS_PHASE[side] * T}
+        y_rel = float(nat["rel"][("R" if side == "R" else "L", "heel")][int(HS_PHASE[side] * N), 1])
+        footprint[side] = {"heel": np.array([x_heel[side], 0.0, 0.0]), "yaw": nat["yaw"][side],
+                           "t_hs": HS_PHASE[side] * T, "y_rel": y_rel}
+    # lateral: footprints at +-step_width/2 about the progression line
+    for side in "RL":
+        footprint[side]["heel"][1] = (-0.5 if side == "R" else 0.5) * pattern.step_width
 
     def fp_now(side, idx):
         """Footprint heel position for stance frames idx (shifted by a stride for earlier contacts)."""
@@ -440,79 +431,64 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
         k = np.round((started - fp["t_hs"]) / T)
         return fp["heel"][None] + np.outer(k * v * T, [1.0, 0, 0])
 
+    # 3. pelvis translation: each stance foot's rocker pivot held on its footprint point, the
+    # heel pivot handing over to the forefoot pivot in mid-stance, feet blended by load share
+    contact = np.zeros((N, 3))
     cop_d = np.full((N, 2, 3), np.nan)
     for i, side in enumerate("RL"):
         idx = np.flatnonzero(stance[:, i])
         heels = fp_now(side, idx)
+        sole = subject.sole[side]
+        off = b.flat_offset(side, footprint[side]["yaw"])
+        sf = s_frac[side][idx]
+        if pattern.contact == "heel":
+            beta = _smootherstep((sf - 0.3) / 0.25)[:, None]
+        else:
+            beta = np.ones((len(idx), 1))
+        r_heel = b.sole_world(P0, side, "heel")[idx]
+        r_mt = b.sole_world(P0, side, "mt")[idx]
+        by_heel = heels - r_heel
+        by_mt = heels + off - r_mt
+        contact[idx] += share[idx, i, None] * ((1 - beta) * by_heel + beta * by_mt)
         for shift in np.unique(heels[:, 0]):
             sel = heels[:, 0] == shift
             fp = dict(footprint[side], heel=heels[sel][0])
-            cop_d[idx[sel], i] = b.cop_path(side, fp, s_frac[side][idx[sel]], pattern.contact)
+            cop_d[idx[sel], i] = b.cop_path(side, fp, sf[sel], pattern.contact)
+    trend = np.outer(b.t, [v, 0.0, 0.0])
+    q[:, :3] = trend + _lowpass(contact - trend, PELVIS_HARMONICS)
     cop_total_d = np.nansum(cop_d * share[:, :, None], 1)
 
-    # 4. initial horizontal pelvis path: the pattern's stance pivots held on their footprints
-    contact_xy = np.zeros((N, 2))
-    for i, side in enumerate("RL"):
-        idx = np.flatnonzero(stance[:, i])
-        heels = fp_now(side, idx)
-        sole = subject.sole[side]
-        Rflat = _rz(footprint[side]["yaw"]) @ R0
-        use_heel = (s_frac[side][idx] < 0.35) if pattern.contact == "heel" else np.zeros(len(idx), bool)
-        pivot_w = np.where(use_heel[:, None], heels, heels + Rflat @ (sole["mt"] - sole["heel"]))
-        rel = np.where(use_heel[:, None], b.sole_world(P, side, "heel")[idx], b.sole_world(P, side, "mt")[idx])
-        rel = rel - q[idx, :3]
-        contact_xy[idx] += share[idx, i, None] * (pivot_w - rel)[:, :2]
-    xy = _lowpass(contact_xy - np.outer(b.t, [v, 0.0]), 12)
-
-    targets = {}
-    for i, side in enumerate("RL"):
-        idx = np.flatnonzero(stance[:, i])
-        heels = fp_now(side, idx)
-        R_t = np.empty((len(idx), 3, 3))
-        o_t = np.empty((len(idx), 3))
-        for shift in np.unique(heels[:, 0]):
-            sel = heels[:, 0] == shift
-            fp = dict(footprint[side], heel=heels[sel][0])
-            R_t[sel], o_t[sel] = b.foot_targets(side, fp, s_frac[side][idx[sel]], pattern.contact,
-                                                P0.R[idx[sel], FOOT_SEG[side]])
-        ankle_t = o_t + R_t[:, :, 0] * subject.geometry.stj_offset[side]
-        targets[side] = (idx, R_t, o_t, ankle_t)
-    R_pelvis = P0.R[:, 0]
-
+    # 4. trunk lean keeps the centre of pressure on its designed path (pendulum relation)
+    trunk = [DOF["TrunkTilt"], DOF["TrunkFlex"]]
+    q_trunk0 = q[:, trunk].copy()
+    corr = np.zeros((N, 2))
     history = []
+    qT = subject.model.mass.sum()
+    th = SEGMENT["Thorax"]
     for it in range(iterations + 1):
-        q[:, 0] = v * b.t + xy[:, 0]
-        q[:, 1] = xy[:, 1]
-        q[:, 2] = b.pelvis_height(q, q_pat, R_pelvis, targets)
-        # stance IK and swing bridges, per leg
-        for i, side in enumerate("RL"):
-            idx, R_t, o_t, _ = targets[side]
-            q_leg = q.copy()
-            q_leg[:, LEG_DOFS[side]] = q_pat[:, LEG_DOFS[side]]
-            # touch-down and lift-off: the foot joins and leaves the pattern's path smoothly
-            o_pat = forward_kinematics(b.model, q_leg[idx]).o[:, FOOT_SEG[side]]
-            lam = _landing(s_frac[side][idx])
-            o_t = o_t + lam[:, None] * (o_pat - o_t)
-            q_ik = b.ik_stance(q_leg, side, R_t, o_t, idx)
-            corr = q_ik[:, LEG_DOFS[side]] - q_pat[:, LEG_DOFS[side]]
-            corr = b.bridge(corr, stance[:, i])
-            q[:, LEG_DOFS[side]] = q_pat[:, LEG_DOFS[side]] + corr
-        qd = spectral_derivative(q - np.outer(b.t, _e0(v)), period=T) + _e0(v)
-        qdd = spectral_derivative(q - np.outer(b.t, _e0(v)), period=T, order=2)
+        q[:, trunk] = q_trunk0 + corr
         wrench = whole_body_wrench(b.model, q, period=T, speed=v)
-        cop_dyn = wrench["cop"]
-        err = cop_total_d[:, :2] - cop_dyn[:, :2]
+        err = cop_total_d[:, :2] - wrench["cop"][:, :2]
         history.append(float(np.max(np.abs(err))))
         if it == iterations:
             break
+        # COM shift per radian of trunk tilt (x) and lateral flexion (y), from the model
+        h_lever = float(np.mean(np.linalg.norm(wrench["c"][:, th] - wrench["poses"].o[:, SEGMENT["Abdomen"]], axis=1)))
+        gain = (subject.model.mass[th] + 0.5 * subject.model.mass[SEGMENT["Abdomen"]]) / qT * h_lever
         zc = float(np.mean(wrench["com"][:, 2]))
         E = np.fft.rfft(err, axis=0)
         w = 2 * np.pi * np.arange(E.shape[0]) / T
-        xy = xy + np.fft.irfft(E / (1 + zc * w[:, None] ** 2 / G)[:, :], n=N, axis=0)
-
+        dx = np.fft.irfft(E / (1 + zc * w[:, None] ** 2 / G), n=N, axis=0)
+        # trunk tilt (+: forward lean) moves the COM forward; lateral flexion (+: right lean) moves it right
+        corr[:, 0] += 0.8 * dx[:, 0] / gain
+        corr[:, 1] += -0.8 * dx[:, 1] / gain
+        corr = _lowpass(corr, 25)
+    qd = spectral_derivative(q - np.outer(b.t, _e0(v)), period=T) + _e0(v)
+    qdd = spectral_derivative(q - np.outer(b.t, _e0(v)), period=T, order=2)
     loads = split_loads(wrench, share, stance, cop_d)
     tau = true_joint_forces(b.model, q, wrench, loads)
-    info = {"cop_error_history_m": history, "hip_scale": scale, "natural_stride": stride_nat}
+    info = {"cop_error_history_m": history, "hip_scale": scale, "natural_stride": stride_nat,
+            "trunk_correction_deg": float(np.degrees(np.abs(corr).max()))}
     return Stride(pattern=pattern, rate=rate, T=T, speed=v, q=q, qd=qd, qdd=qdd, toe_off=b.to, stance=stance,
                   share=share, force=loads["force"], cop=loads["cop"], free_moment=loads["free_moment"], tau=tau,
                   footprint=footprint, cop_design=cop_d, info=info)

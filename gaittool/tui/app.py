@@ -243,6 +243,10 @@ class GaitBrowser(App[None]):
         tree.focus()
         self.load_trials([t.key for t in self.session_tree.trials])
 
+    def _ui_gone(self) -> bool:
+        """True while the app shuts down: its widgets are being removed, late messages are dropped."""
+        return self._exit or not self.query("#trials")
+
     # ------------------------------------------------------------------ the session tree
     def _trial_label(self, entry: TrialEntry) -> Text:
         if entry.key in self.errors:
@@ -283,6 +287,8 @@ class GaitBrowser(App[None]):
 
     @on(Tree.NodeHighlighted, "#trials")
     def _tree_highlighted(self, event: Tree.NodeHighlighted) -> None:
+        if self._ui_gone():
+            return
         if event.node.data is None:
             return
         what, key = event.node.data
@@ -320,6 +326,8 @@ class GaitBrowser(App[None]):
             self.post_message(TrialLoaded(key, results, stale))
 
     def on_trial_loaded(self, message: TrialLoaded) -> None:
+        if self._ui_gone():
+            return
         self.results[message.key] = message.results
         self.errors.pop(message.key, None)
         if message.stale:
@@ -330,6 +338,8 @@ class GaitBrowser(App[None]):
             self._show_trial(message.key)
 
     def on_trial_failed(self, message: TrialFailed) -> None:
+        if self._ui_gone():
+            return
         self.errors[message.key] = message.problem
         self.results.pop(message.key, None)
         self._relabel(message.key)
@@ -340,6 +350,8 @@ class GaitBrowser(App[None]):
     # ------------------------------------------------------------------ showing a trial
     def select_trial(self, key: str) -> None:
         """Make ``key`` the current trial and show it (or its loading state / error)."""
+        if self._ui_gone():
+            return
         entry = self.session_tree.trial(key)
         if entry is None:
             return
@@ -355,6 +367,8 @@ class GaitBrowser(App[None]):
         self._show_trial(key)
 
     def _move_tree_cursor(self, key: str) -> None:
+        if self._ui_gone():
+            return
         node = self._tree_nodes.get(key)
         widget = self.query_one("#trials", Tree)
         if node is not None and key == self.current_key and widget.cursor_node is not node:
@@ -627,11 +641,15 @@ class GaitBrowser(App[None]):
             self.post_message(StageFinished(stage, session, Path(output) if isinstance(output, (str, Path)) else None))
 
     def on_stage_progress(self, message: StageProgress) -> None:
+        if self._ui_gone():
+            return
         fraction = min(max(message.fraction, 0.0), 1.0) if math.isfinite(message.fraction) else 0.0
         self.query_one("#stage-label", Label).update(f"{message.stage}: {message.step} {fraction:.0%}")
         self.query_one("#progress", ProgressBar).update(progress=fraction)
 
     def on_stage_finished(self, message: StageFinished) -> None:
+        if self._ui_gone():
+            return
         self.running = None
         self.last_output = message.output
         self.query_one("#statusbar").remove_class("-running")
@@ -641,6 +659,8 @@ class GaitBrowser(App[None]):
         self.refresh_tree()
 
     def on_stage_failed(self, message: StageFailed) -> None:
+        if self._ui_gone():
+            return
         self.running = None
         self.query_one("#statusbar").remove_class("-running")
         self.notify(message.problem, title=f"{message.stage} failed", severity="error", timeout=12)
@@ -657,6 +677,8 @@ class GaitBrowser(App[None]):
         self.post_message(TreeRefreshed(tree))
 
     def on_tree_refreshed(self, message: TreeRefreshed) -> None:
+        if self._ui_gone():
+            return
         keep = self.current_key
         self.session_tree = message.tree
         self.results.clear()

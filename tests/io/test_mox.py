@@ -201,3 +201,32 @@ def test_write_is_atomic_on_failure(tmp_path):
         write_mox(path, {"patient": {"birth_date": "yesterday"}}, _channels())
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["keep.mox"]
+
+
+@pytest.mark.slow
+def test_property_round_trip_with_nan_masks(tmp_path_factory):
+    hypothesis = pytest.importorskip("hypothesis")
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+    from hypothesis.extra.numpy import arrays
+
+    values = arrays(np.float64, st.integers(1, 60),
+                    elements=st.one_of(st.floats(-1e6, 1e6, allow_nan=False), st.just(np.nan)))
+
+    @settings(max_examples=40, deadline=None)
+    @given(data=values, decimals_label=st.sampled_from(["Rotation LHipFlex", "FP1.Force.X", "Activation soleus_r",
+                                                         "Vendor.Channel"]))
+    def check(data, decimals_label):
+        from gaittool.io.mox import channel_decimals
+        path = tmp_path_factory.mktemp("p") / "p.mox"
+        write_mox(path, {}, {decimals_label: Channel(decimals_label, "", "", 100.0, data)})
+        _, back = read_mox(path)
+        got = restore_missing(back[decimals_label].data, missing_runs(data))
+        np.testing.assert_array_equal(np.isnan(got), np.isnan(data))
+        tol = 0.5 * 10.0 ** -channel_decimals(decimals_label)
+        ok = np.isfinite(data)
+        # printed precision: half a unit of the last decimal (plus float64 rounding of large values)
+        assert np.all(np.abs(got[ok] - data[ok]) <= tol + 1e-12 * np.abs(data[ok]) + 1e-12)
+
+    assert hypothesis is not None
+    check()

@@ -92,9 +92,29 @@ def test_type3_kistler_plates():
     np.testing.assert_allclose(_peaks(t), [898.0, 882.0], rtol=0.02)
 
 
-def test_type5_plates_are_refused_by_name():
-    with pytest.raises(InputError, match=r"FORCE_PLATFORM:TYPE 5"):
-        read_c3d(shared_file("qualisys-cgm2", "WithNewPafFields__Gait_CGM2_1.c3d"))
+def test_type5_plates_are_converted_like_pycgm2_did():
+    """Type 5 (ezc3d: "not supported"): CAL(6x8)·ch gives the wrench pyCGM2 stored as type-2 plates in the
+    processed copy of the same trial (peaks 1038 / 824 N there, SOURCES.md; that copy is 25 Hz low-pass filtered)."""
+    raw = read_c3d(shared_file("qualisys-cgm2", "WithNewPafFields__Gait_CGM2_1.c3d"))
+    assert [p.type for p in raw.force_plates] == [2, 2]
+    np.testing.assert_allclose(_peaks(raw), [1038.0, 824.0], rtol=0.02)
+    pro = read_c3d(shared_file("qualisys-cgm2", "WithNewPafFields__processed__Gait_CGM2_3.c3d"))
+    for a, b in zip(raw.force_plates, pro.force_plates):
+        fa, fb = plate_wrench(a)["force"][:, 2], plate_wrench(b)["force"][:, 2]
+        stance = fb > 200.0
+        assert np.median(np.abs(fa[stance] - fb[stance])) < 0.02 * fb.max()
+
+
+def test_unknown_plate_types_are_refused_by_name(tmp_path):
+    import ezc3d
+
+    src = shared_file("qualisys-cgm2", "ClinicalGaitExample__Gait_CGM2_1.c3d")
+    c = ezc3d.c3d(str(src))
+    c["parameters"]["FORCE_PLATFORM"]["TYPE"]["value"] = np.array([7, 2])
+    f = tmp_path / "type7.c3d"
+    c.write(str(f))
+    with pytest.raises(InputError, match=r"force plate 1 of FORCE_PLATFORM:TYPE 7, which gaittool cannot convert"):
+        read_c3d(f)
 
 
 def test_vicon_stairs_subject_and_raised_plates():

@@ -187,3 +187,11 @@ def test_make_trial_results_checks_labels():
     tr = make_trial_results("t", {}, {ch.label: ch}, {})
     assert tr.header["nr_of_samples"] == 3 and tr.sidecar["events"] == [] and \
         tr.sidecar["provenance"]["gaittool_version"] == __version__
+
+
+def test_non_integer_rate_is_kept_in_the_sidecar(tmp_path):
+    from gaittool.results.data import Channel
+    ch = Channel("Rotation RKneeFlex", "deg", "R", 119.88, np.linspace(0, 10, 12))
+    write_results(tmp_path, make_trial_results("odd", {}, {ch.label: ch}, {}))
+    assert "<sampling_frequency>120</sampling_frequency>" in (tmp_path / "odd.mox").read_text()
+    assert read_results(tmp_path / "odd").channels[ch.label].rate == 119.88

@@ -1,0 +1,95 @@
+"""Force plates of real C3D files: peaks from SOURCES.md, COP against ezc3d, feet on the plates."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gaittool.dynamics.forceplates import (
+    _hull_distance, _outline, _outside_distance, centre_of_pressure, foot_wrenches, ground_reactions, lab_wrench,
+)
+from tests.conftest import shared_file
+
+ezc3d = pytest.importorskip("ezc3d")
+read_trial = pytest.importorskip("gaittool.io.read").read_trial
+
+FOOT = {"R": ("RHEE", "RMT2", "RMT5", "R.MT1"), "L": ("LHEE", "LMT2", "LMT5", "L.MT1")}
+
+# (file, plate type, max |F| per plate in N as SOURCES.md lists them, side of each plate's contact)
+CASES = [
+    (("qualisys-cgm2", "ClinicalGaitExample__Gait_CGM2_1.c3d"), 2, (689.0, 661.0), ("R", "L")),
+    (("qualisys-cgm2", "GaitWithFunctionalKnee__Gait_FB_CGM2_2.c3d"), 3, (898.0, 882.0), ("R", "L")),
+    (("fukuchi-wbds", "WBDS01walkT01.c3d"), 4, (754.0, 751.0), ("L", "R")),
+]
+
+
+def _feet(trial):
+    return {s: trial.marker_array([m for m in names if m in trial.markers]) for s, names in FOOT.items()}
+
+
+@pytest.mark.parametrize("parts, ptype, peaks, sides", CASES, ids=["amti-type2", "kistler-type3", "bertec-type4"])
+def test_real_plates_peaks_cop_and_feet(parts, ptype, peaks, sides):
+    path = shared_file(*parts)
+    trial = read_trial(path)
+    assert [p.type for p in trial.force_plates] == [ptype, ptype]
+    ez = ezc3d.c3d(str(path), extract_forceplat_data=True)["data"]["platform"]
+    feet = _feet(trial)
+    g = ground_reactions(trial, foot_points=feet)
+    for p, plate in enumerate(trial.force_plates):
+        F, M, centre, normal = lab_wrench(plate, point_rate=trial.rate)
+        # raw peak as in SOURCES.md (ezc3d 1.7.2), and the force on the body points up in stance
+        assert np.linalg.norm(F, axis=1).max() == pytest.approx(peaks[p], abs=1.5)
+        vertical = F @ normal
+        assert vertical.max() > 0.95 * peaks[p] and vertical.min() > -60.0
+        # COP against ezc3d's independent implementation (file frame, mm) where the load is high.
+        # For the Kistler plates ezc3d also applies FORCE_PLATFORM:FPCOPPOLY (Kistler's COP
+        # correction; linear terms -0.041 and 0.052 in this file), which a ForcePlate does not carry.
+        cop, _ = centre_of_pressure(F, M, centre, normal, threshold_n=200.0)
+        with np.errstate(invalid="ignore"):
+            ez_cop = (trial.rotation @ (np.asarray(ez[p]["center_of_pressure"]) / 1000.0)).T
+        ok = np.isfinite(cop).all(axis=1)
+        assert ok.sum() > 100
+        err = np.linalg.norm(cop[ok] - ez_cop[ok], axis=1)
+        if ptype == 3:
+            assert np.all(err < 0.06 * np.linalg.norm(cop[ok] - centre, axis=1) + 5e-4)
+        else:
+            assert err.max() < 1e-6
+        # filtered peak: a little below the raw peak (6 Hz zero-lag), within 5 %
+        fpk = g.force[:, p] @ normal
+        assert 0.95 * vertical.max() < fpk.max() <= vertical.max()
+        # the COP lies on the plate and under the assigned foot in the core of each contact
+        core = fpk > 0.2 * fpk.max()
+        poly = _outline(plate)
+        firm = fpk > 0.5 * fpk.max()      # the Fukuchi right foot walks on the belt's inner edge
+        assert np.all(_outside_distance(poly, g.cop[firm, p, :2]) < 0.005)
+        code = g.foot_assignment[core, p]
+        assert set(np.unique(code)) == {("R", "L").index(sides[p])}
+        d = _hull_distance(g.cop[core, p, :2], feet[sides[p]][core][:, :, :2])
+        assert np.nanmedian(d) < 0.03
+    assert g.invalid_contacts == ()
+    loads, valid = foot_wrenches(g)
+    for s in "RL":
+        assert valid[s].all()
+        assert loads[s][:, 2].max() > 500.0
+
+
+def test_treadmill_assignment_by_belt_agrees_with_the_markers():
+    trial = read_trial(shared_file("fukuchi-wbds", "WBDS01walkT01.c3d"))
+    feet = _feet(trial)
+    by_cop = ground_reactions(trial, foot_points=feet)
+    by_belt = ground_reactions(trial, foot_points=feet, assign_by_belt=True)
+    np.testing.assert_array_equal(by_cop.foot_assignment, by_belt.foot_assignment)
+    # plate 1 is the left belt: one contact per force-based "ON" event of the file (Visual3D)
+    n_contacts = [len(np.flatnonzero(np.diff((by_belt.foot_assignment[:, p] >= 0).astype(int)) == 1))
+                  + int(by_belt.foot_assignment[0, p] >= 0) for p in range(2)]
+    assert n_contacts[0] == pytest.approx(sum(e.label.upper() == "LON" for e in trial.events), abs=1)
+    assert n_contacts[1] == pytest.approx(sum(e.label.upper() == "RON" for e in trial.events), abs=1)
+
+
+def test_stair_plates_sit_at_their_step_heights():
+    trial = read_trial(shared_file("cadop-pyCGM", "Movement_trial.c3d"))
+    g = ground_reactions(trial)
+    heights = [0.0, 0.1955, 0.3889, 0.5838]   # FORCE_PLATFORM:CORNERS z, SOURCES.md
+    for p, h in enumerate(heights):
+        z = g.cop[:, p, 2]
+        assert np.nanmax(np.abs(z - h)) < 2e-3
+        assert np.nanmax(g.force[:, p, 2]) > 1000.0          # SOURCES: 1110-1216 N raw peaks

@@ -1,0 +1,125 @@
+"""Batch runs over a folder of sessions with an injected per-session stage (the real one is the pipeline's)."""
+from __future__ import annotations
+
+import datetime as dt
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+import gaittool.batch as batch
+from gaittool.batch import SUMMARY_FILE, find_sessions, run_batch
+from gaittool.cli import main
+from gaittool.errors import InputError
+
+
+def fake_stage(session, *, template, normative, force, progress):
+    """Stand-in for pipeline.report_session: fails on a session holding CORRUPT, crashes on CRASH."""
+    session = Path(session)
+    progress("reading trials", 0.1)
+    if (session / "CORRUPT").exists():
+        raise InputError(session / "walk01.c3d", "is not a C3D file (bad header)", "re-export it")
+    if (session / "CRASH").exists():
+        os._exit(11)  # a worker dying in native code
+    out = session / "gaittool" / f"report-{template}.pdf"
+    out.parent.mkdir(exist_ok=True)
+    out.write_bytes(b"%PDF-1.4 fake")
+    progress("report written", 1.0)
+    return out
+
+
+def fake_up_to_date(session, *, template):
+    """Up to date when the report exists and is newer than every input file of the session."""
+    session = Path(session)
+    pdf = session / "gaittool" / f"report-{template}.pdf"
+    if not pdf.exists():
+        return False
+    return all(p.stat().st_mtime <= pdf.stat().st_mtime for p in session.iterdir() if p.is_file())
+
+
+def _lab(tmp_path, n=4, corrupt=(2,), crash=()):
+    root = tmp_path / "lab"
+    for i in range(n):
+        s = root / f"patient{i}" / "2026-12-01"
+        s.mkdir(parents=True)
+        if i % 2:
+            (s / "session.toml").write_text("[subject]\nmass = 70.0\n")
+        else:
+            (s / "Static 1.c3d").write_bytes(b"")
+        (s / "walk01.c3d").write_bytes(b"")
+        if i in corrupt:
+            (s / "CORRUPT").write_text("")
+        if i in crash:
+            (s / "CRASH").write_text("")
+    (root / "notes").mkdir()
+    (root / "notes" / "walk_only.c3d").write_bytes(b"")   # trials but no static and no session.toml: not a session
+    return root
+
+
+def test_find_sessions(tmp_path):
+    root = _lab(tmp_path)
+    found = find_sessions(root)
+    assert [p.parent.name for p in found] == ["patient0", "patient1", "patient2", "patient3"]
+    with pytest.raises(InputError, match="is not a folder"):
+        find_sessions(tmp_path / "nope")
+
+
+def test_corrupt_session_and_second_run(tmp_path):
+    root = _lab(tmp_path)
+    seen = []
+    s1 = run_batch(root, jobs=2, stage=fake_stage, is_up_to_date=fake_up_to_date, on_outcome=seen.append)
+    assert [o.status for o in s1.outcomes] == ["done", "done", "failed", "done"]
+    assert len(seen) == 4 and s1.failed
+    bad = s1.outcomes[2]
+    assert "patient2" in bad.session and "is not a C3D file" in bad.reason
+    log = Path(bad.log).read_text()
+    assert "FAILED" in log and "reading trials" in log
+    assert "report written" in Path(s1.outcomes[0].log).read_text()
+    summary = json.loads((root / SUMMARY_FILE).read_text())
+    assert summary["counts"] == {"done": 3, "skipped": 0, "failed": 1}
+    assert summary["sessions"][2]["status"] == "failed"
+    # second run: the three good sessions are up to date, the corrupt one is tried again
+    s2 = run_batch(root, jobs=2, stage=fake_stage, is_up_to_date=fake_up_to_date)
+    assert [o.status for o in s2.outcomes] == ["skipped", "skipped", "failed", "skipped"]
+    assert s2.outcomes[0].reason == "report up to date"
+    # force reruns everything; a changed input makes its session out of date
+    s3 = run_batch(root, force=True, stage=fake_stage, is_up_to_date=fake_up_to_date)
+    assert s3.count("done") == 3
+    walk = root / "patient1" / "2026-12-01" / "walk01.c3d"
+    later = (root / "patient1" / "2026-12-01" / "gaittool" / "report-clinical.pdf").stat().st_mtime + 5
+    os.utime(walk, (later, later))
+    s4 = run_batch(root, stage=fake_stage, is_up_to_date=fake_up_to_date)
+    assert [o.status for o in s4.outcomes] == ["skipped", "done", "failed", "skipped"]
+
+
+def test_since(tmp_path):
+    root = _lab(tmp_path, corrupt=())
+    old = dt.datetime(2020, 1, 1).timestamp()
+    for p in (root / "patient0" / "2026-12-01").iterdir():
+        os.utime(p, (old, old))
+    s = run_batch(root, since=dt.datetime(2025, 1, 1), stage=fake_stage, is_up_to_date=fake_up_to_date)
+    assert s.outcomes[0].status == "skipped" and "not changed since 2025-01-01" in s.outcomes[0].reason
+    assert s.count("done") == 3
+
+
+def test_crashing_worker_is_pinned_to_its_session(tmp_path):
+    root = _lab(tmp_path, corrupt=(), crash=(1,))
+    s = run_batch(root, jobs=2, stage=fake_stage, is_up_to_date=fake_up_to_date)
+    assert [o.status for o in s.outcomes] == ["done", "failed", "done", "done"]
+    assert "crashed" in s.outcomes[1].reason
+
+
+def test_cli_exit_code_and_table(tmp_path, monkeypatch, capsys):
+    root = _lab(tmp_path)
+    monkeypatch.setattr(batch, "_default_stage", lambda: fake_stage)
+    monkeypatch.setattr(batch, "_default_up_to_date", lambda: fake_up_to_date)
+    assert main(["batch", str(root), "--jobs", "2"]) == 1
+    out = capsys.readouterr().out
+    assert "3 done, 0 skipped, 1 failed" in out and "is not a C3D file" in out
+    assert main(["batch", str(root)]) == 1            # the corrupt one still fails
+    assert "0 done, 3 skipped, 1 failed" in capsys.readouterr().out
+    (root / "patient2" / "2026-12-01" / "CORRUPT").unlink()
+    assert main(["batch", str(root)]) == 0
+    assert main(["batch", str(root), "--since", "yesterday"]) == 2
+    assert "--since 'yesterday' is not a date" in capsys.readouterr().err
