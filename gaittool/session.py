@@ -169,7 +169,15 @@ def _check_value(path, section: str, key: str, value, typ):
             raise InputError(path, f"has {where} = {value}, outside the plausible range ({lo}, {hi}] {unit}",
                              f"give {key} in {unit}" + (" (SI units, not mm or cm)" if unit == "m" else ""))
         return float(value)
+    if section == "frame":
+        from gaittool.io.frame import parse_axis
+
+        if not isinstance(value, str):
+            raise InputError(path, f"has {where} = {value!r}, not an axis name", f'write {key} = "y" or "-x"')
+        parse_axis(value, source=f"{path} [frame] {key}")
+        return value.strip().lower()
     if key in _CHOICES:
+        value = value.strip().lower() if isinstance(value, str) else value
         if value not in _CHOICES[key]:
             raise InputError(path, f"has {where} = {value!r}", "use one of " + ", ".join(repr(c) for c in _CHOICES[key]))
         return value

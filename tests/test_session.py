@@ -38,6 +38,7 @@ def test_typo_names_the_closest_key(tmp_path):
     ("[subject]\nheight = 178\n", r"height = 178, outside .* \(SI units, not mm or cm\)"),
     ('[subject]\nsex = "m"\n', r"use one of 'male', 'female'"),
     ("[options]\nmuscles = 1\n", r"not true or false"),
+    ('[frame]\nvertical = "up"\n', r"\[frame\] vertical: has the axis 'up', which is not one of x, y, z"),
 ])
 def test_bad_values(tmp_path, body, match):
     f = tmp_path / "session.toml"

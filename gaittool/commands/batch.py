@@ -20,7 +20,7 @@ def register(app: typer.Typer) -> None:
         template: Annotated[str, typer.Option("--template", "-t", help="Template name or .toml file.")] = "clinical",
         normative: Annotated[Optional[Path], typer.Option("--normative", "-n", help="Normative data file.")] = None,
     ):
-        """Report every session below ROOT in parallel; exit code 1 when any session failed."""
+        """Report every session below ROOT in parallel; exit code 1 when any session failed (cron-friendly)."""
         from rich.console import Console
         from rich.table import Table
 
@@ -49,4 +49,7 @@ def register(app: typer.Typer) -> None:
         console.print(f"{summary.count('done')} done, {summary.count('skipped')} skipped, "
                       f"{summary.count('failed')} failed; summary: {summary.summary_file}", markup=False, soft_wrap=True)
         if summary.failed:
-            raise typer.Exit(1)
+            from gaittool.errors import GaitError
+
+            raise GaitError(summary.summary_file, f"{summary.count('failed')} of {len(summary.outcomes)} sessions failed",
+                            "see the table above and each failed session's gaittool/batch.log")

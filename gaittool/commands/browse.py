@@ -29,4 +29,4 @@ def register(app: typer.Typer) -> None:
             norm = import_normative(normative)
         from gaittool.tui.app import run_browser  # textual is imported only here
 
-        run_browser(tree, normative=norm)
+        run_browser(tree, normative=norm, normative_path=normative)

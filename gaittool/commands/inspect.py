@@ -8,6 +8,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
+from gaittool.errors import InputError
 from gaittool.io.labels import HBM_MARKERS
 
 
@@ -101,21 +102,33 @@ def register(app: typer.Typer) -> None:
         if target.is_dir() or target.name == "session.toml":
             s = load_session(target)
             c = s.config
-            trials = [inspect_trial(p, label_map=c.labels or None, vertical=c.frame.vertical,
-                                    forward=c.frame.forward) for p in s.trials]
+            trials = []
+            for p in s.trials:  # a pre-flight check reports every unreadable trial, not just the first
+                try:
+                    trials.append(inspect_trial(p, label_map=c.labels or None, vertical=c.frame.vertical,
+                                                forward=c.frame.forward))
+                except InputError as exc:
+                    trials.append({"file": str(p), "error": str(exc)})
             out = {"session": str(s.folder), "static": str(s.static) if s.static else None,
                    "walking": [str(p) for p in s.walking], "subject": s.subject, "conflicts": s.conflicts,
                    "trials": trials}
+            failed = [t for t in trials if "error" in t]
             if as_json:
                 typer.echo(json.dumps(out, indent=2, default=str))
-                return
-            typer.echo(f"session {s.folder}: static {s.static.name if s.static else '(none)'}, "
-                       f"{len(s.walking)} walking trial(s)")
-            typer.echo("subject: " + (", ".join(f"{k}={v}" for k, v in s.subject.items()) or "(none)"))
-            for msg in s.conflicts:
-                typer.echo(f"conflict: {msg}")
-            for info in trials:
-                _print(info)
+            else:
+                typer.echo(f"session {s.folder}: static {s.static.name if s.static else '(none)'}, "
+                           f"{len(s.walking)} walking trial(s)")
+                typer.echo("subject: " + (", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+                                                    for k, v in s.subject.items()) or "(none)"))
+                for msg in s.conflicts:
+                    typer.echo(f"conflict: {msg}")
+                for info in trials:
+                    if "error" in info:
+                        typer.echo(f"error: {info['error']}", err=True)
+                    else:
+                        _print(info)
+            if failed:
+                raise typer.Exit(code=InputError.exit_code)
             return
         info = inspect_trial(target)
         if as_json:

@@ -34,7 +34,7 @@ def register(app: typer.Typer) -> None:
                              "or report one session at a time")
         load_template(template)  # a bad template fails before any stage runs
         console = Console(stderr=True)
-        first_error = None
+        failed = []
         for session in sessions:
             with Progress(SpinnerColumn(), TextColumn("[bold]{task.fields[session]}[/] {task.description}"),
                           BarColumn(), TimeElapsedColumn(), console=console, transient=True) as bar:
@@ -51,8 +51,9 @@ def register(app: typer.Typer) -> None:
                     if len(sessions) == 1:
                         raise
                     typer.echo(f"error: {exc}", err=True)
-                    first_error = first_error or exc
+                    failed.append(session)
                     continue
             typer.echo(f"wrote {pdf}")
-        if first_error is not None:
-            raise typer.Exit(first_error.exit_code)
+        if failed:
+            raise GaitError(", ".join(str(s) for s in failed), f"{len(failed)} of {len(sessions)} reports failed",
+                            "see the errors above")

@@ -103,9 +103,9 @@ def plate_wrench(plate: ForcePlate, *, point_rate: float | None = None):
     point_rate : float, Hz, optional
         Marker rate. FORCE_PLATFORM:ZERO = (first, last) is a 1-based inclusive range of marker
         frames (C3D manual) when given, of analog samples otherwise; the channel means over it are
-        removed (baseline). (0, 0), first > last, or first < 1 mean no baseline removal; a range in
-        which the plate is loaded (|Fz| > 20 N after removal would change the contact) is not used
-        and a GaitWarning says so.
+        removed (baseline). (0, 0), first > last, or first < 1 mean no baseline removal. A range in
+        which the plate is loaded is not used (GaitWarning): it is recognised because the rest of
+        the record would then pull on the body (plate-axis Fz > +20 N in more than 5 % of samples).
 
     Returns
     -------

@@ -498,6 +498,10 @@ def import_normative(path: str | Path, *, condition: str | None = None) -> Norma
                      "give a gaittool normative JSON, a pyCGM2 table or JSON, a Vicon .gcd or Winter's table")
 
 
+#: Read normative data in any supported form (gaittool JSON or a published form): the report's ``--normative``.
+load_normative = import_normative
+
+
 def merge_normative(*parts: Normative, name: str | None = None) -> Normative:
     """Combine normative sets (e.g. curves from one file, parameter ranges from another); later wins."""
     curves, params, notes = {}, {}, []

@@ -30,8 +30,9 @@ class ForcePlate:
     corners : (4, 3) float64, m
         Plate corners in the canonical lab frame, in the C3D order (+x+y, -x+y, -x-y, +x-y of the plate).
     origin : (3,) float64, m
-        C3D FORCE_PLATFORM:ORIGIN: vector from the plate's top-surface centre to
-        its transducer origin, in plate coordinates (usually z < 0... as stored).
+        C3D FORCE_PLATFORM:ORIGIN in plate coordinates, with ezc3d's sign convention (z <= 0):
+        the transducer origin seen from the top-surface centre is -origin, so the moment about
+        the surface centre is M_c = M_o + F x origin (type 3: the Kistler sensor offsets a, b, az0).
     channels : (Ta, k) float64
         The plate's analog samples after ANALOG scale/offset (volts or N / N·m
         as the file states), at ``analog_rate``.

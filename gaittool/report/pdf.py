@@ -1,5 +1,5 @@
 """The PDF report: reportlab lays out the pages a template lists; the plots are matplotlib vector
-figures merged onto the pages at 1:1 scale (pypdf). Fonts are DejaVu Sans (shipped with matplotlib),
+figures placed on the pages at 1:1 scale as Form XObjects (pypdf). Fonts are DejaVu Sans (shipped with matplotlib),
 embedded as TrueType subsets both in the text (reportlab) and in the plots (matplotlib ``pdf.fonttype
 42``). Every page has the report title, the patient, the page title and "page i of n".
 The file is written atomically.
@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import datetime as _dt
 import io
+import os
 from pathlib import Path
 
 import matplotlib
-from pypdf import PdfReader, PdfWriter, Transformation
+from pypdf import PdfReader, PdfWriter
+from pypdf.generic import ArrayObject, DecodedStreamObject, DictionaryObject, FloatObject, NameObject
 from reportlab.lib import colors
 from reportlab.lib.pagesizes import A4
 from reportlab.lib.styles import ParagraphStyle
@@ -157,9 +159,10 @@ class _Raw:
 
 
 #: Readable names of common cover-page keys (others: first letter capitalised, "_" -> " ").
-FIELD_LABELS = {"hjc_method": "Hip joint centre method", "medial_markers": "Medial markers",
+FIELD_LABELS = {"hjc_method": "Hip joint centre method", "hip_method": "Hip joint centre method",
+                "folder": "Session folder", "name": "Name", "medial_markers": "Medial markers",
                 "filter": "Filter", "cutoff_hz": "Filter cut-off (Hz)", "filter_mode": "Filter mode",
-                "birth_date": "Birth date", "id": "ID", "name": "Name", "mass": "Body mass", "height": "Height"}
+                "birth_date": "Birth date", "id": "ID", "mass": "Body mass", "height": "Height"}
 
 
 def _field_label(key) -> str:
@@ -191,6 +194,7 @@ def _patient_fields(results: list, session: dict) -> dict:
     subject = {}
     for tr in results:
         subject.update(tr.sidecar.get("subject") or {})
+    subject.update(session.get("subject") or {})
     for key, unit in (("mass", "kg"), ("height", "m"), ("sex", "")):
         if key in subject and key not in fields and subject[key] not in (None, ""):
             fields[key] = f"{subject[key]} {unit}".strip()
@@ -233,8 +237,11 @@ class _Builder:
         return [self._heading("Patient"), _table(rows, [45 * mm, FRAME_W - 45 * mm], self.st, header=False)]
 
     def table_session(self):
-        fields = dict(self.session.get("session") or {})
+        fields = {k: self.session[k] for k in ("name", "folder") if self.session.get(k)}
+        fields.update(self.session.get("session") or {})
         fields.setdefault("trials", ", ".join(tr.name for tr in self.results))
+        for i, conflict in enumerate(self.session.get("conflicts") or (), start=1):
+            fields[f"conflict {i}"] = conflict
         fields["report date"] = _dt.date.today().isoformat()
         fields["template"] = self.template.name
         counts = content.cycle_counts(self.results)
@@ -434,6 +441,34 @@ class _Builder:
         return story
 
 
+def _stream(writer: PdfWriter, data: bytes):
+    st = DecodedStreamObject()
+    st.set_data(data)
+    return writer._add_object(st)
+
+
+def _place_form(writer: PdfWriter, page, fig_page, name: str, x: float, y: float) -> None:
+    """Draw ``fig_page`` on ``page`` with its lower-left corner at (x, y) pt, as a Form XObject.
+
+    The figure keeps its own resources (no renaming, no parsing of its content stream), and the
+    page's content is wrapped in q/Q so that its graphics state cannot leak into the figure.
+    """
+    form = DecodedStreamObject()
+    form.set_data(fig_page.get_contents().get_data())
+    form.update({NameObject("/Type"): NameObject("/XObject"), NameObject("/Subtype"): NameObject("/Form"),
+                 NameObject("/BBox"): ArrayObject([FloatObject(v) for v in fig_page.mediabox]),
+                 NameObject("/Resources"): fig_page["/Resources"].clone(writer)})
+    ref = writer._add_object(form)
+    resources = page["/Resources"].get_object()
+    if "/XObject" not in resources:
+        resources[NameObject("/XObject")] = DictionaryObject()
+    resources["/XObject"].get_object()[NameObject(name)] = ref
+    old = page["/Contents"]
+    old = list(old) if isinstance(old.get_object(), ArrayObject) else [old]
+    page[NameObject("/Contents")] = ArrayObject(
+        [_stream(writer, b"q\n"), *old, _stream(writer, f"\nQ\nq 1 0 0 1 {x:.3f} {y:.3f} cm {name} Do Q\n".encode())])
+
+
 def _resolve_normative(normative) -> Normative | None:
     if normative is None or isinstance(normative, Normative):
         return normative
@@ -501,11 +536,14 @@ def write_report(results: list, *, session: dict | None = None, template: str | 
 
     writer = PdfWriter(clone_from=PdfReader(io.BytesIO(buf.getvalue())))
     figures = PdfReader(io.BytesIO(plots.figures_pdf([fig for *_, fig in b.placements])))
-    for (page_no, x, y, _), fig_page in zip(b.placements, figures.pages):
-        writer.pages[page_no - 1].merge_transformed_page(fig_page, Transformation().translate(x, y))
+    for k, ((page_no, x, y, _), fig_page) in enumerate(zip(b.placements, figures.pages)):
+        _place_form(writer, writer.pages[page_no - 1], fig_page, f"/GtFig{k}", x, y)
     writer.add_metadata({"/Title": tmpl.title, "/Author": "gaittool", "/Creator": f"gaittool {__version__}"})
     out_pdf = Path(out_pdf)
     with atomic_path(out_pdf, suffix=".pdf") as tmp:
         with open(tmp, "wb") as fh:
             writer.write(fh)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # a report is shared: the usual file mode, not mkstemp's 0600
     return out_pdf

@@ -57,6 +57,7 @@ n = 2 passes). No bilinear pre-warping is needed: the discretisation is exact.
 
 _MODES = ("zero-lag", "causal")
 _MIN_RUN_FOR_LFILTER = 16
+_CHUNK_ELEMENTS = 1_000_000   # samples x columns filtered at once (peak memory ~ 25 x 8 bytes each)
 
 
 def butter_lowpass(x, *, cutoff_hz: float = 6.0, rate_hz: float | None = None,
@@ -129,12 +130,15 @@ def butter_lowpass(x, *, cutoff_hz: float = 6.0, rate_hz: float | None = None,
         masks, inverse = np.unique(finite.T, axis=0, return_inverse=True)
         inverse = np.asarray(inverse).ravel()
         groups = [(np.flatnonzero(inverse == g), masks[g]) for g in range(len(masks))]
-    for cols, mask in groups:
-        for a, b in _runs(mask):
-            ys, yds, ydds = _filter_run(X[a:b][:, cols], t[a:b], cutoff_hz, mode)
-            y[a:b, cols] = ys
-            yd[a:b, cols] = yds
-            ydd[a:b, cols] = ydds
+    width = max(1, _CHUNK_ELEMENTS // max(T, 1))       # columns per chunk: bounds the temporaries
+    for group, mask in groups:
+        for c0 in range(0, len(group), width):
+            cols = group[c0:c0 + width]
+            for a, b in _runs(mask):
+                ys, yds, ydds = _filter_run(X[a:b][:, cols], t[a:b], cutoff_hz, mode)
+                y[a:b, cols] = ys
+                yd[a:b, cols] = yds
+                ydd[a:b, cols] = ydds
     return _shape(y, yd, ydd, squeeze)
 
 

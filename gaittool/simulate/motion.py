@@ -42,8 +42,12 @@ LEG_DOFS = {s: [DOF[f"{s}HipFlex"], DOF[f"{s}HipAbAd"], DOF[f"{s}HipRot"], DOF[f
                 DOF[f"{s}AnkleFlex"], DOF[f"{s}AnklePron"]] for s in "RL"}
 FOOT_SEG = {"R": SEGMENT["RFoot"], "L": SEGMENT["LFoot"]}
 HS_PHASE = {"R": 0.0, "L": 0.5}
-#: harmonics kept in the pelvis translation (stride frequency ~0.9 Hz: up to ~5.5 Hz)
-PELVIS_HARMONICS = 6
+#: harmonics kept in the pelvis translation (stride frequency ~0.9 Hz: up to ~3.6 Hz)
+PELVIS_HARMONICS = 4
+#: harmonics of the centre-of-pressure updates of the pelvis path
+COM_HARMONICS = 3
+#: harmonics kept in the stance-leg corrections
+CORRECTION_HARMONICS = 6
 #: stance fractions: end of the heel rocker (foot flat) and heel off
 S_FOOT_FLAT, S_HEEL_OFF = 0.12, 0.55
 #: R0: foot frame of a level foot pointing along +X (X up, Y left, Z backwards)
@@ -372,7 +376,8 @@ class _Builder:
         return out
 
 
-def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0, iterations: int = 8) -> Stride:
+def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0, iterations: int = 6,
+                 plant_feet: bool = True, plant_iterations: int = 6) -> Stride:
     """Solve one periodic stride of the pattern for the subject (module docstring).
 
     Parameters
@@ -458,44 +463,69 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
     q[:, :3] = trend + _lowpass(contact - trend, PELVIS_HARMONICS)
     cop_total_d = np.nansum(cop_d * share[:, :, None], 1)
 
-    # 4. trunk lean keeps the centre of pressure on its designed path (pendulum relation)
-    trunk = [DOF["TrunkTilt"], DOF["TrunkFlex"]]
-    q_trunk0 = q[:, trunk].copy()
-    corr = np.zeros((N, 2))
-    history = []
-    qT = subject.model.mass.sum()
-    th = SEGMENT["Thorax"]
+    # 4. stance feet planted exactly: the six leg DOFs solved for the designed foot pose,
+    # joining the pattern's own foot path at touch-down and lift-off (corrections vanish there)
+    targets = {}
+    for i, side in enumerate("RL"):
+        idx = np.flatnonzero(stance[:, i])
+        heels = fp_now(side, idx)
+        R_t = np.empty((len(idx), 3, 3))
+        o_t = np.empty((len(idx), 3))
+        for shift in np.unique(heels[:, 0]):
+            sel = heels[:, 0] == shift
+            fp = dict(footprint[side], heel=heels[sel][0])
+            R_t[sel], o_t[sel] = b.foot_targets(side, fp, s_frac[side][idx[sel]], pattern.contact,
+                                                P0.R[idx[sel], FOOT_SEG[side]])
+        ankle_t = o_t + R_t[:, :, 0] * subject.geometry.stj_offset[side]
+        targets[side] = (idx, R_t, o_t, ankle_t)
+    # 5. pelvis path: start from progression + lateral sway; the height keeps the binding
+    # stance knee at its pattern flexion; then the horizontal path is iterated so that the
+    # whole-body centre of pressure follows the designed heel-to-toe path (pendulum relation)
+    ph = b.phase
+    q[:, 0] = v * b.t
+    q[:, 1] = -0.018 * np.cos(2 * np.pi * (ph - 0.5 * b.to))
+    legs = LEG_DOFS["R"] + LEG_DOFS["L"]
+    slip_history, history = [], []
     for it in range(iterations + 1):
-        q[:, trunk] = q_trunk0 + corr
+        z_legs = b.pelvis_height(q, q, P0.R[:, 0], targets, harmonics=PELVIS_HARMONICS)
+        q[:, 2] = z_legs - 0.004
+        for _ in range(plant_iterations if (plant_feet and it == 0) else (2 if plant_feet else 0)):
+            # fixed point: the pattern becomes the band-limited planted solution, so that the
+            # touch-down and lift-off blends (where the foot follows the pattern) vanish too
+            q_pat = q.copy()
+            P_pat = forward_kinematics(b.model, q_pat)
+            for i, side in enumerate("RL"):
+                idx, R_t, o_t, _ = targets[side]
+                o_pat = P_pat.o[idx, FOOT_SEG[side]]
+                lam = _landing(s_frac[side][idx])
+                o_tt = o_t + lam[:, None] * (o_pat - o_t)
+                R_tt = R_t @ _exp(lam[:, None] * _vee_log(np.einsum("nji,njk->nik", R_t, P_pat.R[idx, FOOT_SEG[side]])))
+                slip_history.append(float(np.max(np.linalg.norm(o_pat - o_t, axis=1))))
+                q = b.ik_stance(q, side, R_tt, o_tt, idx)
+            q[:, legs] = q_pat[:, legs] + _lowpass(q[:, legs] - q_pat[:, legs], CORRECTION_HARMONICS)
         wrench = whole_body_wrench(b.model, q, period=T, speed=v)
         err = cop_total_d[:, :2] - wrench["cop"][:, :2]
         history.append(float(np.max(np.abs(err))))
         if it == iterations:
             break
-        # COM shift per radian of trunk tilt (x) and lateral flexion (y), from the model
-        h_lever = float(np.mean(np.linalg.norm(wrench["c"][:, th] - wrench["poses"].o[:, SEGMENT["Abdomen"]], axis=1)))
-        gain = (subject.model.mass[th] + 0.5 * subject.model.mass[SEGMENT["Abdomen"]]) / qT * h_lever
         zc = float(np.mean(wrench["com"][:, 2]))
         E = np.fft.rfft(err, axis=0)
         w = 2 * np.pi * np.arange(E.shape[0]) / T
         dx = np.fft.irfft(E / (1 + zc * w[:, None] ** 2 / G), n=N, axis=0)
-        # trunk tilt (+: forward lean) moves the COM forward; lateral flexion (+: right lean) moves it right
-        corr[:, 0] += 0.8 * dx[:, 0] / gain
-        corr[:, 1] += -0.8 * dx[:, 1] / gain
-        corr = _lowpass(corr, 25)
+        q[:, :2] += 0.6 * _lowpass(dx, COM_HARMONICS)
     qd = spectral_derivative(q - np.outer(b.t, _e0(v)), period=T) + _e0(v)
     qdd = spectral_derivative(q - np.outer(b.t, _e0(v)), period=T, order=2)
     loads = split_loads(wrench, share, stance, cop_d)
     tau = true_joint_forces(b.model, q, wrench, loads)
     info = {"cop_error_history_m": history, "hip_scale": scale, "natural_stride": stride_nat,
-            "trunk_correction_deg": float(np.degrees(np.abs(corr).max()))}
+            "slip_history_m": slip_history}
     return Stride(pattern=pattern, rate=rate, T=T, speed=v, q=q, qd=qd, qdd=qdd, toe_off=b.to, stance=stance,
                   share=share, force=loads["force"], cop=loads["cop"], free_moment=loads["free_moment"], tau=tau,
                   footprint=footprint, cop_design=cop_d, info=info)
 
 
 #: stance fraction over which the foot joins (touch-down) and leaves (lift-off) the pattern's path
-S_LANDING = 0.06
+S_LANDING = 0.10
 
 
 def _landing(s):

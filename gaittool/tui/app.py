@@ -47,6 +47,8 @@ STAGES: dict[str, tuple[str, str]] = {
     "report": ("gaittool.pipeline", "report_session"),
     "solve": ("gaittool.pipeline", "solve_session"),
 }
+#: Unreadable results notified one by one; more are summed up in one notification.
+MAX_ERROR_NOTICES = 3
 #: Below this many columns the screen gets the ``-narrow`` class.
 NARROW_WIDTH = 100
 
@@ -67,6 +69,13 @@ class TrialFailed(Message):
 
     key: str
     problem: str
+
+
+@dataclass
+class LoadFinished(Message):
+    """Every queued trial was read (or failed); ``keys`` are the trials of this scan."""
+
+    keys: list
 
 
 @dataclass
@@ -117,6 +126,8 @@ class GaitBrowser(App[None]):
         The sessions and trials to show (from :func:`gaittool.tui.sessions.discover`).
     normative : gaittool.gait.normative.Normative or None
         Reference data for the bands and the parameter flags.
+    normative_path : Path or None
+        The file ``normative`` was read from, handed to the report stage (``normative=``).
     stages : dict or None
         Stage name -> callable ``fn(session_dir, *, force, progress)``; default :data:`STAGES`,
         resolved from ``gaittool.pipeline`` when a stage is run.
@@ -173,11 +184,12 @@ class GaitBrowser(App[None]):
         Binding("f5", "refresh_tree", "Reload", show=False),
     ]
 
-    def __init__(self, tree: BrowseTree, *, normative: Any = None,
+    def __init__(self, tree: BrowseTree, *, normative: Any = None, normative_path: Path | None = None,
                  stages: Mapping[str, Callable[..., Any]] | None = None) -> None:
         super().__init__()
         self.session_tree = tree
         self.normative = normative
+        self.normative_path = normative_path
         self._stages = dict(stages) if stages is not None else None
         self.results: dict[str, TrialResults] = {}
         self.errors: dict[str, str] = {}
@@ -324,6 +336,7 @@ class GaitBrowser(App[None]):
             except Exception as exc:  # the results are fine; only the up-to-date test could not run
                 stale = f"could not check whether it is up to date ({describe_error(exc)})"
             self.post_message(TrialLoaded(key, results, stale))
+        self.post_message(LoadFinished(list(keys)))
 
     def on_trial_loaded(self, message: TrialLoaded) -> None:
         if self._ui_gone():
@@ -332,7 +345,8 @@ class GaitBrowser(App[None]):
         self.errors.pop(message.key, None)
         if message.stale:
             self.stale[message.key] = message.stale
-            self.notify(f"{message.key}: stale result: {message.stale}", severity="warning", timeout=6)
+        else:
+            self.stale.pop(message.key, None)
         self._relabel(message.key)
         if message.key == self.current_key:
             self._show_trial(message.key)
@@ -343,9 +357,25 @@ class GaitBrowser(App[None]):
         self.errors[message.key] = message.problem
         self.results.pop(message.key, None)
         self._relabel(message.key)
-        self.notify(message.problem, title="cannot read results", severity="error", timeout=8)
+        if sum(1 for k in self.errors) <= MAX_ERROR_NOTICES:
+            self.notify(message.problem, title="cannot read results", severity="error", timeout=8)
         if message.key == self.current_key:
             self._show_trial(message.key)
+
+    def on_load_finished(self, message: LoadFinished) -> None:
+        if self._ui_gone():
+            return
+        if message.keys and message.keys[0] == self.current_key:
+            self._show_session_info()
+        stale = [k for k in message.keys if k in self.stale]
+        if stale:
+            names = ", ".join(stale[:3]) + (f" and {len(stale) - 3} more" if len(stale) > 3 else "")
+            self.notify(f"{len(stale)} stale result(s): {names}; the quality tab says why, r re-runs the report",
+                        title="out of date", severity="warning", timeout=8)
+        failed = [k for k in message.keys if k in self.errors]
+        if len(failed) > MAX_ERROR_NOTICES:
+            self.notify(f"{len(failed)} results could not be read (marked ✗ in the list)",
+                        title="cannot read results", severity="error", timeout=8)
 
     # ------------------------------------------------------------------ showing a trial
     def select_trial(self, key: str) -> None:
@@ -631,7 +661,8 @@ class GaitBrowser(App[None]):
 
         try:
             fn = self._stage_function(stage)
-            output = fn(session_dir, force=force, progress=progress)
+            extra = {"normative": str(self.normative_path)} if stage == "report" and self.normative_path else {}
+            output = fn(session_dir, force=force, progress=progress, **extra)
         except GaitError as exc:
             self.post_message(StageFailed(stage, session, str(exc)))
         except Exception as exc:  # a bug in a stage must not take the browser down: show it
@@ -694,6 +725,6 @@ class GaitBrowser(App[None]):
         self.load_trials(keys)
 
 
-def run_browser(tree: BrowseTree, *, normative: Any = None) -> None:
+def run_browser(tree: BrowseTree, *, normative: Any = None, normative_path: Path | None = None) -> None:
     """Run the browser in the terminal until the user quits."""
-    GaitBrowser(tree, normative=normative).run()
+    GaitBrowser(tree, normative=normative, normative_path=normative_path).run()

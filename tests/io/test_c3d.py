@@ -151,3 +151,53 @@ def test_kistler_cop_polynomial_applied_and_round_tripped(tmp_path):
     assert isinstance(back, KistlerPlate)
     np.testing.assert_allclose(back.cop_poly, poly, rtol=1e-6)
     np.testing.assert_allclose(plate_wrench(back)["cop"], w["cop"], atol=1e-6)
+
+
+def _patch_param(data: bytearray, name: bytes, fmt: str, values) -> None:
+    """Overwrite the values of a 1-D C3D parameter in place (Intel byte order; C3D parameter record layout:
+    name length, group id, name, next-offset int16, type int8, ndims, dims, data)."""
+    start = (data[0] - 1) * 512 + 4
+    i = data.find(name, start)
+    assert i > 0 and data[i - 2] == len(name)
+    j = i + len(name) + 2
+    ndims = data[j + 1]
+    k = j + 2 + ndims
+    struct_fmt = "<%d%s" % (len(values), fmt)
+    import struct
+
+    data[k:k + struct.calcsize(struct_fmt)] = struct.pack(struct_fmt, *values)
+
+
+def test_analog_offset_and_gen_scale_are_applied(tmp_path):
+    # stored raw values r; the reader must return (r - OFFSET) * SCALE * GEN_SCALE (C3D user guide, ANALOG group)
+    T = 5
+    tr = Trial(markers={"A": np.ones((T, 3))}, rate=100.0, analogs={"a1": np.full(T, 10.0), "a2": np.full(T, 20.0)},
+               analog_rate=100.0)
+    f = tmp_path / "o.c3d"
+    write_c3d(f, tr)
+    data = bytearray(f.read_bytes())
+    _patch_param(data, b"OFFSET", "h", [3, 5])
+    _patch_param(data, b"GEN_SCALE", "f", [0.5])
+    g = tmp_path / "o2.c3d"
+    g.write_bytes(bytes(data))
+    back = read_c3d(g)
+    np.testing.assert_allclose(back.analogs["a1"], (10.0 - 3) * 0.5)
+    np.testing.assert_allclose(back.analogs["a2"], (20.0 - 5) * 0.5)
+
+
+def test_written_y_up_file_is_detected_and_user_map_applies(tmp_path):
+    # a standing subject written in a Y-up lab (file = canonical rotated), untagged: the reader must find Y up
+    pose = {"LASI": [0.1, 0.12, 0.95], "RASI": [0.1, -0.12, 0.95], "LPSI": [-0.08, 0.05, 1.0],
+            "RPSI": [-0.08, -0.05, 1.0], "LHEE": [-0.05, 0.1, 0.05], "RHEE": [-0.05, -0.1, 0.05],
+            "KNEE_L": [0.02, 0.1, 0.5]}
+    R = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # x_canon = R @ x_file for a Y-up file
+    markers = {k: np.tile(R.T @ np.asarray(v), (6, 1)) for k, v in pose.items()}
+    write_c3d(tmp_path / "y.c3d", Trial(markers=markers, rate=100.0), mark_canonical=False)
+    t = read_c3d(tmp_path / "y.c3d", label_map={"KNEE_L": "LLEK"})
+    np.testing.assert_allclose(t.rotation, R, atol=1e-12)
+    np.testing.assert_allclose(t.markers["LASIS"][0], pose["LASI"], atol=1e-6)
+    np.testing.assert_allclose(t.markers["LLEK"][0], pose["KNEE_L"], atol=1e-6)
+    assert t.original_labels["LLEK"] == "KNEE_L"
+    # overrides win over detection: declare the file Z-up, forward +X
+    t2 = read_c3d(tmp_path / "y.c3d", vertical="z", forward="x")
+    np.testing.assert_allclose(t2.rotation, np.eye(3))

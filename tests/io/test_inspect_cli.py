@@ -40,6 +40,11 @@ def test_inspect_table_and_session(tmp_path):
     assert r.exit_code == 0 and re.search(r"LHEE\s+LHEE\s+86\.0\s+7\n", r.output)
     r = CliRunner().invoke(app, ["inspect", str(tmp_path)])
     assert r.exit_code == 0 and "1 walking trial(s)" in r.output
+    (tmp_path / "walk_broken.c3d").write_bytes(f.read_bytes()[:-600])   # one bad trial: reported, others still shown
+    r = CliRunner().invoke(app, ["inspect", str(tmp_path)])
+    assert r.exit_code == 2 and "2 walking trial(s)" in r.output and re.search(r"LASIS\s+LASI\s+100\.0", r.output)
+    assert "walk_broken.c3d: is truncated" in r.output
+    (tmp_path / "walk_broken.c3d").unlink()
 
 
 def test_bad_inputs_exit_non_zero(tmp_path, capsys):

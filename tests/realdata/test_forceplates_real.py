@@ -40,19 +40,22 @@ def test_real_plates_peaks_cop_and_feet(parts, ptype, peaks, sides):
         assert np.linalg.norm(F, axis=1).max() == pytest.approx(peaks[p], abs=1.5)
         vertical = F @ normal
         assert vertical.max() > 0.95 * peaks[p] and vertical.min() > -60.0
-        # COP against ezc3d's independent implementation (file frame, mm) where the load is high.
-        # For the Kistler plates ezc3d also applies FORCE_PLATFORM:FPCOPPOLY (Kistler's COP
-        # correction; linear terms -0.041 and 0.052 in this file), which a ForcePlate does not carry.
-        cop, _ = centre_of_pressure(F, M, centre, normal, threshold_n=200.0)
+        # force and moment about the surface centre against ezc3d's independent implementation
+        # (file frame, N and N·mm)
         with np.errstate(invalid="ignore"):
+            ez_F = (trial.rotation @ np.asarray(ez[p]["force"])).T
+            ez_M = (trial.rotation @ (np.asarray(ez[p]["moment"]) / 1000.0)).T
             ez_cop = (trial.rotation @ (np.asarray(ez[p]["center_of_pressure"]) / 1000.0)).T
+        np.testing.assert_allclose(F, ez_F, atol=1e-6)
+        np.testing.assert_allclose(M, ez_M, atol=1e-6)
+        # COP where the load is high. For the Kistler plates ezc3d also applies
+        # FORCE_PLATFORM:FPCOPPOLY (Kistler's COP correction polynomials, up to ~1 cm here), which a
+        # ForcePlate does not carry; the identical force and moment above check the type-3 equations.
+        cop, _ = centre_of_pressure(F, M, centre, normal, threshold_n=200.0)
         ok = np.isfinite(cop).all(axis=1)
         assert ok.sum() > 100
-        err = np.linalg.norm(cop[ok] - ez_cop[ok], axis=1)
-        if ptype == 3:
-            assert np.all(err < 0.06 * np.linalg.norm(cop[ok] - centre, axis=1) + 5e-4)
-        else:
-            assert err.max() < 1e-6
+        if ptype != 3:
+            assert np.max(np.abs(cop[ok] - ez_cop[ok])) < 1e-6
         # filtered peak: a little below the raw peak (6 Hz zero-lag), within 5 %
         fpk = g.force[:, p] @ normal
         assert 0.95 * vertical.max() < fpk.max() <= vertical.max()

@@ -164,3 +164,62 @@ def test_frames_with_missing_values_are_left_out(tmp_path):
     storage = opensim.Storage(str(path))
     assert storage.getSize() == 47
     assert storage.getStateVector(10).getData().get(0) == pytest.approx(-knee[13])
+
+
+def test_gait2392_takes_the_clinical_sense_of_each_angle(tmp_path, shared_data):
+    """Drive gait2392 in OpenSim with the exported .mot, one clinical angle per frame, and check
+    the clinical meaning on the model's bodies (independent of the sign table)."""
+    opensim = pytest.importorskip("opensim")
+    model_path = shared_data / "opensim" / "opensim-models" / "Models" / "Gait2392_Simbody" / "gait2392_thelen2003muscle.osim"
+    if not model_path.exists():
+        pytest.skip(f"{model_path} is absent")
+    poses = [("Rotation RHipFlex", 30.0), ("Rotation RKneeFlex", 40.0), ("Rotation RAnkleFlex", 20.0),
+             ("Rotation RAnklePron", 15.0), ("Rotation PelvicTil", 10.0), ("Rotation PelvicObl", 8.0),
+             ("Rotation PelvicRot", 10.0), ("Rotation LHipAbAd", 10.0), ("Rotation TrunkTilt", 15.0),
+             ("Rotation LHipRot", 15.0), (None, 0.0)]
+    angles = ("PelvicTil", "PelvicObl", "PelvicRot", "TrunkTilt", "RHipFlex", "RKneeFlex", "RAnkleFlex",
+              "RAnklePron", "LHipAbAd", "LHipRot")
+    data = {f"Rotation {a}": np.zeros(len(poses)) for a in angles}
+    for k, (label, value) in enumerate(poses):
+        if label:
+            data[label][k] = value
+    ch = {lab: Channel(lab, "deg", "", 100.0, x) for lab, x in data.items()}
+    _, names, table = read_opensim_table(export_mot(make_trial_results("p", {}, ch, {}), tmp_path / "p.mot"))
+    model = opensim.Model(str(model_path))
+    state = model.initSystem()
+
+    def pose(k):
+        for name, value in zip(names[1:], table[k, 1:]):
+            model.getCoordinateSet().get(name).setValue(state, np.radians(value), False)
+        model.assemble(state)
+        model.realizePosition(state)
+        out = {}
+        for body in ("pelvis", "femur_r", "tibia_r", "talus_r", "calcn_r", "toes_r", "femur_l", "tibia_l", "torso"):
+            tr = model.getBodySet().get(body).getTransformInGround(state)
+            p, R = tr.p(), tr.R()
+            out[body] = (np.array([p.get(i) for i in range(3)]),
+                         np.array([[R.get(i, j) for j in range(3)] for i in range(3)]))
+        return out
+
+    neutral = pose(10)
+    b = pose(0)   # hip flexion: the knee moves forward of the hip (ground X forward)
+    assert b["tibia_r"][0][0] - b["femur_r"][0][0] > 0.15
+    b = pose(1)   # knee flexion: the ankle moves behind the knee
+    assert b["talus_r"][0][0] - b["tibia_r"][0][0] < -0.15
+    b = pose(2)   # dorsiflexion: the toes rise relative to the heel
+    rise = lambda p: p["toes_r"][0][1] - p["calcn_r"][0][1]
+    assert rise(b) - rise(neutral) > 0.03
+    b = pose(3)   # pronation (eversion): the lateral border (calcn_r +Z, to the right) rises
+    assert b["calcn_r"][1][1, 2] > 0.1
+    b = pose(4)   # anterior pelvic tilt: the pelvis X axis points down
+    assert b["pelvis"][1][1, 0] < -0.15
+    b = pose(5)   # obliquity + : the right side of the pelvis rises
+    assert b["pelvis"][1][1, 2] > 0.1
+    b = pose(6)   # pelvic rotation + : turn to the left, X axis towards -Z (left)
+    assert b["pelvis"][1][2, 0] < -0.15
+    b = pose(7)   # left hip adduction: the left knee moves medially (towards +Z)
+    assert (b["tibia_l"][0][2] - b["femur_l"][0][2]) - (neutral["tibia_l"][0][2] - neutral["femur_l"][0][2]) > 0.05
+    b = pose(8)   # trunk forward lean: the torso's long axis tilts forward
+    assert b["torso"][1][0, 1] > 0.2
+    b = pose(9)   # left hip internal rotation: the left femur's anterior axis turns medially (+Z)
+    assert b["femur_l"][1][2, 0] > 0.2

@@ -16,6 +16,7 @@ from textual.widgets import DataTable, Input, OptionList, Tree
 from gaittool.tui.app import GaitBrowser
 from gaittool.tui.sessions import tree_from_results
 from gaittool.tui.widgets import CurvePlot, HelpScreen
+from tests.tui.synthetic import make_trial
 
 
 def run(coro):
@@ -80,7 +81,7 @@ def test_open_move_to_trial_and_plot_knee_flexion(trials, normative):
     run(go())
 
 
-def test_individual_cycles_on_demand(trials):
+def test_individual_cycles_on_demand_and_time_series(trials):
     async def go():
         app = GaitBrowser(tree_from_results(trials))
         async with app.run_test(size=(80, 24)) as pilot:
@@ -96,6 +97,14 @@ def test_individual_cycles_on_demand(trials):
                 assert any(len(y) == 101 and np.allclose(y, row) for y in drawn)
             # 2 sides x 5 cycles + 2 means instead of 2 x (mean + 2 SD lines)
             assert len(drawn) == 2 * (len(cycles) + 1) and n_before == 2 * 3
+            # a channel without cycles is plotted over time
+            await pilot.press("slash", *"walking", "enter")
+            await pilot.pause()
+            curve = plot.curve
+            speed = trials[0].channels["Walking.Speed"]
+            assert curve.mode == "time" and curve.labels == ("Walking.Speed",)
+            np.testing.assert_allclose(curve.x, np.arange(len(speed.data)) / 100.0)
+            np.testing.assert_allclose(curve.sides[0].mean, speed.data)
 
     run(go())
 
@@ -115,28 +124,12 @@ def test_channel_search_filters_the_list(trials):
             await pilot.press("enter")
             await pilot.pause()
             assert app.query_one(CurvePlot).curve.labels == ("Rotation LAnkleFlex", "Rotation RAnkleFlex")
-            await pilot.press("slash", *(["backspace"] * 5), *"moment knee")
+            await pilot.press("slash", "ctrl+u", *"moment knee")
             await pilot.pause()
             assert option_names(app) == ["Moment KneeFlex"]
-            await pilot.press(*(["backspace"] * 11), *"zzz")
+            await pilot.press("ctrl+u", *"zzz")
             await pilot.pause()
             assert option_names(app) == []
-
-    run(go())
-
-
-def test_channel_without_cycles_is_plotted_over_time(trials):
-    async def go():
-        app = GaitBrowser(tree_from_results(trials))
-        async with app.run_test(size=(80, 24)) as pilot:
-            await settle(app, pilot)
-            await pilot.press("slash", *"walking", "enter")
-            await pilot.pause()
-            curve = app.query_one(CurvePlot).curve
-            speed = trials[0].channels["Walking.Speed"]
-            assert curve.mode == "time" and curve.labels == ("Walking.Speed",)
-            np.testing.assert_allclose(curve.x, np.arange(len(speed.data)) / 100.0)
-            np.testing.assert_allclose(curve.sides[0].mean, speed.data)
 
     run(go())
 
@@ -172,9 +165,9 @@ def test_tables_show_parameters_events_and_quality(trials, normative):
     run(go())
 
 
-def test_help_screen_lists_the_keys(trials):
+def test_help_screen_and_trial_keys(trials):
     async def go():
-        app = GaitBrowser(tree_from_results(trials))
+        app = GaitBrowser(tree_from_results(trials + [make_trial("walk03", seed=3)]))
         async with app.run_test(size=(80, 24)) as pilot:
             await settle(app, pilot)
             await pilot.press("question_mark")
@@ -186,8 +179,15 @@ def test_help_screen_lists_the_keys(trials):
             await pilot.press("escape")
             await pilot.pause()
             assert not isinstance(app.screen, HelpScreen)
+            seen = []
+            for key in ("right_square_bracket", "right_square_bracket", "right_square_bracket",
+                        "left_square_bracket"):
+                await pilot.press(key)
+                await pilot.pause()
+                seen.append(app.current_key.split("/")[1])
+            return seen
 
-    run(go())
+    assert run(go()) == ["walk02", "walk03", "walk01", "walk03"]
 
 
 def test_layout_adapts_to_the_terminal(trials):
@@ -204,20 +204,3 @@ def test_layout_adapts_to_the_terminal(trials):
     assert side80 == 20 and side160 == 32
     assert plot80.width >= 30 and plot80.height >= 12          # readable at 80x24
     assert plot160.width > plot80.width and plot160.height > plot80.height
-
-
-def test_next_and_previous_trial_keys(trials):
-    async def go():
-        app = GaitBrowser(tree_from_results(trials + [__import__("tests.tui.synthetic", fromlist=["x"])
-                                                      .make_trial("walk03", seed=3)]))
-        async with app.run_test(size=(80, 24)) as pilot:
-            await settle(app, pilot)
-            seen = []
-            for key in ("right_square_bracket", "right_square_bracket", "right_square_bracket",
-                        "left_square_bracket"):
-                await pilot.press(key)
-                await pilot.pause()
-                seen.append(app.current_key.split("/")[1])
-            return seen
-
-    assert run(go()) == ["walk02", "walk03", "walk01", "walk03"]

@@ -3,6 +3,7 @@ and running the report from the UI (the pipeline function replaced by a fake tha
 from __future__ import annotations
 
 import asyncio
+import hashlib
 import os
 import sys
 import threading
@@ -30,7 +31,9 @@ def write_session(root: Path, name: str, seeds=(1, 2), *, inputs: bool = True) -
     for i, seed in enumerate(seeds):
         trial = make_trial(f"walk0{i + 1}", seed=seed)
         if inputs:
-            (session / f"{trial.name}.c3d").write_bytes(b"c3d placeholder " + trial.name.encode())
+            content = b"c3d placeholder " + trial.name.encode()
+            (session / f"{trial.name}.c3d").write_bytes(content)
+            trial.sidecar["provenance"]["inputs"] = {f"{trial.name}.c3d": hashlib.sha256(content).hexdigest()}
         old = time.time() - 100
         if inputs:
             os.utime(session / f"{trial.name}.c3d", (old, old))

@@ -1,0 +1,80 @@
+"""Report speed: the PDF from solved results (synthetic trials shaped like results/store.py output, or the
+results files of a session given on the command line), and optionally the full pipeline on a session.
+
+    python benchmarks/bench_report.py                       # synthetic: 1 and 4 trials of 60 s, both templates
+    python benchmarks/bench_report.py SESSION               # SESSION/gaittool/*.mox results -> report
+    python benchmarks/bench_report.py SESSION --pipeline    # plus gaittool.pipeline.report_session(force=True)
+
+Prints wall time, ms per trial frame, frames/s and peak Python memory (tracemalloc).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from gaittool.gait.normative import build_normative  # noqa: E402
+from gaittool.report.pdf import write_report  # noqa: E402
+
+
+def _measure(label: str, fn, frames: int) -> None:
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    fn()
+    dt = time.perf_counter() - t0
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    print(f"{label:<48s} {dt:7.2f} s  {1000 * dt / frames:7.3f} ms/frame  {frames / dt:9.0f} frames/s  "
+          f"peak {peak / 2**20:6.1f} MiB")
+
+
+def synthetic(out: Path) -> None:
+    from tests.report.synthetic import make_trial
+
+    # 60 s at 100 Hz: ~54 cycles per side
+    trials = [make_trial(f"Walk{i:02d}", n_cycles=54, seed=i, n_invalid_kinetics=5) for i in range(4)]
+    norm = build_normative([make_trial(f"N{i}", n_cycles=10, seed=100 + i) for i in range(5)], name="synthetic normals")
+    frames = 6000
+    for template in ("clinical", "summary"):
+        _measure(f"{template}, 1 trial of 60 s, normative + GDI",
+                 lambda: write_report(trials[:1], template=template, normative=norm, out_pdf=out / f"{template}1.pdf"),
+                 frames)
+    _measure("clinical, 4 trials of 60 s, normative + GDI",
+             lambda: write_report(trials, normative=norm, out_pdf=out / "clinical4.pdf"), 4 * frames)
+    _measure("clinical, 1 trial, no normative",
+             lambda: write_report(trials[:1], out_pdf=out / "plain.pdf"), frames)
+
+
+def session(path: Path, out: Path, pipeline: bool) -> None:
+    from gaittool.report.collect import collect_results
+
+    results = collect_results(path)
+    frames = sum(int(r.header.get("nr_of_samples") or 0) for r in results) or 1
+    _measure(f"report from results ({len(results)} trials)",
+             lambda: write_report(results, out_pdf=out / "session.pdf"), frames)
+    if pipeline:
+        from gaittool.pipeline import report_session
+
+        _measure("full pipeline (force) + report",
+                 lambda: report_session(path, out_pdf=out / "pipeline.pdf", force=True), frames)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("session", nargs="?", type=Path)
+    ap.add_argument("--pipeline", action="store_true")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        if args.session is None:
+            synthetic(Path(tmp))
+        else:
+            session(args.session, Path(tmp), args.pipeline)
+
+
+if __name__ == "__main__":
+    main()
