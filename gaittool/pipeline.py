@@ -266,7 +266,8 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
                 from gaittool.muscles.polynomial import load_muscle_model
                 progress(f"{name}: muscles", 0.0)
                 mm = load_muscle_model(scale=model_scale(model))
-                mus = solve_muscles(mm, kin.q, dyn.tau, progress=lambda f: progress(f"{name}: muscles", f))
+                mus = solve_muscles(mm, kin.q, dyn.tau,
+                                    progress=lambda done, total: progress(f"{name}: muscles", done / max(total, 1)))
         _save_cache(cache, solve_key, kin, dyn, mus)
     progress(f"{name}: events", 0.0)
     # cycle kinetics validity comes from the clean plate contacts of each stance (gait/parameters)
@@ -293,11 +294,24 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
 
 
 def model_scale(model: Model) -> dict[str, float]:
-    """Segment lengths of the subject over gait2392's (for scaling the muscle paths)."""
-    from gaittool.muscles.polynomial import reference_lengths
-    ref = reference_lengths()
-    own = model.segment_lengths
-    return {k: own[k] / ref[k] for k in ref if k in own and ref[k] > 0}
+    """Subject segment lengths over gait2392's, for scaling the muscle paths (docs/muscles.md):
+    pelvis = hip centre to hip centre, thigh = hip to knee centre, shank = knee to ankle centre,
+    foot = ankle centre to the MTP joint (the MT2 marker), means of both sides."""
+    from gaittool.muscles.polynomial import load_muscle_model
+    ref = load_muscle_model().reference_segment_lengths
+    g = model.geometry
+    foot = []
+    for s in "RL":
+        name = f"{s}MT2"
+        if name in model.marker_names:
+            ankle_in_foot = np.array([g.stj_offset[s], 0.0, 0.0])
+            foot.append(float(np.linalg.norm(model.marker_local[model.marker_index(name)] - ankle_in_foot)))
+    own = {"pelvis": float(np.linalg.norm(g.hip["R"] - g.hip["L"])),
+           "thigh": float(np.mean([g.thigh_length[s] for s in "RL"])),
+           "shank": float(np.mean([g.shank_length[s] for s in "RL"]))}
+    if foot:
+        own["foot"] = float(np.mean(foot))
+    return {k: own[k] / ref[k] for k in own if k in ref and ref[k] > 0}
 
 
 def solve_session(session: Session | str | Path, *, force: bool = False, options: SolveOptions | None = None,

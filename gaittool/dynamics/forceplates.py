@@ -41,6 +41,7 @@ EDGE_MARGIN = 0.02         # m: a foot point this far beyond the plate edge -> o
 PLANTED_HEIGHT = 0.06      # m: a foot whose lowest point is this close to the surface may stand on it
 PLANTED_SPEED = 0.3        # m/s: ... and moves with the stance foot (relative horizontal speed)
 MIN_BAD_FRAMES = 3         # frames a condition must hold to invalidate a contact
+TOE_EXTENSION = 0.35       # toes: forefoot points pushed forward by this fraction of heel -> forefoot
 CORE_FRACTION = 0.2        # checks use the frames loaded above this fraction of the plate's peak
 
 
@@ -271,8 +272,9 @@ def ground_reactions(trial: Trial, *, foot_points: dict[str, np.ndarray] | None 
     ----------
     trial : Trial
     foot_points : dict, optional
-        ``{"R": (T, K, 3), "L": (T, K, 3)}`` canonical-frame points of each foot (e.g. heel, MT2, MT5
-        markers; NaN allowed). Without them (and without ``assign_by_belt``) contacts stay unassigned.
+        ``{"R": (T, K, 3), "L": (T, K, 3)}`` canonical-frame points of each foot, **heel first** then
+        forefoot points (e.g. HEE, MT2, MT5 markers; NaN allowed). Without them (and without
+        ``assign_by_belt``) contacts stay unassigned.
     cutoff_hz : float, Hz
     threshold_n : float, N
     filter_mode : {"zero-lag", "causal"}
@@ -291,7 +293,8 @@ def ground_reactions(trial: Trial, *, foot_points: dict[str, np.ndarray] | None 
     Notes
     -----
     Foot assignment per contact (run of loaded frames of one plate): the foot whose points are
-    nearest to the COP (median horizontal distance to the convex hull of the foot's points). The
+    nearest to the COP (median horizontal distance to the convex hull of the foot's points and of
+    toe tips estimated 35 % of the heel-to-forefoot distance ahead of the forefoot points). The
     checks below use the contact's frames loaded above 20 % of the plate's peak normal force (at
     the edges of a filtered contact the COP is a ratio of small numbers and strays).
     The contact is invalid for kinetics when (a) "two feet on plate": for >= 3 frames the COP is
@@ -300,6 +303,8 @@ def ground_reactions(trial: Trial, *, foot_points: dict[str, np.ndarray] | None 
     moving with the stance foot: relative horizontal speed < 0.3 m/s) -- both sides are listed;
     (b) "foot off plate edge": for >= 3 frames a point of the assigned foot lies more than 2 cm beyond
     the plate's outline; (c) "no foot markers": neither foot has points during the contact.
+    The outline checks (the other foot standing on the plate, off the edge) are skipped for type-0
+    plates, whose corners are not the lab's but the bounding box of the COP path (io/mot.py).
     """
     T = trial.n_frames
     rate = float(trial.rate)
@@ -513,7 +518,7 @@ def _assign_contact(plate, a, b, core, cop_p, geom, foot_points, rate, belt_side
                 if fp.ndim == 2:
                     fp = fp[:, None, :]
                 pts[s] = fp[idx]
-    dist = {s: _hull_distance(q, v[:, :, :2]) for s, v in pts.items()}
+    dist = {s: _hull_distance(q, _with_toes(v)[:, :, :2]) for s, v in pts.items()}
     med = {s: float(np.nanmedian(d)) if np.isfinite(d).any() else np.nan for s, d in dist.items()}
     if belt_side is not None:
         side = belt_side
@@ -531,7 +536,8 @@ def _assign_contact(plate, a, b, core, cop_p, geom, foot_points, rate, belt_side
         d_oth = dist[other]
         bad_cop |= np.isfinite(d_own) & np.isfinite(d_oth) & (d_oth < d_own)
     two_feet = int(bad_cop.sum()) >= MIN_BAD_FRAMES
-    poly = _outline(plate)
+    # type-0 plates (.mot, D-Flow) have no real outline (their corners come from the COP path)
+    poly = _outline(plate) if plate.type != 0 else None
     if poly is not None and other in pts and not two_feet:
         two_feet = _other_foot_planted(poly, pts[side], pts[other], geom, rate)
     if two_feet:
@@ -543,6 +549,19 @@ def _assign_contact(plate, a, b, core, cop_p, geom, foot_points, rate, belt_side
         if int(beyond.sum()) >= MIN_BAD_FRAMES:
             problems.append((side, "foot off plate edge"))
     return side, problems
+
+
+def _with_toes(pts: np.ndarray) -> np.ndarray:
+    """(n, K + K-1, 3): the foot's points (heel first) plus estimated toe tips.
+
+    The COP reaches the toes at push-off, ahead of the forefoot markers: each forefoot point m
+    adds m + 0.35 (m - heel) (heel-to-MT-head ~0.18 m, toes ~0.07 m further; foot proportions).
+    """
+    if pts.shape[1] < 2:
+        return pts
+    heel = pts[:, :1]
+    toes = pts[:, 1:] + TOE_EXTENSION * (pts[:, 1:] - heel)
+    return np.concatenate([pts, toes], axis=1)
 
 
 def _other_foot_planted(poly, own, oth, geom, rate) -> bool:

@@ -292,7 +292,7 @@ class _Builder:
             rng = ("" if ref is None else
                    f"{content.format_value(ref.low * scale, dec)} \u2013 {content.format_value(ref.high * scale, dec)}")
             rows.append([label, unit] + cells + [rng])
-        out.append(_table(rows, [33 * mm, 16 * mm, 36 * mm, 36 * mm, 34 * mm, FRAME_W - 155 * mm], self.st))
+        out.append(_table(rows, [37 * mm, 19 * mm, 34 * mm, 34 * mm, 32 * mm, FRAME_W - 156 * mm], self.st))
         if self.norm is None:
             out.append(Paragraph("No normative data: normal ranges are not shown.", self.st["note"]))
         elif flagged:

@@ -38,13 +38,15 @@ NORMAL_KNOTS: dict[str, list[tuple[float, float]]] = {
 }
 
 #: Per-side contributions to the pelvis and trunk (deg): value = mean + g_R(phi) + sign * g_L(phi - 1/2).
+#: The trunk angles are relative to the pelvis: a mean trunk tilt of -8 deg on a 10 deg anterior
+#: pelvic tilt (lumbar lordosis) leaves the thorax ~2 deg forward of vertical.
 #: sign +1 for tilts (same in both halves), -1 for obliquity/rotation/lateral flexion (mirrored).
 NORMAL_PELVIS = {
     "PelvicTilt": {"mean": 10.0, "sign": 1.0, "knots": [(0, 0.0), (12, 0.9), (30, -0.2), (45, -0.7)]},
     "PelvicObl": {"mean": 0.0, "sign": -1.0, "knots": [(0, 0.0), (12, 2.6), (30, 1.2), (45, 0.2), (55, -0.6),
                                                        (70, -0.2)]},
     "PelvicRot": {"mean": 0.0, "sign": -1.0, "knots": [(0, 2.5), (25, 0.0), (50, -2.5), (75, 0.0)]},
-    "TrunkTilt": {"mean": 3.0, "sign": 1.0, "knots": [(0, 0.0), (15, 0.5), (35, -0.5)]},
+    "TrunkTilt": {"mean": -8.0, "sign": 1.0, "knots": [(0, 0.0), (15, 0.5), (35, -0.5)]},
     "TrunkFlex": {"mean": 0.0, "sign": -1.0, "knots": [(0, 0.0), (20, 1.5), (45, 0.5), (70, -0.5)]},
     "TrunkRot": {"mean": 0.0, "sign": -1.0, "knots": [(0, -4.0), (25, 0.0), (50, 4.0), (75, 0.0)]},
 }
@@ -174,7 +176,7 @@ def make_pattern(preset: str = "normal", *, speed: float | None = None, cadence:
         curves["HipFlex"] = curves["HipFlex"] + 14.0
         curves["AnkleFlex"] = 0.8 * curves["AnkleFlex"] + 9.0
         pelvis["PelvicTilt"] = dict(pelvis["PelvicTilt"], mean=16.0)
-        pelvis["TrunkTilt"] = dict(pelvis["TrunkTilt"], mean=8.0)
+        pelvis["TrunkTilt"] = dict(pelvis["TrunkTilt"], mean=-9.0)
         toe_off, v0 = 0.63, 0.9
     elif preset == "stiff_knee":
         # reduced and delayed peak swing knee flexion, circumduction and hip hiking

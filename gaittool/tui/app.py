@@ -547,14 +547,14 @@ class GaitBrowser(App[None]):
             if self.current_group not in [g.name for g in self.visible_groups]:
                 self.plot_group(self.visible_groups[0].name)
                 options.highlighted = 0
-            options.focus()
+            self.screen.set_focus(options)
         else:
             self.notify(f"no channel matches '{event.value}'", severity="warning")
 
     def on_key(self, event) -> None:
         search = self.query_one("#search", Input)
         if event.key == "escape" and self.focused is search:
-            self.query_one("#channels", OptionList).focus()
+            self.screen.set_focus(self.query_one("#channels", OptionList))
             event.stop()
 
     # ------------------------------------------------------------------ actions
@@ -565,7 +565,8 @@ class GaitBrowser(App[None]):
     def action_search(self) -> None:
         """Focus the channel filter (on the curves tab)."""
         self.query_one("#main", TabbedContent).active = "curves"
-        self.query_one("#search", Input).focus()
+        # focus now, not after the next refresh: keys typed right after "/" must reach the filter
+        self.screen.set_focus(self.query_one("#search", Input))
 
     def action_tab(self, tab: str) -> None:
         """Switch to a tab."""
