@@ -5,7 +5,7 @@ results files of a session given on the command line), and optionally the full p
     python benchmarks/bench_report.py SESSION               # SESSION/gaittool/*.mox results -> report
     python benchmarks/bench_report.py SESSION --pipeline    # plus gaittool.pipeline.report_session(force=True)
 
-Prints wall time, ms per trial frame, frames/s and peak Python memory (tracemalloc).
+Prints wall time (best of 2), ms per trial frame, frames/s and peak Python memory (tracemalloc, separate run).
 """
 from __future__ import annotations
 
@@ -22,15 +22,23 @@ from gaittool.gait.normative import build_normative  # noqa: E402
 from gaittool.report.pdf import write_report  # noqa: E402
 
 
-def _measure(label: str, fn, frames: int) -> None:
-    tracemalloc.start()
-    t0 = time.perf_counter()
-    fn()
-    dt = time.perf_counter() - t0
-    _, peak = tracemalloc.get_traced_memory()
-    tracemalloc.stop()
+def _measure(label: str, fn, frames: int, *, memory: bool = True) -> None:
+    """Wall time of one run (best of 2, without tracemalloc, which slows matplotlib several-fold),
+    then the peak traced memory of a third run."""
+    times = []
+    for _ in range(2):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    dt = min(times)
+    peak = float("nan")
+    if memory:
+        tracemalloc.start()
+        fn()
+        peak = tracemalloc.get_traced_memory()[1] / 2**20
+        tracemalloc.stop()
     print(f"{label:<48s} {dt:7.2f} s  {1000 * dt / frames:7.3f} ms/frame  {frames / dt:9.0f} frames/s  "
-          f"peak {peak / 2**20:6.1f} MiB")
+          f"peak {peak:6.1f} MiB")
 
 
 def synthetic(out: Path) -> None:
@@ -61,7 +69,7 @@ def session(path: Path, out: Path, pipeline: bool) -> None:
         from gaittool.pipeline import report_session
 
         _measure("full pipeline (force) + report",
-                 lambda: report_session(path, out_pdf=out / "pipeline.pdf", force=True), frames)
+                 lambda: report_session(path, out_pdf=out / "pipeline.pdf", force=True), frames, memory=False)
 
 
 def main() -> None:

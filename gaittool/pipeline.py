@@ -248,9 +248,12 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
         treadmill = session.config.treadmill.enabled
         if treadmill is None:
             treadmill = is_treadmill(trial.markers, rate_hz=trial.rate, belt_speeds=trial.belt_speeds)
-        grf = ground_reactions(trial, foot_points=_foot_points(trial), cutoff_hz=options.cutoff_hz,
-                               threshold_n=options.threshold_n, filter_mode=options.filter_mode,
-                               assign_by_belt=options.assign_plates_by_belt and bool(treadmill))
+        by_belt = options.assign_plates_by_belt and bool(treadmill)
+        # on a split-belt treadmill each belt's outline spans the walking area of both feet, so the
+        # marker-based two-feet / off-edge checks would flag every contact: assign by belt alone
+        grf = ground_reactions(trial, foot_points=None if by_belt else _foot_points(trial),
+                               cutoff_hz=options.cutoff_hz, threshold_n=options.threshold_n,
+                               filter_mode=options.filter_mode, assign_by_belt=by_belt)
     if cached is not None:
         kin, dyn, mus = cached
     else:

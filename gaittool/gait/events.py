@@ -230,7 +230,10 @@ def plate_contacts(grf: GroundReactions, *, rate_hz: float, threshold_n: float =
                          "pass GroundReactions from dynamics.forceplates")
     T, P = force.shape[:2]
     assign = np.asarray(grf.foot_assignment)
-    fz_all = np.nan_to_num(force[:, :, 2], nan=0.0)
+    # time contacts on the unfiltered force where the plate stage kept it: the low-pass filter
+    # smears the heel-strike edge by one or two frames
+    raw = getattr(grf, "vertical_unfiltered", None)
+    fz_all = np.nan_to_num(raw if raw is not None else force[:, :, 2], nan=0.0)
     lo_level = threshold_n - hysteresis_n
     frames = np.arange(T)
     contacts: list[Contact] = []

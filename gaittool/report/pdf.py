@@ -433,11 +433,11 @@ class _Builder:
         for p in specials:
             h = page.panel_height_mm * mm if page.panel_height_mm else 55 * mm
             fig = self.special_panel(p, FRAME_W, h)
-            story.append(self._heading(p.title))
             if fig is None:
-                story.append(Paragraph("Not shown: the Movement Analysis Profile needs normative data.", self.st["body"]))
+                story += [self._heading(p.title),
+                          Paragraph("Not shown: the Movement Analysis Profile needs normative data.", self.st["body"])]
             else:
-                story.append(KeepTogether([_FigureSlot(fig, FRAME_W, h, self.placements)]))
+                story.append(KeepTogether([self._heading(p.title), _FigureSlot(fig, FRAME_W, h, self.placements)]))
         return story
 
 

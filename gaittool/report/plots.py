@@ -147,7 +147,7 @@ def map_chart(gvs: dict, gps: dict, *, width_pt: float, height_pt: float, variab
         ax.set_title(f"GPS overall {overall:.1f} deg" if np.isfinite(overall) else "GPS not available", pad=2)
         for spine in ("top", "right"):
             ax.spines[spine].set_visible(False)
-        ax.legend(frameon=False, loc="upper right")
+        ax.legend(frameon=False, loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=2)
         return fig
 
 

@@ -45,7 +45,7 @@ HS_PHASE = {"R": 0.0, "L": 0.5}
 #: harmonics kept in the pelvis translation (stride frequency ~0.9 Hz: up to ~3.6 Hz)
 PELVIS_HARMONICS = 4
 #: harmonics of the centre-of-pressure updates of the pelvis path
-COM_HARMONICS = 1
+COM_HARMONICS = 3
 #: harmonics kept in the stance-leg corrections
 CORRECTION_HARMONICS = 6
 #: stance fractions: end of the heel rocker (foot flat) and heel off
@@ -376,7 +376,7 @@ class _Builder:
         return out
 
 
-def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0, iterations: int = 6,
+def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0, iterations: int = 0,
                  plant_feet: bool = True, plant_iterations: int = 6) -> Stride:
     """Solve one periodic stride of the pattern for the subject (module docstring).
 

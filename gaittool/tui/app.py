@@ -47,6 +47,9 @@ STAGES: dict[str, tuple[str, str]] = {
     "report": ("gaittool.pipeline", "report_session"),
     "solve": ("gaittool.pipeline", "solve_session"),
 }
+#: Tab id -> the widget that gets the focus when the tab is chosen by key.
+TAB_FOCUS = {"curves": "#channels", "params": "#params-table", "events": "#events-table",
+             "quality": "#quality-table"}
 #: Unreadable results notified one by one; more are summed up in one notification.
 MAX_ERROR_NOTICES = 3
 #: Below this many columns the screen gets the ``-narrow`` class.
@@ -430,8 +433,7 @@ class GaitBrowser(App[None]):
         self.groups, self.visible_groups = [], []
         self.query_one("#channels", OptionList).clear_options()
         self.query_one("#plot", CurvePlot).show(None, message=message)
-        caption = self.query_one("#plot-caption", Label)
-        caption.update(Text(message, style="bold red" if error else "italic"))
+        self.query_one("#plot-caption", Label).update("")  # the plot area shows the message, wrapped
         for table_id in ("#params-table", "#events-table", "#cycles-table"):
             self.query_one(table_id, DataTable).clear()
         quality = self.query_one("#quality-table", DataTable)
@@ -465,7 +467,7 @@ class GaitBrowser(App[None]):
         rows = parameter_rows(results, normative=self.normative)
         for row in rows:
             cells = list(row.cells())
-            cells[-1] = Text(cells[-1], style="bold red") if cells[-1] else ""
+            cells[1] = Text(cells[1], style="bold red") if cells[1] else ""
             params.add_row(*cells)
         if not rows:
             params.add_row("no spatio-temporal parameters in the results file", "", "", "", "", "")
@@ -569,8 +571,13 @@ class GaitBrowser(App[None]):
         self.screen.set_focus(self.query_one("#search", Input))
 
     def action_tab(self, tab: str) -> None:
-        """Switch to a tab."""
+        """Switch to a tab and focus its main widget.
+
+        Focus moves with the tab: left on a widget of the hidden pane, textual would refocus a
+        widget there and TabbedContent would switch back to that pane.
+        """
         self.query_one("#main", TabbedContent).active = tab
+        self.screen.set_focus(self.query_one(TAB_FOCUS[tab]))
 
     def action_trial(self, step: int) -> None:
         """Select the previous (-1) or next (+1) trial."""

@@ -221,12 +221,12 @@ class ParameterRow:
     flags: str
 
     def cells(self) -> tuple[str, ...]:
-        """Table cells: parameter (unit), L, R, both, normal range, flags."""
+        """Table cells: parameter (unit), flags, L, R, both, normal range (flags first: visible at 80 columns)."""
         name = f"{self.name} ({self.unit})" if self.unit else self.name
-        return (name, self.left, self.right, self.both, self.normal, self.flags)
+        return (name, self.flags, self.left, self.right, self.both, self.normal)
 
 
-PARAMETER_COLUMNS = ("Parameter", "Left", "Right", "Both", "Normal", "Flag")
+PARAMETER_COLUMNS = ("Parameter", "Flag", "Left", "Right", "Both", "Normal")
 
 
 def parameter_display(name: str) -> tuple[str, str, float]:

@@ -52,6 +52,13 @@ class CurvePlot(PlotextPlot):
         self._draw()
         self.refresh()
 
+    def render(self):
+        """The plot, or the message (wrapped) when there is no curve to draw."""
+        if self.curve is None or not self.curve.sides:
+            text = self.message or (f"{self.curve.name}: no data" if self.curve is not None else "no channel")
+            return Text(text, style="bold red" if text.startswith("✗") else "italic")
+        return super().render()
+
     def _draw(self) -> None:
         plt = self.plt
         plt.clear_figure()
@@ -170,23 +177,23 @@ class EventStrip(Widget):
 
 #: (key, what it does) shown by the help screen, in this order.
 HELP_KEYS = (
-    ("?", "this help (Esc or ? closes it)"),
+    ("?", "this help (Esc closes it)"),
     ("q / Ctrl+Q", "quit"),
-    ("Tab / Shift+Tab", "move between the trial list, channel filter, channel list and tables"),
-    ("Up / Down, Enter", "move in a list or table; Enter on a channel plots it"),
+    ("Tab / Shift+Tab", "next / previous pane"),
+    ("Up Down Enter", "move in a list or table; Enter plots"),
     ("[ / ]", "previous / next trial"),
-    ("/", "filter channels by name (Enter plots the first match, Esc leaves the filter)"),
-    ("1 2 3 4", "curves / parameters / events / quality tab"),
-    ("c", "show individual cycles instead of the SD lines"),
-    ("n", "show / hide the normative band"),
-    ("t", "plot the channel over time instead of the gait cycle"),
-    ("b", "show / hide the session list (more room for the plot)"),
+    ("/", "filter channels by name; Esc leaves"),
+    ("1 2 3 4", "curves / parameters / events / quality"),
+    ("c", "individual cycles instead of SD lines"),
+    ("n", "normative band on / off"),
+    ("t", "over time instead of the gait cycle"),
+    ("b", "hide / show the session list"),
     ("m", "maximise the plot (Esc restores)"),
-    ("r / R", "produce the PDF report for the selected session (R: recompute every stage)"),
-    ("s / S", "(re)run the solve stage for the selected session (S: even if up to date)"),
-    ("F5", "look for new or changed results on disk"),
-    ("Ctrl+P", "command palette (the same commands by name)"),
-    ("mouse", "click trials, channels, tabs and table rows; wheel scrolls"),
+    ("r / R", "PDF report of the session (R: redo all)"),
+    ("s / S", "solve the session (S: even if up to date)"),
+    ("F5", "re-read the folder"),
+    ("Ctrl+P", "command palette (the same by name)"),
+    ("mouse", "click trials, channels, tabs, rows"),
 )
 
 
@@ -196,7 +203,7 @@ class HelpScreen(ModalScreen[None]):
     BINDINGS = [Binding("escape,question_mark,q", "dismiss", "close", show=False)]
     DEFAULT_CSS = """
     HelpScreen { align: center middle; }
-    HelpScreen > VerticalScroll { width: 90%; max-width: 100; height: 90%; max-height: 24;
+    HelpScreen > VerticalScroll { width: 64; max-width: 100%; height: auto; max-height: 100%;
                                   border: round $accent; background: $surface; padding: 0 1; }
     """
 
@@ -204,7 +211,7 @@ class HelpScreen(ModalScreen[None]):
         text = Text()
         text.append("gaittool browse: keys\n\n", style="bold")
         for key, what in HELP_KEYS:
-            text.append(f"{key:>17}  ", style="bold cyan")
+            text.append(f"{key:>15}  ", style="bold cyan")
             text.append(what + "\n")
         with VerticalScroll():
             yield Static(text, id="help-text")

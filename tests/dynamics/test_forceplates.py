@@ -1,8 +1,6 @@
 """Force-plate processing on synthetic plates with known loads (types 0, 2, 3, 4)."""
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import pytest
 
@@ -282,3 +280,25 @@ def test_assign_by_belt_and_unassigned_contacts():
     assert {r for *_, r in g2.invalid_contacts} == {"no foot markers to assign the contact"}
     _, valid = foot_wrenches(g2)
     assert not valid["R"][30:80].any() and not valid["L"][70:120].any()
+
+
+def test_a_lightly_loaded_second_foot_is_found_and_a_swing_foot_is_not():
+    fr = np.arange(20, 90)
+    Fr, cr = _contact(20, 90, (0.05, -0.08))
+    # left foot standing on the same plate with a light load (COP moves < 3 cm)
+    Fl, cl = _contact(40, 70, (0.3, 0.08), peak=60.0)
+    F = Fr + Fl
+    cop = (cr * Fr[:, 2:3] + cl * Fl[:, 2:3]) / np.where(F[:, 2:3] > 0, F[:, 2:3], 1.0)
+    left = _foot((0.3, 0.08), np.arange(40, 70))
+    tr = _trial([_plate_from_loads(PLATE1, F, cop, "FP1")], {"R": _foot((0.05, -0.08), fr), "L": left})
+    g = ground_reactions(tr, foot_points=_feet_points(tr))
+    assert {(s, r) for _, s, _, _, r in g.invalid_contacts} == {("R", "two feet on plate"), ("L", "two feet on plate")}
+    # the same plate load with the left foot swinging over the plate (3 m/s, 2-5 cm above it)
+    swing = _foot((2.0, 0.08), [])
+    k = np.arange(40, 60)
+    swing[k] = np.array([[0.0, 0.08, 0.05], [0.19, 0.08, 0.02], [0.16, 0.04, 0.02]]) + \
+        np.column_stack([0.03 * (k - 40), np.zeros(len(k)), np.zeros(len(k))])[:, None, :]
+    tr2 = _trial([_plate_from_loads(PLATE1, Fr, cr, "FP1")], {"R": _foot((0.05, -0.08), fr), "L": swing})
+    g2 = ground_reactions(tr2, foot_points=_feet_points(tr2))
+    assert g2.invalid_contacts == ()
+    assert (g2.foot_assignment[30:80, 0] == 0).all()

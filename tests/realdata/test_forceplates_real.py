@@ -96,3 +96,38 @@ def test_stair_plates_sit_at_their_step_heights():
         z = g.cop[:, p, 2]
         assert np.nanmax(np.abs(z - h)) < 2e-3
         assert np.nanmax(g.force[:, p, 2]) > 1000.0          # SOURCES: 1110-1216 N raw peaks
+
+
+def test_opensim_mot_forces_go_to_the_feet_of_the_external_loads_file():
+    # subject01_walk1_grf.xml applies ground_force_* to calcn_r and 1_ground_force_* to calcn_l
+    trc = shared_file("opensim", "opensim-models", "Pipelines", "Gait2392_Simbody", "subject01_walk1.trc")
+    trial = read_trial(trc)
+    feet = {s: trial.marker_array([f"{s}HEE", f"{s}MT2", f"{s}MT5"]) for s in "RL"}
+    g = ground_reactions(trial, foot_points=feet)
+    assert g.plate_names == ("ground", "1_ground")
+    assert set(np.unique(g.foot_assignment[:, 0])) == {-1, 0}
+    assert set(np.unique(g.foot_assignment[:, 1])) == {-1, 1}
+    assert g.invalid_contacts == ()
+    # type 0 passes through: the wrench is preserved, and where the file's torque is vertical
+    # (a true free moment) its COP comes back; some rows carry horizontal torques (up to ~0.9 N·m),
+    # where the COP of the wrench differs from the file's point of application
+    lf = trial.force_plates[0].lab_forces
+    F, M, centre, normal = lab_wrench(trial.force_plates[0])
+    cop, free = centre_of_pressure(F, M, centre, normal, threshold_n=50.0)
+    given, torque = np.asarray(lf["cop"]), np.asarray(lf["free_moment"])
+    ok = np.isfinite(cop).all(axis=1)
+    np.testing.assert_allclose(np.cross(cop[ok], F[ok]) + free[ok],
+                               np.cross(given[ok], F[ok]) + torque[ok], atol=1e-9)
+    vertical = ok & (np.abs(torque[:, :2]).max(axis=1) == 0)
+    assert vertical.sum() > 100
+    np.testing.assert_allclose(cop[vertical], given[vertical], atol=1e-9)
+
+
+def test_dflow_treadmill_plate_is_the_right_foot():
+    # rawdata.txt: right-leg markers and the right belt's plate FP2 (SOURCES.md)
+    trial = read_trial(shared_file("csu-hmc-gaitanalysistoolkit", "rawdata.txt"))
+    feet = {s: trial.marker_array([f"{s}HEE", f"{s}MT2", f"{s}MT5"]) for s in "RL"}
+    g = ground_reactions(trial, foot_points=feet)
+    assert set(np.unique(g.foot_assignment[:, 0])) == {-1, 0}
+    assert g.invalid_contacts == ()
+    assert 650.0 < g.force[:, 0, 2].max() < 760.0            # 67.2 kg subject: ~1.05 body weight

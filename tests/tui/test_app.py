@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from textual.widgets import DataTable, Input, OptionList, Tree
+from textual.widgets import DataTable, Input, OptionList, TabbedContent, Tree
 
 from gaittool.tui.app import GaitBrowser
 from gaittool.tui.sessions import tree_from_results
@@ -139,13 +139,16 @@ def test_tables_show_parameters_events_and_quality(trials, normative):
         app = GaitBrowser(tree_from_results(trials), normative=normative)
         async with app.run_test(size=(120, 40)) as pilot:
             await settle(app, pilot)
-            await pilot.press("2")
+            await pilot.press("slash", *"knee", "enter", "2")   # from the channel list to the table
+            await pilot.pause()
+            assert app.query_one(TabbedContent).active == "params"
+            assert app.focused is app.query_one("#params-table", DataTable)
             params = {row[0]: row for row in table_rows(app, "#params-table")}
-            assert params["Step length (m)"][1] == "0.66 ± 0.02 (5)"
-            assert params["Step length (m)"][2] == "0.64 ± 0.021 (5)"
-            assert params["Step width (m)"][3] == "0.31 ± 0.01 (10)"
-            assert params["Step width (m)"][4] == "0.08-0.16" and params["Step width (m)"][5] == "high"
-            assert params["Cadence (steps/min)"][5] == ""          # 109.1 is inside 102-118
+            assert params["Step length (m)"][2] == "0.66 ± 0.02 (5)"
+            assert params["Step length (m)"][3] == "0.64 ± 0.021 (5)"
+            assert params["Step width (m)"][4] == "0.31 ± 0.01 (10)"
+            assert params["Step width (m)"][5] == "0.08-0.16" and params["Step width (m)"][1] == "high"
+            assert params["Cadence (steps/min)"][1] == ""          # 109.1 is inside 102-118
             await pilot.press("3")
             events = table_rows(app, "#events-table")
             fixture = sorted(trials[0].sidecar["events"], key=lambda e: e["time"])
