@@ -610,7 +610,7 @@ class GaitBrowser(App[None]):
     def action_maximise(self) -> None:
         """Maximise the plot (Esc restores it)."""
         self.query_one("#main", TabbedContent).active = "curves"
-        self.screen.maximize(self.query_one("#plot", CurvePlot))
+        self.screen.maximize(self.query_one("#plot", CurvePlot), container=False)
 
     def action_refresh_tree(self) -> None:
         """Look at the folder again for new or changed results."""

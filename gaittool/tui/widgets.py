@@ -32,6 +32,7 @@ class CurvePlot(PlotextPlot):
     DEFAULT_CSS = """
     CurvePlot { height: 1fr; width: 1fr; min-height: 8; }
     """
+    ALLOW_MAXIMIZE = True
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)

@@ -182,6 +182,17 @@ def test_help_screen_and_trial_keys(trials):
             await pilot.press("escape")
             await pilot.pause()
             assert not isinstance(app.screen, HelpScreen)
+            await pilot.press("m")          # maximise the plot, Esc restores
+            await pilot.pause()
+            assert app.screen.maximized is app.query_one(CurvePlot)
+            await pilot.press("escape")
+            await pilot.pause()
+            assert app.screen.maximized is None
+            await pilot.press("b")          # hide the session list: the plot gets its columns
+            await pilot.pause()
+            assert app.query_one("#sidebar").display is False
+            await pilot.press("b")
+            await pilot.pause()
             seen = []
             for key in ("right_square_bracket", "right_square_bracket", "right_square_bracket",
                         "left_square_bracket"):
