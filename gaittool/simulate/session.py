@@ -12,7 +12,8 @@ Each ``TRIAL.truth.npz`` holds, at the marker rate (float32 except ``time``): ``
 ``joint_centres`` (T, J, 3), ``segment_quat`` (T, 9, 4) (w, x, y, z; :func:`quat_to_matrix`)
 and ``segment_o`` (T, 9, 3) segment poses, ``marker_names`` (the true markers are
 ``marker_positions(model, q)``), ``grf_force`` / ``grf_cop`` (T, 2, 3)
-and ``grf_free_moment`` (T, 2) per foot (right, left), ``contact`` (T, 2), the true events
+and ``grf_free_moment`` (T, 2) per foot (right, left), ``contact`` (T, 2), ``plate_force`` /
+``plate_cop`` (T, P, 3) the noise-free load of each force plate, the true events
 (``event_time``, ``event_side``, ``event_label``) and spatio-temporal parameters
 (``st_*`` scalars), plus ``meta`` (JSON text). Written byte-deterministically.
 """
@@ -374,7 +375,7 @@ def _overground_plates(stride: Stride, tl: dict, subject: Subject, rng, eff: fx.
              ((boxes[1][0] + boxes[1][1]) / 2, 0.464, 0.508, [boxes[1]], "FP2")]
     lo, hi = boxes[2][0], boxes[3][1]
     specs.append(((lo + hi) / 2, max(0.9, hi - lo + 0.1), 0.6, [boxes[2], boxes[3]], "FP3"))
-    plates = []
+    plates, pf, pc = [], [], []
     origin = np.array([0.0, 0.0, -0.040])
     for cx, length, width, members, name in specs:
         corners = _corners(cx, 0.0, length, width)
@@ -390,18 +391,29 @@ def _overground_plates(stride: Stride, tl: dict, subject: Subject, rng, eff: fx.
             cop[on, i] = np.nan_to_num(tl["cop"][on, i_side])
             Tz[on, i] = tl["free_moment"][on, i_side]
         ch = plate_channels(corners, origin, force, cop, Tz)
+        pf.append(force.sum(1))
+        pc.append(_combined_cop(force, cop))
         ch = fx.plate_noise(ch, rng, noise=eff.plate_noise, offset=eff.plate_offset)
         unloaded = not np.any(np.abs(force[:10 * int(ANALOG_RATE / MARKER_RATE)]).sum(-1) > 0)
         plates.append(ForcePlate(type=2, corners=corners, origin=origin, channels=ch, analog_rate=ANALOG_RATE,
                                  zero=(1, 10) if unloaded else (0, 0), units=("N", "N", "N", "Nm", "Nm", "Nm"),
                                  name=name))
-    return plates
+    return plates, {"plate_force": np.stack(pf, 1), "plate_cop": np.stack(pc, 1)}
+
+
+def _combined_cop(force: np.ndarray, cop: np.ndarray) -> np.ndarray:
+    """COP (Ta, 3) of several loads (Ta, k, 3) at floor-level COPs: sum p_i Fz_i / sum Fz_i (NaN < 20 N)."""
+    fz = force[:, :, 2]
+    tot = fz.sum(1)
+    p = (np.nan_to_num(cop) * fz[:, :, None]).sum(1) / np.where(tot > 0, tot, 1.0)[:, None]
+    p[tot < 20.0] = np.nan
+    return p
 
 
 def _treadmill_plates(tl: dict, rng, eff: fx.Effects) -> list[ForcePlate]:
     """One type-4 plate per belt (right belt y < 0, left belt y > 0), 1.75 m x 0.25 m."""
     cx = float(np.nanmean(tl["cop"][:, :, 0]))
-    plates = []
+    plates, pf, pc = [], [], []
     origin = np.array([0.0, 0.0, -0.030])
     inv = np.linalg.inv(TREADMILL_CAL)
     for i, (side, cy, name) in enumerate((("R", -0.1325, "FP1"), ("L", 0.1325, "FP2"))):
@@ -411,11 +423,13 @@ def _treadmill_plates(tl: dict, rng, eff: fx.Effects) -> list[ForcePlate]:
         cop = np.nan_to_num(tl["cop"][:, i])[:, None]
         Tz = np.where(on, tl["free_moment"][:, i], 0.0)[:, None]
         w = plate_channels(corners, origin, force, cop, Tz)
+        pf.append(force[:, 0])
+        pc.append(_combined_cop(force, cop))
         w = fx.plate_noise(w, rng, noise=eff.plate_noise, offset=eff.plate_offset)
         plates.append(ForcePlate(type=4, corners=corners, origin=origin, channels=w @ inv.T,
                                  analog_rate=ANALOG_RATE, cal_matrix=TREADMILL_CAL.copy(),
                                  units=("V",) * 6, name=name))
-    return plates
+    return plates, {"plate_force": np.stack(pf, 1), "plate_cop": np.stack(pc, 1)}
 
 
 def simulate_session(outdir: str | Path, spec: SessionSpec = SessionSpec()) -> dict:
@@ -464,9 +478,11 @@ def simulate_session(outdir: str | Path, spec: SessionSpec = SessionSpec()) -> d
         tl = tile(stride, t0=0.0, duration=spec.treadmill_duration, treadmill=True)
         rng = rng_for(k)
         markers = _measure(subject, model_w, tl["q"][::ratio], q_static, eff, rng, sta, static=False)
-        plates = _treadmill_plates(tl, rng, eff)
+        plates, ptruth = _treadmill_plates(tl, rng, eff)
+        truth = _walk_truth(subject, tl, ratio, belt=stride.speed)
+        truth.update({k: v[::ratio].astype(np.float32) for k, v in ptruth.items()})
         _write_trial(out, "treadmill", markers, subject=subject, plates=plates, events=tl["events"],
-                     belt=stride.speed, truth=_walk_truth(subject, tl, ratio, belt=stride.speed))
+                     belt=stride.speed, truth=truth)
         walks.append("treadmill.c3d")
     else:
         for w in range(spec.n_walks):
@@ -474,10 +490,11 @@ def simulate_session(outdir: str | Path, spec: SessionSpec = SessionSpec()) -> d
             tl = tile(stride, t0=t0, duration=spec.walk_duration, treadmill=False)
             rng = rng_for(k + w)
             markers = _measure(subject, model_w, tl["q"][::ratio], q_static, eff, rng, sta, static=False)
-            plates = _overground_plates(stride, tl, subject, rng, eff)
+            plates, ptruth = _overground_plates(stride, tl, subject, rng, eff)
             name = f"walk{w + 1:02d}"
-            _write_trial(out, name, markers, subject=subject, plates=plates, events=tl["events"],
-                         truth=_walk_truth(subject, tl, ratio, belt=0.0))
+            truth = _walk_truth(subject, tl, ratio, belt=0.0)
+            truth.update({k: v[::ratio].astype(np.float32) for k, v in ptruth.items()})
+            _write_trial(out, name, markers, subject=subject, plates=plates, events=tl["events"], truth=truth)
             walks.append(f"{name}.c3d")
     _write_toml(out, subject, trials, walks, spec, stride)
     return {"folder": str(out), "trials": list(trials.values()) + walks, "stride_time": stride.T,

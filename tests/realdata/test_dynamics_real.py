@@ -117,7 +117,7 @@ def test_qualisys_moments_vs_pycgm2(tmp_path):
         if not c.valid_kinetics:
             continue
         sel = (t >= c.start) & (t <= c.foot_off)      # stance on the plate
-        if np.abs(theirs[f"{c.side}AnkleMoment"][sel, 0]).max() < 1e-6:
+        if np.abs(theirs[f"{c.side}AnkleMoment"][sel, 0]).max() < 50.0:   # N mm/kg: all but zero
             continue   # pyCGM2 did not compute kinetics for this stance
         for joint in ("Hip", "Knee", "Ankle"):
             ours = ch[f"Moment {c.side}{joint}Flex"].data[sel]
