@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point: run the app, turning a GaitError into one line on stderr and its exit code."""
     debug = "--debug" in (argv if argv is not None else sys.argv[1:])
     try:
-        app(args=argv, standalone_mode=False)
+        rc = app(args=argv, standalone_mode=False)
     except GaitError as exc:
         if debug:
             raise
@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
         typer.echo(f"internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback, "
                    "and please report it)", err=True)
         return 70
-    return 0
+    return rc if isinstance(rc, int) else 0
 
 
 def run() -> None:  # pragma: no cover - console script shim

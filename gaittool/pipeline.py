@@ -280,12 +280,12 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
     channels = build_channels(kinematics=kin, dynamics=dyn, muscles=mus, grf=grf, gait=gait,
                               mass=model.body_mass, belt_speeds=trial.belt_speeds or None, foot_progression=fp)
     subject = {k: v for k, v in model.subject.items() if isinstance(v, (int, float, str))}
-    opts = options.as_dict()
-    opts["hip_method"] = model.calibration.get("methods", {}).get("hip")
-    opts["medial_markers"] = model.calibration.get("medial_markers")
-    sidecar = make_sidecar(subject=subject, inputs=inputs, options=opts, model_file=str(model_file),
-                           model_sha256=model_hash, gait=gait, kinematics=kin, dynamics=dyn, muscles=mus)
+    sidecar = make_sidecar(subject=subject, inputs=inputs, options=_result_options(model, options),
+                           model_file=str(model_file), model_sha256=model_hash, gait=gait, kinematics=kin,
+                           dynamics=dyn, muscles=mus)
     sidecar["quality"]["calibration_warnings"] = list(model.calibration.get("warnings", []))
+    if dyn is not None:
+        sidecar["quality"]["pelvis_residuals_measured_frames"] = _measured_residuals(kin, dyn, gait)
     speed = gait.parameters.get("walking_speed", {}).get("", [None])[0]
     header = {"patient": {k: session.subject.get(k) for k in ("name", "id", "birth_date") if session.subject.get(k)},
               "trial": {"name": name, "file": Path(trial_path).name, "session": session.folder.name},
@@ -294,6 +294,34 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
     path = write_results(session.out_dir, results)
     progress(f"{name}: done", 1.0)
     return TrialOutputs(trial, kin, grf, dyn, mus, gait, results, path)
+
+
+def _result_options(model: Model, options: SolveOptions) -> dict:
+    """The options a trial's results depend on, as recorded in (and compared against) provenance."""
+    opts = options.as_dict()
+    opts["hip_method"] = model.calibration.get("methods", {}).get("hip")
+    opts["medial_markers"] = model.calibration.get("medial_markers")
+    return opts
+
+
+def _measured_residuals(kin: Kinematics, dyn: Dynamics, gait: GaitAnalysis) -> dict:
+    """Pelvis residuals over the frames whose every external load was measured: inside a gait
+    cycle with valid kinetics on both sides (overground, a foot on the floor beside the plates
+    would otherwise count as a residual of body weight)."""
+    t = kin.time
+    ok = {s: np.zeros(len(t), bool) for s in "RL"}
+    for c in gait.cycles:
+        if c.valid_kinetics:
+            ok[c.side] |= (t >= c.start) & (t <= c.end)
+    frames = ok["R"] & ok["L"]
+    if not frames.any():
+        return {"frames": 0, "note": "no frame has every external load measured (both feet on plates or in swing)"}
+    F = np.linalg.norm(dyn.tau[frames, :3], axis=1)
+    M = np.linalg.norm(dyn.tau[frames, 3:6], axis=1)
+    weight = dyn.mass * 9.81
+    return {"frames": int(frames.sum()), "force_rms_N": float(np.sqrt(np.nanmean(F ** 2))),
+            "force_max_N": float(np.nanmax(F)), "force_rms_percent_bw": float(100 * np.sqrt(np.nanmean(F ** 2)) / weight),
+            "moment_rms_Nm": float(np.sqrt(np.nanmean(M ** 2))), "moment_max_Nm": float(np.nanmax(M))}
 
 
 def model_scale(model: Model) -> dict[str, float]:
@@ -341,23 +369,21 @@ def trial_is_up_to_date(session: Session, trial_path: Path, options: SolveOption
     mfile = model_path(session)
     if not mox.is_file() or not mfile.is_file():
         return False
-    cal = _calibration_inputs(session)
+    from gaittool.model.modelfile import load_model
     try:
-        from gaittool.model.modelfile import load_model
-        if load_model(mfile).calibration.get("inputs") != cal:
-            return False
+        model = load_model(mfile)
     except InputError:
+        return False
+    if model.calibration.get("inputs") != _calibration_inputs(session):
         return False
     inputs = {str(trial_path): file_hash(trial_path), str(mfile): file_hash(mfile)}
     toml = session.folder / "session.toml"
     if toml.is_file():
         inputs[str(toml)] = file_hash(toml)
-    opts = options.as_dict()
     try:
-        stale = is_stale(mox, inputs=inputs, options=opts)
+        return not is_stale(mox, inputs=inputs, options=_result_options(model, options))
     except InputError:
         return False
-    return not stale
 
 
 def default_report_path(session: Session) -> Path:

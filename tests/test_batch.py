@@ -123,3 +123,42 @@ def test_cli_exit_code_and_table(tmp_path, monkeypatch, capsys):
     assert main(["batch", str(root)]) == 0
     assert main(["batch", str(root), "--since", "yesterday"]) == 2
     assert "--since 'yesterday' is not a date" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_real_pipeline_batch(tmp_path, shared_data, capsys):
+    """The real pipeline on a Qualisys session plus a corrupt one: the good session is reported, the corrupt
+    one fails with its one-sentence error, the exit code is 1; a second run skips the up-to-date session."""
+    src = shared_data / "qualisys-cgm2"
+    root = tmp_path / "lab"
+    good, bad = root / "good", root / "bad"
+    good.mkdir(parents=True)
+    bad.mkdir()
+    (good / "Static.c3d").symlink_to(src / "ClinicalGaitExample__Static_CGM2_1.c3d")
+    (good / "Walk01.c3d").symlink_to(src / "ClinicalGaitExample__Gait_CGM2_1.c3d")
+    (bad / "Static.c3d").write_bytes(b"\x00" * 2048)
+    (bad / "Walk01.c3d").write_bytes(b"\x00" * 2048)
+    assert main(["batch", str(root), "--jobs", "2", "--template", "summary"]) == 1
+    summary = json.loads((root / SUMMARY_FILE).read_text())
+    status = {Path(s["session"]).name: s for s in summary["sessions"]}
+    assert status["good"]["status"] == "done" and Path(status["good"]["pdf"]).is_file()
+    assert status["bad"]["status"] == "failed" and "Static.c3d" in status["bad"]["reason"]
+    # the report prints every spatio-temporal value of the real results (gait/parameters.py display units)
+    from pypdf import PdfReader
+
+    from gaittool.gait.parameters import PARAMETERS
+    from gaittool.results.store import read_results
+
+    text = PdfReader(status["good"]["pdf"]).pages[0].extract_text()
+    results = read_results(next((good / "gaittool").glob("*.mox")))
+    assert results.sidecar["parameters"]
+    for name, per_side in results.sidecar["parameters"].items():
+        _, _, unit, factor = PARAMETERS[name]
+        dec = {"m/s": 2, "m": 3, "s": 3, "%": 1, "deg": 1, "steps/min": 1}[unit]
+        for side, (m, sd, n) in per_side.items():
+            if m is not None and sd is not None:
+                assert f"{m * factor:.{dec}f} ± {sd * factor:.{dec}f} ({n})" in text, (name, side)
+    assert main(["batch", str(root), "--template", "summary"]) == 1
+    summary = json.loads((root / SUMMARY_FILE).read_text())
+    status = {Path(s["session"]).name: s for s in summary["sessions"]}
+    assert status["good"]["status"] == "skipped" and status["bad"]["status"] == "failed"

@@ -13,42 +13,28 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaittool.gait.indices import GPS_VARIABLES, GaitProfile, gait_deviation_index, gait_profile, gdi_model
-from gaittool.gait.normative import PARAMETER_UNITS, Normative
+from gaittool.gait.normative import PARAMETER_UNITS, Normative, side_sign
+from gaittool.gait.parameters import PARAMETERS as GAIT_PARAMETERS
 from gaittool.model.dofs import DOF_NAMES
 from gaittool.results import labels as L
 
 SIDES = ("L", "R")
 
-#: Display of spatio-temporal parameters (names of ``results/labels.py``): name -> (label, display unit,
-#: scale from the stored unit, decimals). Stored units are SI; foot progression is stored in rad.
-PARAMETER_DISPLAY: dict[str, tuple[str, str, float, int]] = {
-    "walking_speed": ("Walking speed", "m/s", 1.0, 2),
-    "cadence": ("Cadence", "steps/min", 1.0, 1),
-    "stride_time": ("Stride time", "s", 1.0, 3),
-    "step_time": ("Step time", "s", 1.0, 3),
-    "stride_length": ("Stride length", "m", 1.0, 3),
-    "step_length": ("Step length", "m", 1.0, 3),
-    "step_width": ("Step width", "m", 1.0, 3),
-    "stance_time": ("Stance time", "s", 1.0, 3),
-    "swing_time": ("Swing time", "s", 1.0, 3),
-    "stance_percent": ("Stance", "% cycle", 1.0, 1),
-    "swing_percent": ("Swing", "% cycle", 1.0, 1),
-    "single_support": ("Single support", "s", 1.0, 3),
-    "double_support": ("Double support", "s", 1.0, 3),
-    "single_support_percent": ("Single support", "% cycle", 1.0, 1),
-    "double_support_percent": ("Double support", "% cycle", 1.0, 1),
-    "foot_progression": ("Foot progression angle", "deg", 180.0 / math.pi, 1),
-    "foot_off_percent": ("Foot off", "% cycle", 1.0, 1),
-}
+#: Decimals printed per display unit.
 _UNIT_DECIMALS = {"m/s": 2, "m": 3, "s": 3, "%": 1, "deg": 1, "steps/min": 1}
 
 
 def parameter_display(name: str) -> tuple[str, str, float, int]:
-    """(label, unit, scale, decimals) of a parameter; unknown names get a readable default."""
-    if name in PARAMETER_DISPLAY:
-        return PARAMETER_DISPLAY[name]
+    """(label, display unit, factor from the stored SI value, decimals) of a spatio-temporal parameter.
+
+    Labels, units and factors are those of ``gait/parameters.py`` (``PARAMETERS``); a name it does not
+    know is printed as it is, unscaled.
+    """
+    if name in GAIT_PARAMETERS:
+        label, _, unit, factor = GAIT_PARAMETERS[name]
+        return label, "% cycle" if unit == "%" else unit, factor, _UNIT_DECIMALS.get(unit, 3)
     unit = PARAMETER_UNITS.get(name, "")
-    return (name.replace("_", " ").replace(".", " ").strip().capitalize(), unit, 1.0, _UNIT_DECIMALS.get(unit, 3))
+    return (name.replace("_", " ").strip().capitalize(), unit, 1.0, _UNIT_DECIMALS.get(unit, 3))
 
 
 def format_value(value: float, decimals: int) -> str:
@@ -106,6 +92,7 @@ def side_curves(results: list, kind: str, base: str, side: str) -> SideCurves | 
     The results writer normalises each channel on the valid cycles only (``results/channels.py``:
     valid kinetics for moments, powers, forces and activations, valid kinematics otherwise), and
     blanks with NaN the rows of side-less channels that must not be used; all-NaN rows are dropped.
+    Left cycles of pelvic obliquity/rotation and trunk lean/rotation are mirrored (:func:`side_sign`).
     """
     blocks, unit, excluded = [], "", 0
     flag = "valid_kinetics" if kind in ("moment", "power", "force", "activation") else "valid_kinematics"
@@ -113,7 +100,7 @@ def side_curves(results: list, kind: str, base: str, side: str) -> SideCurves | 
         ch = find_channel(tr, kind, base, side)
         if ch is None or ch.cycles is None or len(ch.cycles) == 0:
             continue
-        blocks.append(np.asarray(ch.cycles, dtype=float))
+        blocks.append(side_sign(kind, base, side) * np.asarray(ch.cycles, dtype=float))
         unit = ch.unit
         excluded += sum(not c.get(flag, True) for c in _sidecar_cycles(tr, side))
     if not blocks:
@@ -304,7 +291,9 @@ def _q_reserves(v):
     for side, per_dof in v.items():
         peaks = {d: r.get("max_abs") for d, r in per_dof.items() if isinstance(r, dict) and r.get("max_abs") is not None}
         rms = {d: r.get("rms") for d, r in per_dof.items() if isinstance(r, dict) and r.get("rms") is not None}
-        if peaks:
+        if peaks and max(peaks.values()) < 0.005:
+            rows.append((f"reserve actuators {side} (N\u00b7m)", "not used (all below 0.005 N\u00b7m)"))
+        elif peaks:
             worst = max(peaks, key=peaks.get)
             rows.append((f"reserve actuators {side} (N\u00b7m)",
                          f"largest |moment| {peaks[worst]:.2f} ({worst}); RMS " +

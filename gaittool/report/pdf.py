@@ -22,7 +22,7 @@ from reportlab.pdfbase import pdfmetrics
 from reportlab.pdfbase.ttfonts import TTFont
 from reportlab.pdfgen import canvas as rl_canvas
 from reportlab.platypus import (BaseDocTemplate, Flowable, Frame, KeepTogether, PageBreak, PageTemplate,
-                                Paragraph, Spacer, Table, TableStyle)
+                                Paragraph, Table, TableStyle)
 from reportlab.lib.utils import simpleSplit
 
 from gaittool._version import __version__
@@ -323,11 +323,22 @@ class _Builder:
         return out
 
     def table_quality(self):
-        rows = [["Trial", "Item", "Value"]] + [list(r) for r in content.quality_rows(self.results)]
+        """Quality items: one column per trial (up to 3 trials), else one row per trial and item."""
+        found = content.quality_rows(self.results)
         out = [self._heading("Data quality")]
-        if len(rows) == 1:
+        if not found:
             return out + [Paragraph("The results hold no quality figures.", self.st["body"])]
-        return out + [_table(rows, [30 * mm, 70 * mm, FRAME_W - 100 * mm], self.st)]
+        trials = list(dict.fromkeys(t for t, _, _ in found))
+        if len(trials) > 3:
+            rows = [["Trial", "Item", "Value"]] + [list(r) for r in found]
+            return out + [_table(rows, [30 * mm, 60 * mm, FRAME_W - 90 * mm], self.st)]
+        items: dict = {}
+        for trial, item, value in found:
+            cell = items.setdefault(item, {})
+            cell[trial] = value if trial not in cell else f"{cell[trial]}; {value}"
+        rows = [["Item"] + trials] + [[item] + [vals.get(t, "") for t in trials] for item, vals in items.items()]
+        w = (FRAME_W - 52 * mm) / len(trials)
+        return out + [_table(rows, [52 * mm] + [w] * len(trials), self.st)]
 
     def table_excluded_cycles(self):
         exc = content.excluded_cycles(self.results)
@@ -336,7 +347,7 @@ class _Builder:
             return out + [Paragraph("No cycle was excluded.", self.st["body"])]
         rows = [["Trial", "Side", "Cycle (s)", "Reason"]] + [
             [t, s, f"{a:.2f}\u2013{b:.2f}", r] for t, s, a, b, r in exc]
-        return out + [_table(rows, [30 * mm, 12 * mm, 25 * mm, FRAME_W - 67 * mm], self.st)]
+        return out + [_table(rows, [52 * mm, 12 * mm, 25 * mm, FRAME_W - 89 * mm], self.st)]
 
     def table_events(self):
         ev = content.events(self.results)
@@ -423,7 +434,8 @@ class _Builder:
                 free = FRAME_H - self._height(head + notes) - 6.0
                 if free < rows * 80.0 + legend_h:  # tables filled the page: the grid goes on the next one
                     free = FRAME_H - 6.0
-                height = min(rows * 150.0 + legend_h, free)
+                row_cap = max(150.0, 0.7 * FRAME_W / page.columns)  # no taller than about 4:3 per panel
+                height = min(rows * row_cap + legend_h, free)
             norm_label = None
             if any(d.norm is not None for d in data):
                 norm_label = f"normal \u00b1 1 SD ({self.norm.name})"

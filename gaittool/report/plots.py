@@ -159,8 +159,10 @@ def events_timeline(events: list, *, width_pt: float, height_pt: float) -> Figur
     """Events over time: one row per trial and side; filled symbols foot strike, open foot off; shape = method."""
     with matplotlib.rc_context(_RC):
         fig = _figure(width_pt, height_pt)
-        ax = fig.add_axes((0.12, 0.28, 0.86, 0.62))
         rows = list(dict.fromkeys((trial, side) for trial, side, *_ in events))
+        longest = max((len(f"{t} {s}") for t, s in rows), default=4)
+        left = min(0.4, (0.62 * _RC["ytick.labelsize"] * longest + 10.0) / width_pt)  # room for the row labels
+        ax = fig.add_axes((left, 0.28, 0.98 - left, 0.62))
         ypos = {r: i for i, r in enumerate(rows)}
         methods_seen = []
         for trial, side, label, t, method in events:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import difflib
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import gaittool
@@ -18,7 +18,22 @@ from gaittool.errors import InputError
 from gaittool.model.dofs import DOF_NAMES
 
 #: Top-level folder of the bundled templates (an editable install or a source checkout).
-TEMPLATE_DIR = Path(gaittool.__file__).resolve().parents[1] / "templates"
+def _template_dir() -> Path:
+    """The top-level ``templates/`` of a source checkout (editable install), else the copy that
+    ``pip install .`` puts in ``<prefix>/share/gaittool/templates`` (pyproject data-files)."""
+    import sys
+    import sysconfig
+    here = Path(gaittool.__file__).resolve().parents[1] / "templates"
+    if here.is_dir():
+        return here
+    for base in (sys.prefix, sysconfig.get_config_var("userbase") or ""):
+        candidate = Path(base) / "share" / "gaittool" / "templates"
+        if candidate.is_dir():
+            return candidate
+    return here
+
+
+TEMPLATE_DIR = _template_dir()
 
 #: The 43 gait2392 leg muscles (without side suffix): the base names of activation/force channels.
 GAIT2392_MUSCLES: tuple[str, ...] = (

@@ -83,6 +83,7 @@ class GaitPattern:
     knots: dict = field(default_factory=dict, repr=False)
     pelvis: dict = field(default_factory=dict, repr=False)
     asymmetry: float = 0.0
+    hip_offset: float = 0.0
 
     @property
     def stride_time(self) -> float:
@@ -147,7 +148,8 @@ PRESETS = ("normal", "crouch", "stiff_knee", "equinus")
 
 
 def make_pattern(preset: str = "normal", *, speed: float | None = None, cadence: float | None = None,
-                 asymmetry: float = 0.0, step_width: float = 0.10, hip_scale: float = 1.0) -> GaitPattern:
+                 asymmetry: float = 0.0, step_width: float = 0.10, hip_scale: float = 1.0,
+                 hip_offset: float = 0.0) -> GaitPattern:
     """A gait pattern from a preset (``normal``, ``crouch``, ``stiff_knee``, ``equinus``).
 
     Parameters
@@ -161,6 +163,9 @@ def make_pattern(preset: str = "normal", *, speed: float | None = None, cadence:
     hip_scale : float
         Factor on the sagittal hip excursion about its mean (set by the motion builder
         to make the stride length match speed x stride time).
+    hip_offset : float, deg
+        Added to both hips' flexion (set by the motion builder to put the body's mean centre
+        of pressure over the feet).
     """
     if preset not in PRESETS:
         raise InputError("--preset", f"is {preset!r}", f"use one of {', '.join(PRESETS)}")
@@ -179,13 +184,12 @@ def make_pattern(preset: str = "normal", *, speed: float | None = None, cadence:
         pelvis["TrunkTilt"] = dict(pelvis["TrunkTilt"], mean=-9.0)
         toe_off, v0 = 0.63, 0.9
     elif preset == "stiff_knee":
-        # reduced and delayed peak swing knee flexion, circumduction and hip hiking
+        # reduced and delayed peak swing knee flexion (~40 deg), compensated by hip hiking
         k = curves["KneeFlex"]
-        curves["KneeFlex"] = np.where(ph > 0.45, 0.45 * k + 0.55 * np.minimum(k, 12.0), k) + 0.0
+        curves["KneeFlex"] = np.where(ph > 0.45, 0.6 * k + 0.4 * np.minimum(k, 15.0), k)
         curves["KneeFlex"] = np.roll(_smooth(curves["KneeFlex"], 25), 20)
-        swing = _bump(ph, 0.6, 1.0)
-        curves["HipAbAd"] = curves["HipAbAd"] - 7.0 * swing
-        pelvis["PelvicObl"] = dict(pelvis["PelvicObl"], knots=[(t, 2.0 * v) for t, v in pelvis["PelvicObl"]["knots"]])
+        curves["HipFlex"] = curves["HipFlex"] + 4.0 * _bump(ph, 0.65, 0.9)
+        pelvis["PelvicObl"] = dict(pelvis["PelvicObl"], knots=[(t, 1.5 * v) for t, v in pelvis["PelvicObl"]["knots"]])
         toe_off, v0 = 0.62, 1.0
     elif preset == "equinus":
         # plantar-flexed ankle throughout, forefoot initial contact, knee extended in stance
@@ -201,7 +205,7 @@ def make_pattern(preset: str = "normal", *, speed: float | None = None, cadence:
     if not (0.0 <= asymmetry < 0.6):
         raise InputError("--asymmetry", f"is {asymmetry}", "give a fraction between 0 and 0.6")
     mean_hip = curves["HipFlex"].mean()
-    curves["HipFlex"] = mean_hip + hip_scale * (curves["HipFlex"] - mean_hip)
+    curves["HipFlex"] = mean_hip + hip_offset + hip_scale * (curves["HipFlex"] - mean_hip)
     coef = {}
     for name, y in curves.items():
         right = fourier_fit(y)
@@ -217,7 +221,8 @@ def make_pattern(preset: str = "normal", *, speed: float | None = None, cadence:
         val = spec["mean"] + g + spec["sign"] * np.roll(gl, n // 2)
         coef[name] = fourier_fit(val)
     return GaitPattern(name=preset, coefficients=coef, toe_off=toe_off, speed=speed, cadence=cadence,
-                       step_width=step_width, hip_scale=hip_scale, contact=contact, asymmetry=asymmetry)
+                       step_width=step_width, hip_scale=hip_scale, contact=contact, asymmetry=asymmetry,
+                       hip_offset=hip_offset)
 
 
 def _shift(coef: np.ndarray, delay: float) -> np.ndarray:

@@ -67,7 +67,7 @@ def whole_body_wrench(model: Model, q: np.ndarray, *, period: float, speed: floa
             "f": f, "poses": P}
 
 
-def split_loads(wrench: dict, share: np.ndarray, stance: np.ndarray, cop_design: np.ndarray) -> dict:
+def split_loads(wrench: dict, share: np.ndarray, cop_design: np.ndarray) -> dict:
     """Share the total wrench between the feet.
 
     Single support: the whole wrench at the dynamic COP. Double support: F_s = w_s F,
@@ -76,7 +76,6 @@ def split_loads(wrench: dict, share: np.ndarray, stance: np.ndarray, cop_design:
     without load), ``free_moment`` (N, 2).
     """
     F, p, Tz = wrench["force"], wrench["cop"], wrench["free_moment"]
-    N = F.shape[0]
     force = share[:, :, None] * F[:, None, :]
     design = np.where(np.isfinite(cop_design), cop_design, 0.0)
     mean_design = (share[:, :, None] * design).sum(1)
@@ -95,9 +94,9 @@ def true_joint_forces(model: Model, q: np.ndarray, wrench: dict, loads: dict, *,
     pelvis origin) of the outside world on the pelvis, world components; both ~0 here
     because the ground reactions balance the whole-body equations by construction.
     """
-    N = q.shape[0]
     P = wrench["poses"]
     c, f, Hdot = wrench["c"], wrench["f"], wrench["Hdot"]
+    N = q.shape[0]
     tau = np.zeros((N, N_DOF))
     for k in range(N_DOF):
         qp, qm = q.copy(), q.copy()

@@ -1,24 +1,29 @@
-"""One periodic stride of foot-contact-consistent walking, on a fine time grid.
+"""One periodic stride of foot-contact-consistent, dynamically plausible walking on a fine grid.
 
-The gait pattern (``gait.py``) gives every joint angle; three things are then solved so that
-the motion is physically plausible (notation: s stance fraction, phi cycle phase):
+The gait pattern (``gait.py``) gives every joint angle; then (s: stance fraction):
 
-1. **Speed.** The sagittal hip excursion is scaled until the pattern's natural stance
-   displacement (heel pivot at contact to forefoot pivot at toe-off, plus the roll-over
-   distance) equals speed x stance time.
+1. **Speed.** The sagittal hip excursion is scaled until the pattern's natural stride (the
+   leading heel and the trailing forefoot both on their footprints at each initial contact)
+   equals speed x stride time.
 2. **Stance feet planted.** Each stance foot follows a designed pose: fixed footprint
-   (position and yaw), sole level, pitch rolling about a heel pivot (loading, toe up ->
-   flat), flat, then about the forefoot pivot (heel rise) — ``forefoot`` contact rolls about
-   the forefoot pivot only. The six leg DOFs are solved exactly for that pose (Newton,
-   finite-difference Jacobian of the model's forward kinematics); in swing the correction
-   to the pattern is bridged: each end's second-order Taylor extrapolation (value, velocity,
-   acceleration at toe-off and at the next initial contact) faded out by a smootherstep
-   window of at most 0.12 s, so the joint paths stay C2.
-3. **Dynamically plausible centre of pressure.** The pelvis horizontal path is iterated
-   with the linear inverted pendulum relation p = x - (z/g) x'' (Kajita et al. 2003): on the
-   periodic stride the update of harmonic k is dx_k = e_k / (1 + z w_k^2 / g) for a centre
-   of pressure error e between a designed heel-to-toe path and the one that the whole-body
-   Newton-Euler equations (``loads.py``) give.
+   (position, yaw), rolling about a heel pivot (the pattern's orientation blended on SO(3)
+   to level by s = 0.12), level, then about the forefoot pivot from s = 0.55 (``forefoot``
+   contact: forefoot pivot only). The six leg DOFs are solved exactly for that pose (Newton
+   on a finite-difference Jacobian of the model's forward kinematics), joining the pattern's
+   own foot path over the first and last 10 % of stance; the corrections are kept to
+   ``CORRECTION_HARMONICS`` harmonics and the solve is repeated with the corrected path as
+   the pattern (a fixed point), which leaves a few millimetres of foot motion in stance.
+3. **Pelvis.** Constant progression, lateral sway towards the stance foot, height such that
+   the binding stance knee keeps its pattern flexion (at least 6 deg).
+4. **Swing clearance.** Knee (and half as much hip) flexion is added over the swing with a
+   sin^2 window until the heel and forefoot pivots clear the floor by ``CLEARANCE`` mid-swing.
+5. **Balance.** The trunk's tilt and lateral flexion are iterated so that the centre of
+   pressure of the whole-body Newton-Euler wrench (``loads.py``) follows a designed
+   heel-to-toe path: harmonic k of the error e gets dth_k = e_k / G(w_k) with the linear
+   response G(w) = (m_t d / M)(1 + z_t w^2 / g) + I_t w^2 / (M g) of an upper body of mass
+   m_t (inverted pendulum, Kajita et al. 2003, plus its pitch inertia). The stride mean of
+   the error (the body ahead of or behind its feet) is removed by :func:`build_stride` with a
+   hip flexion offset.
 
 Everything is periodic over the stride (overground: plus the constant progression v t), so
 derivatives are spectral: d/dt <-> i w_k on the grid's FFT (exact for the trigonometric
@@ -27,7 +32,7 @@ interpolant). Treadmill walking is the same stride seen from a frame moving at t
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -44,8 +49,10 @@ FOOT_SEG = {"R": SEGMENT["RFoot"], "L": SEGMENT["LFoot"]}
 HS_PHASE = {"R": 0.0, "L": 0.5}
 #: harmonics kept in the pelvis translation (stride frequency ~0.9 Hz: up to ~3.6 Hz)
 PELVIS_HARMONICS = 4
-#: harmonics of the centre-of-pressure updates of the pelvis path
-COM_HARMONICS = 3
+#: minimum height of the swing foot's heel and forefoot pivots in mid-swing, m
+CLEARANCE = 0.008
+#: harmonics of the trunk's balance corrections
+BALANCE_HARMONICS = 12
 #: harmonics kept in the stance-leg corrections
 CORRECTION_HARMONICS = 6
 #: stance fractions: end of the heel rocker (foot flat) and heel off
@@ -121,13 +128,6 @@ def _rz(a):
     c, s = np.cos(a), np.sin(a)
     out = np.zeros(np.shape(a) + (3, 3))
     out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1], out[..., 2, 2] = c, -s, s, c, 1.0
-    return out
-
-
-def _ry(a):
-    c, s = np.cos(a), np.sin(a)
-    out = np.zeros(np.shape(a) + (3, 3))
-    out[..., 0, 0], out[..., 0, 2], out[..., 2, 0], out[..., 2, 2], out[..., 1, 1] = c, s, -s, c, 1.0
     return out
 
 
@@ -308,8 +308,20 @@ class _Builder:
         return _lowpass(z, harmonics)
 
     def ik_stance(self, q, side, R_t, o_t, idx):
-        """Solve the 6 leg DOFs at frames idx for the foot pose (R_t, o_t); returns q updated."""
+        """Solve the 6 leg DOFs at frames idx for the foot pose (R_t, o_t); returns q updated.
+
+        A target whose ankle centre is beyond 99.8 % of the leg's reach from the hip centre is
+        pulled towards the hip along that line (the foot then slides there instead of failing).
+        """
         q = q.copy()
+        g = self.subject.geometry
+        Lmax = 0.998 * (g.thigh_length[side] + g.shank_length[side])
+        hip = forward_kinematics(self.model, q[idx]).o[:, SEGMENT[f"{side}Femur"]]
+        ankle = o_t + R_t[:, :, 0] * g.stj_offset[side]
+        d = ankle - hip
+        r = np.linalg.norm(d, axis=1)
+        over = np.maximum(r - Lmax, 0.0)
+        o_t = o_t - d / r[:, None] * over[:, None]
         dofs = LEG_DOFS[side]
         seg = FOOT_SEG[side]
         h = 1e-6
@@ -340,44 +352,82 @@ class _Builder:
         q[idx] = qs
         return q
 
-    def bridge(self, c: np.ndarray, stance: np.ndarray) -> np.ndarray:
-        """Fill swing samples of a periodic correction c (N, k) with C2 windowed extrapolations."""
-        N, dt = self.N, 1.0 / self.rate
-        out = c.copy()
-        st = stance.astype(int)
-        starts = np.flatnonzero((st - np.roll(st, 1)) == 1)   # first stance sample
-        ends = np.flatnonzero((st - np.roll(st, -1)) == 1)    # last stance sample
-        if len(starts) != 1 or len(ends) != 1:
-            raise SolveError(None, "the simulated stance phase is not one interval per stride",
-                             "check the preset's toe-off")
-        i0, i1 = ends[0], starts[0]
-        n_swing = (i1 - i0) % N
-        m = 12
-        def jet(idx_seq):
-            tt = (np.arange(m) - (m - 1)) * dt
-            y = c[idx_seq % N]
-            V = np.vander(tt, 5, increasing=True)
-            coef, *_ = np.linalg.lstsq(V, y, rcond=None)
-            return coef[0], coef[1], 2 * coef[2]
-        y0, v0, a0 = jet(np.arange(i0 - m + 1, i0 + 1))
-        # at the next contact, time runs forwards from i1: reverse the sequence
-        yr, vr, ar = jet(np.arange(i1 + m - 1, i1 - 1, -1))
-        y1, v1, a1 = yr, -vr, ar
-        # each end's second-order Taylor extrapolation, faded out by a C2 window
-        Ts = n_swing * dt
-        tw = min(0.12, 0.45 * Ts)
-        tau0 = np.arange(1, n_swing) * dt
-        tau1 = Ts - tau0
-        W0 = 1 - _smootherstep(tau0 / tw)
-        W1 = 1 - _smootherstep(tau1 / tw)
-        h = ((y0 + np.outer(tau0, v0) + 0.5 * np.outer(tau0**2, a0)) * W0[:, None]
-             + (y1 - np.outer(tau1, v1) + 0.5 * np.outer(tau1**2, a1)) * W1[:, None])
-        out[(i0 + np.arange(1, n_swing)) % N] = h
-        return out
+    def plant(self, q, targets, s_frac, passes: int) -> np.ndarray:
+        """Stance feet on their designed poses: fixed-point passes of exact IK, band-limited.
+
+        Each pass solves the stance legs (joining the current path at touch-down and lift-off
+        with the ``_landing`` weights), then keeps CORRECTION_HARMONICS harmonics of the
+        correction; the corrected path becomes the next pass's pattern, so the blends vanish.
+        """
+        legs = LEG_DOFS["R"] + LEG_DOFS["L"]
+        for _ in range(passes):
+            q_pat = q.copy()
+            P_pat = forward_kinematics(self.model, q_pat)
+            for side in "RL":
+                idx, R_t, o_t, _ = targets[side]
+                lam = _landing(s_frac[side][idx])
+                o_tt = o_t + lam[:, None] * (P_pat.o[idx, FOOT_SEG[side]] - o_t)
+                rel = _vee_log(np.einsum("nji,njk->nik", R_t, P_pat.R[idx, FOOT_SEG[side]]))
+                q = self.ik_stance(q, side, R_t @ _exp(lam[:, None] * rel), o_tt, idx)
+            q[:, legs] = q_pat[:, legs] + _lowpass(q[:, legs] - q_pat[:, legs], CORRECTION_HARMONICS)
+        return q
 
 
-def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0, iterations: int = 0,
-                 plant_feet: bool = True, plant_iterations: int = 6) -> Stride:
+def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0, **options) -> Stride:
+    """Solve one periodic stride of the pattern for the subject (module docstring).
+
+    Up to four passes: each adds a hip flexion offset (feet further forward under the body)
+    that removes the stride's mean centre-of-pressure error of the previous pass (a constant
+    offset between the body and its feet, which the trunk cannot remove); a pass whose stance
+    legs cannot reach their footprints takes half the step. ``options`` go to
+    :func:`_build_stride_once`.
+
+    Returns
+    -------
+    Stride
+    """
+    key = (subject.height, subject.mass, subject.sex, subject.marker_diameter, repr(pattern), rate,
+           tuple(sorted(options.items())))
+    if key in _CACHE:
+        return _CACHE[key]
+    g = subject.geometry
+    leg = g.thigh_length["R"] + g.shank_length["R"]
+    best = _build_stride_once(subject, pattern, rate=rate, **options)
+    for _ in range(3):
+        err = _mean_cop_error(best)
+        if abs(err) < 0.003:
+            break
+        step = float(np.degrees(-err / leg))
+        for frac in (1.0, 0.5, 0.25):
+            try:
+                trial = _build_stride_once(subject, replace(best.pattern, hip_offset=best.pattern.hip_offset + frac * step),
+                                           rate=rate, **options)
+            except SolveError:
+                continue
+            if abs(_mean_cop_error(trial)) < abs(err):
+                best = trial
+                break
+        else:
+            break
+    best.info["hip_offset_deg"] = best.pattern.hip_offset
+    best.info["mean_cop_error_m"] = _mean_cop_error(best)
+    _CACHE[key] = best
+    return best
+
+
+#: strides already solved in this process (the solver is deterministic; Stride is never mutated)
+_CACHE: dict = {}
+
+
+def _mean_cop_error(st: Stride) -> float:
+    """Stride mean of (designed - dynamic) whole-body COP along X, m."""
+    cop_d = np.nansum(st.cop_design * st.share[:, :, None], 1)
+    total = np.nansum(st.cop * st.force[:, :, 2:3], 1) / st.force[:, :, 2].sum(1)[:, None]
+    return float(np.mean(cop_d[:, 0] - total[:, 0]))
+
+
+def _build_stride_once(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0, plant_passes: int = 6,
+                       balance_iterations: int = 12) -> Stride:
     """Solve one periodic stride of the pattern for the subject (module docstring).
 
     Parameters
@@ -385,7 +435,8 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
     subject : Subject
     pattern : GaitPattern (its ``hip_scale`` is re-tuned here to match the speed)
     rate : float, Hz, grid rate (the analog rate; marker frames are a sub-grid)
-    iterations : int, centre-of-pressure (pendulum) iterations on the trunk
+    plant_passes : int, fixed-point passes of the stance-foot solve
+    balance_iterations : int, trunk iterations for the centre of pressure
 
     Returns
     -------
@@ -400,7 +451,7 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
 
     def remake(k):
         return make_pattern(pattern.name, speed=pattern.speed, cadence=pattern.cadence, asymmetry=pattern.asymmetry,
-                            step_width=pattern.step_width, hip_scale=k)
+                            step_width=pattern.step_width, hip_scale=k, hip_offset=pattern.hip_offset)
     for _ in range(5):
         s1 = b.natural_stride(remake(scale))[0]
         s2 = b.natural_stride(remake(scale * 1.05))[0]
@@ -415,19 +466,14 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
     stance = np.stack([np.isfinite(s_frac["R"]), np.isfinite(s_frac["L"])], 1)
     P0 = forward_kinematics(b.model, q)         # pelvis translation zero: positions relative to the pelvis
 
-    # 2. footprints: right heel pivot under its pattern position at contact, left one natural step on
+    # 2. footprints: right heel pivot under its pattern position at contact, left one natural step on;
     x0 = float(nat["rel"][("R", "heel")][0, 0])
     if pattern.contact != "heel":
         x0 = float(nat["rel"][("R", "mt")][0, 0] - b.flat_offset("R", nat["yaw"]["R"])[0])
     x_heel = {"R": x0, "L": x0 + nat["step_rl"]}
-    footprint = {}
-    for side in "RL":
-        y_rel = float(nat["rel"][("R" if side == "R" else "L", "heel")][int(HS_PHASE[side] * N), 1])
-        footprint[side] = {"heel": np.array([x_heel[side], 0.0, 0.0]), "yaw": nat["yaw"][side],
-                           "t_hs": HS_PHASE[side] * T, "y_rel": y_rel}
     # lateral: footprints at +-step_width/2 about the progression line
-    for side in "RL":
-        footprint[side]["heel"][1] = (-0.5 if side == "R" else 0.5) * pattern.step_width
+    footprint = {side: {"heel": np.array([x_heel[side], (-0.5 if side == "R" else 0.5) * pattern.step_width, 0.0]),
+                        "yaw": nat["yaw"][side], "t_hs": HS_PHASE[side] * T} for side in "RL"}
 
     def fp_now(side, idx):
         """Footprint heel position for stance frames idx (shifted by a stride for earlier contacts)."""
@@ -436,31 +482,15 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
         k = np.round((started - fp["t_hs"]) / T)
         return fp["heel"][None] + np.outer(k * v * T, [1.0, 0, 0])
 
-    # 3. pelvis translation: each stance foot's rocker pivot held on its footprint point, the
-    # heel pivot handing over to the forefoot pivot in mid-stance, feet blended by load share
-    contact = np.zeros((N, 3))
+    # 3. designed centre of pressure under each stance foot (heel -> forefoot -> toes)
     cop_d = np.full((N, 2, 3), np.nan)
     for i, side in enumerate("RL"):
         idx = np.flatnonzero(stance[:, i])
         heels = fp_now(side, idx)
-        sole = subject.sole[side]
-        off = b.flat_offset(side, footprint[side]["yaw"])
-        sf = s_frac[side][idx]
-        if pattern.contact == "heel":
-            beta = _smootherstep((sf - 0.3) / 0.25)[:, None]
-        else:
-            beta = np.ones((len(idx), 1))
-        r_heel = b.sole_world(P0, side, "heel")[idx]
-        r_mt = b.sole_world(P0, side, "mt")[idx]
-        by_heel = heels - r_heel
-        by_mt = heels + off - r_mt
-        contact[idx] += share[idx, i, None] * ((1 - beta) * by_heel + beta * by_mt)
         for shift in np.unique(heels[:, 0]):
             sel = heels[:, 0] == shift
             fp = dict(footprint[side], heel=heels[sel][0])
-            cop_d[idx[sel], i] = b.cop_path(side, fp, sf[sel], pattern.contact)
-    trend = np.outer(b.t, [v, 0.0, 0.0])
-    q[:, :3] = trend + _lowpass(contact - trend, PELVIS_HARMONICS)
+            cop_d[idx[sel], i] = b.cop_path(side, fp, s_frac[side][idx[sel]], pattern.contact)
     cop_total_d = np.nansum(cop_d * share[:, :, None], 1)
 
     # 4. stance feet planted exactly: the six leg DOFs solved for the designed foot pose,
@@ -478,47 +508,76 @@ def build_stride(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0
                                                 P0.R[idx[sel], FOOT_SEG[side]])
         ankle_t = o_t + R_t[:, :, 0] * subject.geometry.stj_offset[side]
         targets[side] = (idx, R_t, o_t, ankle_t)
-    # 5. pelvis path: start from progression + lateral sway; the height keeps the binding
-    # stance knee at its pattern flexion; then the horizontal path is iterated so that the
-    # whole-body centre of pressure follows the designed heel-to-toe path (pendulum relation)
+    # 5. pelvis path: progression at constant speed, lateral sway towards the stance foot;
+    # the height keeps the binding stance knee at its pattern flexion (at least 6 deg)
     ph = b.phase
     q[:, 0] = v * b.t
     q[:, 1] = -0.018 * np.cos(2 * np.pi * (ph - 0.5 * b.to))
-    legs = LEG_DOFS["R"] + LEG_DOFS["L"]
-    slip_history, history = [], []
-    for it in range(iterations + 1):
-        z_legs = b.pelvis_height(q, q, P0.R[:, 0], targets, harmonics=PELVIS_HARMONICS)
-        q[:, 2] = z_legs - 0.004
-        for _ in range(plant_iterations if (plant_feet and it == 0) else (2 if plant_feet else 0)):
-            # fixed point: the pattern becomes the band-limited planted solution, so that the
-            # touch-down and lift-off blends (where the foot follows the pattern) vanish too
-            q_pat = q.copy()
-            P_pat = forward_kinematics(b.model, q_pat)
-            for i, side in enumerate("RL"):
-                idx, R_t, o_t, _ = targets[side]
-                o_pat = P_pat.o[idx, FOOT_SEG[side]]
-                lam = _landing(s_frac[side][idx])
-                o_tt = o_t + lam[:, None] * (o_pat - o_t)
-                R_tt = R_t @ _exp(lam[:, None] * _vee_log(np.einsum("nji,njk->nik", R_t, P_pat.R[idx, FOOT_SEG[side]])))
-                slip_history.append(float(np.max(np.linalg.norm(o_pat - o_t, axis=1))))
-                q = b.ik_stance(q, side, R_tt, o_tt, idx)
-            q[:, legs] = q_pat[:, legs] + _lowpass(q[:, legs] - q_pat[:, legs], CORRECTION_HARMONICS)
+    q[:, 2] = b.pelvis_height(q, q, P0.R[:, 0], targets, harmonics=PELVIS_HARMONICS) - 0.004
+    q = b.plant(q, targets, s_frac, plant_passes)
+    history = []
+    info_clearance = {}
+    # swing clearance: where the sole dips below CLEARANCE in mid-swing, add knee flexion (and half
+    # as much hip flexion, keeping the foot's fore-aft path) over the swing with a sin^2 window
+    for i, side in enumerate("RL"):
+        swing = ~stance[:, i]
+        tau = (b.phase - HS_PHASE[side] - b.to) % 1.0
+        u = np.clip(tau / (1.0 - b.to), 0, 1)
+        window = np.where(swing, np.sin(np.pi * u) ** 2, 0.0)
+        bump = 0.0
+        mid = window > 0.25
+        last = -np.inf
+        for _ in range(6):
+            Pq = forward_kinematics(b.model, q[mid])
+            low = min(float((Pq.o[:, FOOT_SEG[side]] + Pq.R[:, FOOT_SEG[side]] @ subject.sole[side][k])[:, 2].min())
+                      for k in ("heel", "mt"))
+            if low >= CLEARANCE or low <= last:
+                break
+            last = low
+            step = np.radians(min(10.0, 600.0 * (CLEARANCE - low)))
+            bump += step
+            q[:, DOF[f"{side}KneeFlex"]] += step * window
+            q[:, DOF[f"{side}HipFlex"]] -= 0.5 * step * window
+        info_clearance[side] = float(np.degrees(bump))
+    wrench = whole_body_wrench(b.model, q, period=T, speed=v)
+    err = cop_total_d[:, :2] - wrench["cop"][:, :2]
+
+    # 6. balance: the trunk's tilt and lateral flexion move the centre of pressure onto its
+    # designed path (harmonics k >= 1); the mean offset is removed by shifting the pelvis.
+    # Linear response of the COP to a trunk angle th at frequency w (upper body of mass m_t,
+    # centre of mass d above S1/L5 and z_t above the floor, pitch inertia I_t; body mass M):
+    # dp = [(m_t d / M)(1 + z_t w^2 / g) + I_t w^2 / (M g)] th   (x; the negative for y)
+    trunk = [DOF["TrunkTilt"], DOF["TrunkFlex"]]
+    base_trunk = q[:, trunk].copy()
+    corr = np.zeros((N, 2))
+    th, ab = SEGMENT["Thorax"], SEGMENT["Abdomen"]
+    M_body = float(subject.model.mass.sum())
+    for it in range(balance_iterations):
+        P = wrench["poses"]
+        m_t = float(subject.model.mass[th] + 0.5 * subject.model.mass[ab])
+        d = float(np.mean(wrench["c"][:, th, 2] - P.o[:, ab, 2]))
+        z_t = float(np.mean(wrench["c"][:, th, 2]))
+        I_t = float(subject.model.inertia[th, 1, 1] + subject.model.inertia[ab, 1, 1])
+        E = np.fft.rfft(err, axis=0)
+        w = 2 * np.pi * np.arange(E.shape[0]) / T
+        gain = (m_t * d / M_body) * (1 + z_t * w**2 / G) + I_t * w**2 / (M_body * G)
+        dth = E / gain[:, None]
+        dth[0] = 0.0
+        dth[BALANCE_HARMONICS + 1:] = 0.0
+        step = np.fft.irfft(dth, n=N, axis=0)
+        corr[:, 0] += 0.8 * step[:, 0]
+        corr[:, 1] -= 0.8 * step[:, 1]
+        corr = np.clip(corr, -np.radians(12), np.radians(12))
+        q[:, trunk] = base_trunk + corr
         wrench = whole_body_wrench(b.model, q, period=T, speed=v)
         err = cop_total_d[:, :2] - wrench["cop"][:, :2]
         history.append(float(np.max(np.abs(err))))
-        if it == iterations:
-            break
-        zc = float(np.mean(wrench["com"][:, 2]))
-        E = np.fft.rfft(err, axis=0)
-        w = 2 * np.pi * np.arange(E.shape[0]) / T
-        dx = np.fft.irfft(E / (1 + zc * w[:, None] ** 2 / G), n=N, axis=0)
-        q[:, :2] += 0.6 * _lowpass(dx, COM_HARMONICS)
     qd = spectral_derivative(q - np.outer(b.t, _e0(v)), period=T) + _e0(v)
     qdd = spectral_derivative(q - np.outer(b.t, _e0(v)), period=T, order=2)
-    loads = split_loads(wrench, share, stance, cop_d)
+    loads = split_loads(wrench, share, cop_d)
     tau = true_joint_forces(b.model, q, wrench, loads)
     info = {"cop_error_history_m": history, "hip_scale": scale, "natural_stride": stride_nat,
-            "slip_history_m": slip_history}
+            "swing_knee_boost_deg": info_clearance}
     return Stride(pattern=pattern, rate=rate, T=T, speed=v, q=q, qd=qd, qdd=qdd, toe_off=b.to, stance=stance,
                   share=share, force=loads["force"], cop=loads["cop"], free_moment=loads["free_moment"], tau=tau,
                   footprint=footprint, cop_design=cop_d, info=info)

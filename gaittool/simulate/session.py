@@ -22,7 +22,7 @@ from __future__ import annotations
 import io
 import json
 import zipfile
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -33,10 +33,10 @@ from gaittool.io.atomic import atomic_write_bytes, atomic_write_text
 from gaittool.io.trial import Event, ForcePlate, Trial
 from gaittool.kinematics.angles import clinical_to_q
 from gaittool.kinematics.fk import forward_kinematics, joint_centres, marker_positions
-from gaittool.model.dofs import DOF, N_DOF, SEGMENT_NAMES
+from gaittool.model.dofs import DOF, SEGMENT_NAMES
 from gaittool.simulate import effects as fx
 from gaittool.simulate.gait import make_pattern
-from gaittool.simulate.motion import Stride, build_stride, spectral_derivative
+from gaittool.simulate.motion import Stride, build_stride
 from gaittool.simulate.subject import Subject, make_subject, offset_markers
 
 MARKER_RATE = 100.0
@@ -238,7 +238,7 @@ TREADMILL_CAL = np.array([
 
 
 def _write_trial(out: Path, name: str, trial_markers: dict, *, subject: Subject, plates=(), events=(),
-                 belt=None, truth: dict) -> None:
+                 belt=None, truth: dict, meta: str = "{}") -> None:
     from gaittool.io.c3d import write_c3d
 
     T = next(iter(trial_markers.values())).shape[0]
@@ -247,7 +247,9 @@ def _write_trial(out: Path, name: str, trial_markers: dict, *, subject: Subject,
                belt_speeds={} if belt is None else {"left": np.full(T, belt), "right": np.full(T, belt)},
                subject=subject.subject_dict, source=str(out / f"{name}.c3d"))
     write_c3d(out / f"{name}.c3d", tr)
-    save_npz(out / f"{name}.truth.npz", {k: v for k, v in truth.items() if not k.startswith("_")})
+    arrays = {k: v for k, v in truth.items() if not k.startswith("_")}
+    arrays["meta"] = np.array(meta)
+    save_npz(out / f"{name}.truth.npz", arrays)
 
 
 def _measure(subject: Subject, model_w, q: np.ndarray, q_static: np.ndarray, eff: fx.Effects,
@@ -361,7 +363,7 @@ def _overground_plates(stride: Stride, tl: dict, subject: Subject, rng, eff: fx.
     if len(hs) < 4:
         raise InputError("--duration", "is too short for three force-plate contacts",
                          "simulate overground trials of at least 3.5 s")
-    T, v, N = stride.T, stride.speed, stride.N
+    T, v = stride.T, stride.speed
     Lf = subject.foot_length
     boxes = []
     for t, s in hs[:4]:
@@ -451,13 +453,18 @@ def simulate_session(outdir: str | Path, spec: SessionSpec = SessionSpec()) -> d
     def rng_for(k):
         return np.random.default_rng([spec.seed, k])
 
+    meta = json.dumps({"generator": f"gaittool {__version__}", "preset": spec.preset, "seed": spec.seed,
+                       "speed": stride.speed, "stride_time": stride.T, "toe_off": stride.toe_off,
+                       "treadmill": spec.treadmill, "effects": spec.effects.as_dict(),
+                       "subject": subject.subject_dict, "hip_scale": stride.info["hip_scale"]}, sort_keys=True)
+
     # static
     n = int(2.0 * MARKER_RATE)
     q = _standing_q(subject, n)
     truth = _kinematic_truth(subject, q, np.zeros_like(q), np.zeros_like(q))
     truth["tau"] = np.full(q.shape, np.nan, np.float32)
     _write_trial(out, "static", _measure(subject, model_w, q, q_static, eff, rng_for(0), sta, static=True),
-                 subject=subject, truth=truth)
+                 subject=subject, truth=truth, meta=meta)
     trials["static"] = "static.c3d"
     k = 1
     if spec.functional:
@@ -470,7 +477,7 @@ def simulate_session(outdir: str | Path, spec: SessionSpec = SessionSpec()) -> d
                 truth["tau"] = np.full(q.shape, np.nan, np.float32)
                 name = f"{kind}_{word}"
                 _write_trial(out, name, _measure(subject, model_w, q, q_static, eff, rng_for(k), sta, static=False),
-                             subject=subject, truth=truth)
+                             subject=subject, truth=truth, meta=meta)
                 trials[f"functional_{kind}_{word}"] = f"{name}.c3d"
                 k += 1
     walks = []
@@ -482,7 +489,7 @@ def simulate_session(outdir: str | Path, spec: SessionSpec = SessionSpec()) -> d
         truth = _walk_truth(subject, tl, ratio, belt=stride.speed)
         truth.update({k: v[::ratio].astype(np.float32) for k, v in ptruth.items()})
         _write_trial(out, "treadmill", markers, subject=subject, plates=plates, events=tl["events"],
-                     belt=stride.speed, truth=truth)
+                     belt=stride.speed, truth=truth, meta=meta)
         walks.append("treadmill.c3d")
     else:
         for w in range(spec.n_walks):
@@ -494,7 +501,7 @@ def simulate_session(outdir: str | Path, spec: SessionSpec = SessionSpec()) -> d
             name = f"walk{w + 1:02d}"
             truth = _walk_truth(subject, tl, ratio, belt=0.0)
             truth.update({k: v[::ratio].astype(np.float32) for k, v in ptruth.items()})
-            _write_trial(out, name, markers, subject=subject, plates=plates, events=tl["events"], truth=truth)
+            _write_trial(out, name, markers, subject=subject, plates=plates, events=tl["events"], truth=truth, meta=meta)
             walks.append(f"{name}.c3d")
     _write_toml(out, subject, trials, walks, spec, stride)
     return {"folder": str(out), "trials": list(trials.values()) + walks, "stride_time": stride.T,

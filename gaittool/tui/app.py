@@ -16,7 +16,7 @@ from __future__ import annotations
 import importlib
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping
 
@@ -26,7 +26,6 @@ from textual.worker import get_current_worker
 from textual.app import App, ComposeResult, SystemCommand
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
-from textual.message import Message
 from textual.screen import Screen
 from textual.widgets import (DataTable, Footer, Header, Input, Label, OptionList, ProgressBar, Static,
                              TabbedContent, TabPane, Tree)
@@ -34,11 +33,13 @@ from textual.widgets.option_list import Option
 
 from gaittool.errors import GaitError
 from gaittool.results.data import TrialResults
-from gaittool.tui.channels import ChannelGroup, default_group, filter_groups, group_channels
+from gaittool.tui.channels import ChannelGroup, default_group, filter_groups
+from gaittool.tui.messages import (LoadFinished, StageFailed, StageFinished, StageProgress, TreeRefreshed,
+                                   TrialChecked, TrialFailed, TrialLoaded)
 from gaittool.tui.sessions import (BrowseTree, SessionEntry, TrialEntry, describe_error, pipeline_stale,
                                    provenance_stale, read_trial, rediscover)
-from gaittool.tui.views import (CYCLE_COLUMNS, EVENT_COLUMNS, PARAMETER_COLUMNS, build_curve, cycle_rows,
-                                event_rows, parameter_rows, quality_rows, summary_lines)
+from gaittool.tui.views import (CYCLE_COLUMNS, EVENT_COLUMNS, PARAMETER_COLUMNS, ParameterRow, TrialView,
+                                build_curve, make_trial_view, parameter_rows)
 from gaittool.tui.widgets import CurvePlot, EventStrip, HelpScreen
 
 #: Pipeline stages the browser can run: name -> (module, function). Each function is called as
@@ -56,67 +57,9 @@ MAX_ERROR_NOTICES = 3
 NARROW_WIDTH = 100
 
 
-# ----------------------------------------------------------------------------- typed messages
-@dataclass
-class TrialLoaded(Message):
-    """A trial's results were read."""
-
-    key: str
-    results: TrialResults
-    stale: str = ""
-
-
-@dataclass
-class TrialFailed(Message):
-    """A trial's results could not be read: ``problem`` is the sentence to show."""
-
-    key: str
-    problem: str
-
-
-@dataclass
-class LoadFinished(Message):
-    """Every queued trial was read (or failed); ``keys`` are the trials of this scan."""
-
-    keys: list
-
-
-@dataclass
-class TreeRefreshed(Message):
-    """The folder was looked at again (after a stage run or F5)."""
-
-    tree: BrowseTree
-
-
-@dataclass
-class StageProgress(Message):
-    """Progress of a running stage: ``fraction`` of 1 done, now in ``step``."""
-
-    stage: str
-    step: str
-    fraction: float
-
-    def can_replace(self, message: Message) -> bool:
-        """A newer progress report of the same run makes a queued one pointless."""
-        return isinstance(message, StageProgress) and message.stage == self.stage
-
-
-@dataclass
-class StageFinished(Message):
-    """A stage ran to the end for ``session``; ``output`` is what it wrote (or None)."""
-
-    stage: str
-    session: str
-    output: Path | None
-
-
-@dataclass
-class StageFailed(Message):
-    """A stage stopped with an error; ``problem`` is the sentence to show."""
-
-    stage: str
-    session: str
-    problem: str
+def short_name(name: str, limit: int) -> str:
+    """``name`` cut to ``limit`` characters from the left (``"…_Gait_CGM2_1"``): trial names differ at the end."""
+    return name if len(name) <= limit else "…" + name[-(limit - 1):]
 
 
 # ----------------------------------------------------------------------------- the app
@@ -195,6 +138,7 @@ class GaitBrowser(App[None]):
         self.normative_path = normative_path
         self._stages = dict(stages) if stages is not None else None
         self.results: dict[str, TrialResults] = {}
+        self.views: dict[str, TrialView] = {}
         self.errors: dict[str, str] = {}
         self.stale: dict[str, str] = {t.key: t.stale for t in tree.trials if t.stale}
         self.current_key: str | None = None
@@ -240,6 +184,8 @@ class GaitBrowser(App[None]):
 
     def on_ready(self) -> None:
         self.ready_at = time.perf_counter()
+        # read the results only now: the worker's XML parsing holds the GIL and would delay the first frame
+        self.load_trials([t.key for t in self.session_tree.trials])
 
     def on_mount(self) -> None:
         tree = self.query_one("#trials", Tree)
@@ -256,7 +202,6 @@ class GaitBrowser(App[None]):
         else:
             self._show_nothing(self.session_tree.sessions[0].note if self.session_tree.sessions else "no sessions")
         tree.focus()
-        self.load_trials([t.key for t in self.session_tree.trials])
 
     def _ui_gone(self) -> bool:
         """True while the app shuts down: its widgets are being removed, late messages are dropped."""
@@ -264,13 +209,21 @@ class GaitBrowser(App[None]):
 
     # ------------------------------------------------------------------ the session tree
     def _trial_label(self, entry: TrialEntry) -> Text:
+        name = short_name(entry.name, 15 if self.size.width < NARROW_WIDTH else 27)
         if entry.key in self.errors:
-            return Text.assemble(("✗ ", "bold red"), (entry.name, "red"))
+            return Text.assemble(("✗ ", "bold red"), (name, "red"))
         if entry.key in self.stale:
-            return Text.assemble(("! ", "bold yellow"), (entry.name, "yellow"))
+            return Text.assemble(("! ", "bold yellow"), (name, "yellow"))
         if entry.key in self.results:
-            return Text.assemble(("  ", ""), entry.name)
-        return Text.assemble(("… ", "dim"), (entry.name, "dim"))
+            return Text.assemble(("  ", ""), name)
+        return Text.assemble(("… ", "dim"), (name, "dim"))
+
+    def on_resize(self, event) -> None:
+        narrow = event.size.width < NARROW_WIDTH
+        if narrow != getattr(self, "_labels_narrow", narrow):
+            for trial in self.session_tree.trials:
+                self._relabel(trial.key)
+        self._labels_narrow = narrow
 
     def _session_label(self, session: SessionEntry) -> Text:
         bad = sum(1 for t in session.trials if t.key in self.errors)
@@ -316,49 +269,78 @@ class GaitBrowser(App[None]):
     # ------------------------------------------------------------------ loading (thread worker)
     @work(thread=True, group="load", exclusive=True)
     def load_trials(self, keys: list[str]) -> None:
-        """Read the results of ``keys`` (the selected trial first), one message per trial."""
+        """Read ``keys`` (the selected trial first) and prepare their panes, one message per trial;
+        then judge whether each is up to date (slower: file hashes, the pipeline's own test)."""
         worker = get_current_worker()
-        sessions_seen: dict = {}
         keys = sorted(keys, key=lambda k: k != self.current_key)
+        loaded = []
         for key in keys:
             if worker.is_cancelled:
                 return
             entry = self.session_tree.trial(key)
             if entry is None:
                 continue
-            session = self.session_tree.session_of(key)
-            folder = session.path if session is not None and entry.results is None else None
             try:
                 results = read_trial(entry)
+                view = make_trial_view(results, normative=self.normative, parameters=False)
             except Exception as exc:  # shown in the UI as an error row: a broken file must not crash it
                 self.post_message(TrialFailed(key, describe_error(exc)))
                 continue
+            self.post_message(TrialLoaded(key, results, view))
+            loaded.append((entry, results))
+        sessions_seen: dict = {}
+        for entry, results in loaded:
+            if worker.is_cancelled:
+                return
+            session = self.session_tree.session_of(entry.key)
+            folder = session.path if session is not None and entry.results is None else None
+            try:
+                rows = parameter_rows(results, normative=self.normative)
+            except Exception as exc:  # a malformed parameters entry: say so in the table
+                rows = [ParameterRow(name=f"unreadable parameters ({describe_error(exc)})", unit="", left="",
+                                     right="", both="", normal="", flags="")]
             try:
                 stale = (entry.stale or provenance_stale(results, folder)
                          or pipeline_stale(folder, entry.name, sessions_seen))
             except Exception as exc:  # the results are fine; only the up-to-date test could not run
                 stale = f"could not check whether it is up to date ({describe_error(exc)})"
-            self.post_message(TrialLoaded(key, results, stale))
+            self.post_message(TrialChecked(entry.key, rows, stale))
         self.post_message(LoadFinished(list(keys)))
 
     def on_trial_loaded(self, message: TrialLoaded) -> None:
         if self._ui_gone():
             return
         self.results[message.key] = message.results
+        self.views[message.key] = message.view
         self.errors.pop(message.key, None)
-        if message.stale:
-            self.stale[message.key] = message.stale
-        else:
-            self.stale.pop(message.key, None)
         self._relabel(message.key)
         if message.key == self.current_key:
             self._show_trial(message.key)
+
+    def on_trial_checked(self, message: TrialChecked) -> None:
+        if self._ui_gone():
+            return
+        if message.reason:
+            self.stale[message.key] = message.reason
+        else:
+            self.stale.pop(message.key, None)
+        self._relabel(message.key)
+        view = self.views.get(message.key)
+        if view is None:
+            return
+        view = replace(view, parameters=message.parameters)
+        self.views[message.key] = view
+        if message.key == self.current_key:
+            self._fill_parameters(view)
+            self._fill_quality(view)
+            self._show_session_info()
 
     def on_trial_failed(self, message: TrialFailed) -> None:
         if self._ui_gone():
             return
         self.errors[message.key] = message.problem
         self.results.pop(message.key, None)
+        self.views.pop(message.key, None)
         self._relabel(message.key)
         if sum(1 for k in self.errors) <= MAX_ERROR_NOTICES:
             self.notify(message.problem, title="cannot read results", severity="error", timeout=8)
@@ -423,11 +405,12 @@ class GaitBrowser(App[None]):
         if results is None:
             self._show_nothing(f"reading {entry.path or key} ...")
             return
-        self.groups = group_channels(results.channels)
+        view = self.views[key]
+        self.groups = view.groups
         self._fill_channels(keep=self.current_group)
         first = default_group(self.visible_groups or self.groups, results.channels, previous=self.current_group)
         self.plot_group(first.name if first is not None else None)
-        self._fill_tables(results)
+        self._fill_tables(view)
 
     def _show_nothing(self, message: str, *, error: bool = False) -> None:
         self.groups, self.visible_groups = [], []
@@ -456,37 +439,44 @@ class GaitBrowser(App[None]):
         entry = self.session_tree.trial(self.current_key) if self.current_key else None
         if entry is not None and entry.key in self.stale:
             lines.append(f"! {self.stale[entry.key]}")
-        results = self.current_results
-        if results is not None and entry is not None and entry.session == session.name:
-            lines.extend(summary_lines(results)[1:])
+        view = self.views.get(self.current_key) if self.current_key else None
+        if view is not None and entry is not None and entry.session == session.name:
+            lines.extend(view.summary[1:])
         info.update("\n".join(lines))
 
-    def _fill_tables(self, results: TrialResults) -> None:
+    def _fill_parameters(self, view: TrialView) -> None:
         params = self.query_one("#params-table", DataTable)
         params.clear()
-        rows = parameter_rows(results, normative=self.normative)
-        for row in rows:
+        if view.parameters is None:
+            params.add_row(Text("computing ...", style="italic"), "", "", "", "", "")
+            return
+        for row in view.parameters:
             cells = list(row.cells())
             cells[1] = Text(cells[1], style="bold red") if cells[1] else ""
             params.add_row(*cells)
-        if not rows:
+        if not view.parameters:
             params.add_row("no spatio-temporal parameters in the results file", "", "", "", "", "")
-        events = event_rows(results)
+
+    def _fill_tables(self, view: TrialView) -> None:
+        self._fill_parameters(view)
         table = self.query_one("#events-table", DataTable)
         table.clear()
-        for t, side, label, method in events:
+        for t, side, label, method in view.events:
             table.add_row(f"{t:.3f}" if math.isfinite(t) else "-", side, label, method)
-        self.query_one("#timeline", EventStrip).set_events(events)
+        self.query_one("#timeline", EventStrip).set_events(view.events)
+        self._fill_quality(view)
+        cycles = self.query_one("#cycles-table", DataTable)
+        cycles.clear()
+        for row in view.cycles:
+            cycles.add_row(*row)
+
+    def _fill_quality(self, view: TrialView) -> None:
         quality = self.query_one("#quality-table", DataTable)
         quality.clear()
         if self.current_key in self.stale:
             quality.add_row(Text("stale", style="bold yellow"), Text(self.stale[self.current_key], style="yellow"))
-        for item, value in quality_rows(results):
+        for item, value in view.quality:
             quality.add_row(item, value)
-        cycles = self.query_one("#cycles-table", DataTable)
-        cycles.clear()
-        for row in cycle_rows(results):
-            cycles.add_row(*row)
 
     # ------------------------------------------------------------------ channels and the plot
     def _fill_channels(self, keep: str | None = None) -> None:
@@ -721,6 +711,7 @@ class GaitBrowser(App[None]):
         keep = self.current_key
         self.session_tree = message.tree
         self.results.clear()
+        self.views.clear()
         self.errors.clear()
         self.stale = {t.key: t.stale for t in message.tree.trials if t.stale}
         self._fill_tree()

@@ -13,7 +13,6 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from gaittool.gait.normative import PARAMETER_UNITS
 from gaittool.results.data import Channel, TrialResults
 from gaittool.tui.channels import ChannelGroup
 
@@ -235,6 +234,7 @@ def parameter_display(name: str) -> tuple[str, str, float]:
     From ``gait/parameters.py``'s table (``"foot_progression"`` -> ``("Foot progression angle",
     "deg", 57.3)``), else the results label table, else the normative unit table.
     """
+    from gaittool.gait.normative import PARAMETER_UNITS  # lazy: gait/ imports scipy.signal (~0.9 s)
     from gaittool.gait.parameters import PARAMETERS as GAIT_PARAMETERS
     from gaittool.results.labels import PARAMETER_SCALE, PARAMETERS as LABEL_PARAMETERS
 
@@ -267,7 +267,8 @@ def _scaled(triple, factor: float):
 def parameter_rows(results: TrialResults, *, normative: Any = None) -> list[ParameterRow]:
     """Rows of the spatio-temporal table, in the sidecar's order, in clinical units.
 
-    Flags name each side whose mean is outside the normative range (``"L high"``, ``"R low"``).
+    Flags name each side whose mean is outside the normative range ``[low, high]``: ``"L↑"`` (left
+    above), ``"R↓"`` (right below), ``"LR↓"`` (the side-less value below).
     """
     refs = getattr(normative, "parameters", {}) if normative is not None else {}
     rows = []
@@ -276,14 +277,14 @@ def parameter_rows(results: TrialResults, *, normative: Any = None) -> list[Para
         per_side = {side: _scaled(v, factor) for side, v in (per_side or {}).items()}
         ref = _reference(refs, name)
         flags = []
-        for side, tag in (("L", "L "), ("R", "R "), ("", "")):
+        for side, tag in (("L", "L"), ("R", "R"), ("", "LR")):
             flag = parameter_flag(per_side.get(side), ref)
             if flag:
-                flags.append(tag + flag)
+                flags.append(tag + ("↑" if flag == "high" else "↓"))
         normal = "-" if ref is None else f"{_fmt(_float(ref.low))}-{_fmt(_float(ref.high))}"
         rows.append(ParameterRow(name=text, unit=unit, left=format_stat(per_side.get("L")),
                                  right=format_stat(per_side.get("R")), both=format_stat(per_side.get("")),
-                                 normal=normal, flags=", ".join(flags)))
+                                 normal=normal, flags=" ".join(flags)))
     return rows
 
 
@@ -373,6 +374,20 @@ def _markers(value: Mapping) -> list[tuple[str, str]]:
     return rows
 
 
+def _disagreements(items) -> str:
+    """``[(side, label, time, (method, method), frames), ...]`` (gait/events.py) as one line."""
+    if not items:
+        return "none"
+    parts = []
+    for d in items[:3]:
+        if isinstance(d, (list, tuple)) and len(d) >= 5:
+            methods = " vs ".join(str(m) for m in d[3]) if isinstance(d[3], (list, tuple)) else str(d[3])
+            parts.append(f"{d[0]} {d[1]} {_float(d[2]):.2f} s ({methods}, {_fmt(_float(d[4]))} frames)")
+        else:
+            parts.append(_quality_value(d))
+    return f"{len(items)}: " + "; ".join(parts) + (" ..." if len(items) > 3 else "")
+
+
 def _reserves(value: Mapping) -> str:
     """Largest reserve actuator moment per side."""
     parts = []
@@ -430,8 +445,10 @@ def quality_rows(results: TrialResults) -> list[tuple[str, str]]:
     if isinstance(reserves, Mapping):
         rows.append(("reserve moments", _reserves(reserves)))
     disagreements = quality.pop("event_disagreements", None)
-    if disagreements is not None:
-        rows.append(("event disagreements", _quality_value(disagreements) if disagreements else "none"))
+    if isinstance(disagreements, (list, tuple)):
+        rows.append(("event disagreements", _disagreements(disagreements)))
+    elif disagreements is not None:
+        rows.append(("event disagreements", _quality_value(disagreements)))
     outliers = quality.pop("outliers", None)
     if isinstance(outliers, (list, tuple)):
         runs = [f"{o[0]} frames {o[1]}-{o[2]}" for o in outliers if isinstance(o, (list, tuple)) and len(o) >= 3]
@@ -463,3 +480,40 @@ def summary_lines(results: TrialResults) -> list[str]:
     if prov.get("gaittool_version") or prov.get("version"):
         lines.append(f"gaittool {prov.get('gaittool_version') or prov.get('version')}")
     return lines
+
+
+@dataclass(frozen=True)
+class TrialView:
+    """Everything the panes show for one trial, computed off the UI thread from its results.
+
+    Attributes
+    ----------
+    groups : list of ChannelGroup
+        The channel list (left/right pairs), in writing order.
+    parameters : list of ParameterRow, or None until computed
+    events : list of (time s, side, label, method)
+    cycles : list of cycle table rows
+    quality : list of (item, value)
+    summary : list of str
+    """
+
+    groups: list
+    parameters: list
+    events: list
+    cycles: list
+    quality: list
+    summary: list
+
+
+def make_trial_view(results: TrialResults, *, normative: Any = None, parameters: bool = True) -> TrialView:
+    """The pane contents of ``results`` (run in the load worker).
+
+    ``parameters=False`` leaves ``parameters`` None: their table needs ``gait/parameters.py``,
+    whose first import (scipy.signal) takes about a second, so the app fills it in a second pass.
+    """
+    from gaittool.tui.channels import group_channels
+
+    return TrialView(groups=group_channels(results.channels),
+                     parameters=parameter_rows(results, normative=normative) if parameters else None,
+                     events=event_rows(results), cycles=cycle_rows(results), quality=quality_rows(results),
+                     summary=summary_lines(results))

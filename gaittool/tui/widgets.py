@@ -139,23 +139,31 @@ class EventStrip(Widget):
             return "^"
         return "*"
 
+    def window(self, width: int) -> tuple[float, float]:
+        """(t0, t1) shown at ``width`` cells: every event, or the first ones when they would be
+        closer than 3 cells apart on average (a 60 s treadmill trial has ~200 events)."""
+        times = sorted(t for t, *_ in self.events if math.isfinite(t))
+        if not times:
+            return (math.nan, math.nan)
+        fit = max((width - 2) // 3, 2)
+        return (times[0], times[-1] if len(times) <= fit else times[fit - 1])
+
     def render_lines_for_width(self, width: int) -> list[str]:
         """The two side rows (``"L ..."``, ``"R ..."``) for a content ``width`` in cells.
 
         An event at time t goes to column ``int((t - t0) / (t1 - t0) * (w - 1))`` of the w = width - 2
-        cells after the side letter, t0 and t1 being the first and last event times.
+        cells after the side letter, (t0, t1) being :meth:`window`.
         """
         w = max(width - 2, 8)
-        times = [t for t, *_ in self.events if math.isfinite(t)]
-        if not times:
+        t0, t1 = self.window(width)
+        if not math.isfinite(t0):
             return []
-        t0, t1 = min(times), max(times)
         span = (t1 - t0) or 1.0
         lines = []
         for side in ("L", "R"):
             row = [" "] * w
             for t, s, label, _ in self.events:
-                if s == side and math.isfinite(t):
+                if s == side and math.isfinite(t) and t0 <= t <= t1:
                     row[min(int((t - t0) / span * (w - 1)), w - 1)] = self.glyph(label)
             lines.append(f"{side} " + "".join(row))
         return lines
@@ -164,13 +172,15 @@ class EventStrip(Widget):
         lines = self.render_lines_for_width(self.size.width - 2)
         if not lines:
             return Text("no events in the results file", style="italic")
-        times = [t for t, *_ in self.events if math.isfinite(t)]
+        t0, t1 = self.window(self.size.width - 2)
+        last = max(t for t, *_ in self.events if math.isfinite(t))
         text = Text()
         for line in lines:
             text.append(line[:2], style="bold")
             text.append(line[2:] + "\n", style=SIDE_COLOURS[line[0]])
         w = len(lines[0]) - 2
-        start, end = f"{min(times):.2f} s", f"{max(times):.2f} s"
+        start = f"{t0:.2f} s"
+        end = f"{t1:.2f} s" + ("" if t1 >= last else f" (of {last:.1f} s: the table lists all)")
         text.append("  " + start + " " * max(w - len(start) - len(end), 1) + end + "\n", style="dim")
         text.append("  | strike  ^ off  * other", style="dim")
         return text

@@ -91,3 +91,17 @@ def test_bad_files(tmp_path, data, match):
     with pytest.raises(InputError, match=match) as err:
         read_normative(path)
     assert str(path) in str(err.value)
+
+
+def test_left_pelvic_obliquity_is_mirrored():
+    # the results hold obliquity once ("right side up +"): a symmetric gait gives opposite signs on the
+    # left and right cycles; per side "own side up +" they coincide
+    x = np.sin(2 * np.pi * np.linspace(0, 1, 101))[None] * 5
+    mk = lambda side, cyc: Channel(f"{side}.Rotation PelvicObl", "deg", side, 100.0, np.empty(0), cyc, "angle")
+    tr = TrialResults("t", {}, {"L.Rotation PelvicObl": mk("L", -x), "R.Rotation PelvicObl": mk("R", x)}, {})
+    c = build_normative([tr]).curve("angle", "PelvicObl")
+    np.testing.assert_allclose(c.mean, x[0])
+    np.testing.assert_allclose(c.sd, 0, atol=1e-12)
+    from gaittool.gait.normative import side_sign
+    assert side_sign("angle", "PelvicTilt", "L") == 1 and side_sign("angle", "PelvicRot", "L") == -1
+    assert side_sign("angle", "PelvicRot", "R") == 1

@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from gaittool.results.data import Channel, TrialResults
+from gaittool.gait.normative import MIRRORED_ON_LEFT
 from gaittool.report.content import channel_label
 from gaittool.report.template import GAIT2392_MUSCLES
 
@@ -65,6 +66,8 @@ def make_trial(name="Walk01", *, n_cycles=5, seed=0, n_invalid_kinetics=1, offse
             else:
                 mean = CURVES[(kind, base)] + SIDE_DIFF[side] * (1.0 if kind == "angle" else 0.03)
                 noise = sd * (0.05 if kind != "angle" else 1.0)
+            if side == "L" and base in MIRRORED_ON_LEFT and kind != "power":
+                mean = -mean  # stored once in the whole-body convention: the left copy is mirrored
             shift = 0.0 if offset is None else offset.get((kind, base), 0.0)
             n = n_cycles if kind == "angle" else n_kinetic
             cycles = mean + shift + noise * rng.standard_normal((n, 1)) + 0.2 * noise * rng.standard_normal((n, 101))
@@ -93,8 +96,8 @@ def make_trial(name="Walk01", *, n_cycles=5, seed=0, n_invalid_kinetics=1, offse
         "stride_length": {"L": [1.3461, 0.0212, n_cycles], "R": [1.3519, 0.0188, n_cycles]},
         "step_length": {"L": [0.6712, 0.0143, n_cycles], "R": [0.6803, 0.0151, n_cycles]},
         "step_width": {"": [0.1123, 0.0101, 2 * n_cycles]},
-        "stance_percent": {"L": [60.12, 1.03, n_cycles], "R": [61.87, 0.98, n_cycles]},
-        "double_support_percent": {"": [21.4, 1.7, n_cycles]},
+        "stance_pct": {"L": [60.12, 1.03, n_cycles], "R": [61.87, 0.98, n_cycles]},
+        "double_support_pct": {"": [21.4, 1.7, n_cycles]},
         "stride_time": {"L": [1.0981, 0.0123, n_cycles], "R": [1.1012, 0.0131, n_cycles]},
         "foot_progression": {"L": [-0.1396, 0.0349, n_cycles], "R": [-0.1222, 0.0262, n_cycles]},
     }

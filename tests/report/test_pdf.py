@@ -21,7 +21,7 @@ SESSION = {"patient": {"name": "Jane Testperson", "id": "P-00417", "birth_date":
            "model": {"hjc_method": "Harrington 2007", "medial_markers": True, "filter": "6 Hz zero-lag"}}
 #: Independent statement of how the report prints each parameter: (scale to display unit, decimals).
 PRINTED = {"walking_speed": (1, 2), "cadence": (1, 1), "stride_length": (1, 3), "step_length": (1, 3),
-           "step_width": (1, 3), "stance_percent": (1, 1), "double_support_percent": (1, 1), "stride_time": (1, 3),
+           "step_width": (1, 3), "stance_pct": (1, 1), "double_support_pct": (1, 1), "stride_time": (1, 3),
            "foot_progression": (180 / math.pi, 1)}
 
 
@@ -30,7 +30,7 @@ def _normative():
               for (k, b), mean in CURVES.items()}
     params = {"walking_speed": NormRange(1.30, 0.1, 1.20, 1.40, "m/s"),      # 1.2345 inside
               "cadence": NormRange(120.0, 5.0, 115.0, 125.0, "steps/min"),  # 109.87 below
-              "stance_percent": NormRange(60.0, 1.0, 59.0, 61.0, "%")}       # L 60.12 inside, R 61.87 above
+              "stance_pct": NormRange(60.0, 1.0, 59.0, 61.0, "%")}       # L 60.12 inside, R 61.87 above
     return Normative(name="Test normals", source="unit test", curves=curves, parameters=params)
 
 

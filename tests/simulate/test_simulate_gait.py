@@ -55,7 +55,7 @@ def test_presets_differ_where_they_should():
     stiff = make_pattern("stiff_knee").clinical(PH)
     eq = make_pattern("equinus").clinical(PH)
     assert crouch["RKneeFlex"][PH < 0.5].min() > 25
-    assert stiff["RKneeFlex"].max() < 40
+    assert stiff["RKneeFlex"].max() < 0.8 * n["RKneeFlex"].max()
     assert eq["RAnkleFlex"].max() < 0
 
 

@@ -7,7 +7,6 @@ reference ranges of the synthetic normative set, never from the app's own helper
 from __future__ import annotations
 
 import asyncio
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -147,7 +146,7 @@ def test_tables_show_parameters_events_and_quality(trials, normative):
             assert params["Step length (m)"][2] == "0.66 ± 0.02 (5)"
             assert params["Step length (m)"][3] == "0.64 ± 0.021 (5)"
             assert params["Step width (m)"][4] == "0.31 ± 0.01 (10)"
-            assert params["Step width (m)"][5] == "0.08-0.16" and params["Step width (m)"][1] == "high"
+            assert params["Step width (m)"][5] == "0.08-0.16" and params["Step width (m)"][1] == "LR↑"
             assert params["Cadence (steps/min)"][1] == ""          # 109.1 is inside 102-118
             await pilot.press("3")
             events = table_rows(app, "#events-table")
@@ -192,6 +191,18 @@ def test_help_screen_and_trial_keys(trials):
             await pilot.pause()
             assert app.query_one("#sidebar").display is False
             await pilot.press("b")
+            await pilot.pause()
+            titles = [c.title for c in app.get_system_commands(app.screen)]
+            assert "Report: produce the PDF for the selected session" in titles
+            assert "Solve: (re)run the solve stage for the selected session" in titles
+            # mouse: a click on the third tree line (session, walk01, walk02) and on a tab
+            await pilot.click("#trials", offset=(6, 2))
+            await pilot.pause()
+            assert app.current_key == "memory/walk02"
+            await pilot.click("#main Tab#--content-tab-quality")
+            await pilot.pause()
+            assert app.query_one(TabbedContent).active == "quality"
+            await pilot.press("1", "left_square_bracket")
             await pilot.pause()
             seen = []
             for key in ("right_square_bracket", "right_square_bracket", "right_square_bracket",

@@ -228,3 +228,24 @@ def test_failed_stage_is_shown_not_raised(tmp_path, monkeypatch):
             assert app.running is None and app.is_running
 
     asyncio.run(go())
+
+
+def test_stale_result_is_marked_in_the_list_and_the_quality_tab(tmp_path):
+    session = write_session(tmp_path, "S01", seeds=(1,))
+    future = time.time() + 50
+    os.utime(session / "walk01.c3d", (future, future))
+
+    async def go():
+        app = GaitBrowser(discover(session))
+        async with app.run_test(size=(80, 24)) as pilot:
+            await settle(app, pilot)
+            assert app.stale["S01/walk01"].startswith("walk01.c3d changed after these results were written")
+            label = str(app.query_one("#trials", Tree).root.children[0].children[0].label)
+            assert label.startswith("! ")
+            first = app.query_one("#quality-table", DataTable).get_row_at(0)
+            assert str(first[0]) == "stale" and str(first[1]) == app.stale["S01/walk01"]
+            assert ("warning", "1 stale result(s): S01/walk01; the quality tab says why, r re-runs the report") \
+                in app.notices
+            assert app.query_one(CurvePlot).curve is not None          # stale results are still shown
+
+    asyncio.run(go())

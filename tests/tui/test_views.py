@@ -93,7 +93,7 @@ def test_parameter_rows_in_clinical_units_with_flags():
     sidecar["parameters"] = dict(sidecar["parameters"], foot_progression={"L": [math.radians(10.0), math.radians(2.0), 4]})
     rows = {r.name: r for r in parameter_rows(TrialResults("t", {}, tr.channels, sidecar), normative=make_normative())}
     assert rows["Foot progression angle"].unit == "deg" and rows["Foot progression angle"].left == "10 ± 2 (4)"
-    assert rows["Step width"].flags == "high" and rows["Step width"].normal == "0.08-0.16"
+    assert rows["Step width"].flags == "LR↑" and rows["Step width"].normal == "0.08-0.16"
     assert rows["Cadence"].flags == "" and rows["Cadence"].both == "109 ± 2 (10)"
     assert rows["Stance"].unit == "%" and rows["Stance"].normal == "-"
     assert format_stat([1.0, None, 3]) == "1 (3)" and format_stat(None) == "-" and format_stat([None, 1, 2]) == "-"
@@ -124,3 +124,38 @@ def test_event_strip_places_strikes_and_offs_on_the_time_line():
     lines = strip.render_lines_for_width(23)
     assert lines[0] == "L |" + " " * 9 + "^" + " " * 10       # columns 0 and 10 of 21
     assert lines[1] == "R " + " " * 20 + "|"
+
+
+def test_long_trial_names_keep_their_distinctive_end():
+    from gaittool.tui.app import short_name
+
+    names = ["ClinicalGaitExample__Gait_CGM2_1", "ClinicalGaitExample__Gait_CGM2_2"]
+    shown = [short_name(n, 15) for n in names]
+    assert shown == ["…e__Gait_CGM2_1", "…e__Gait_CGM2_2"] and all(len(s) == 15 for s in shown)
+    assert short_name("walk01", 15) == "walk01"
+
+
+def test_progress_messages_of_one_run_replace_each_other():
+    from gaittool.tui.messages import StageFinished, StageProgress
+
+    old, new = StageProgress("report", "events", 0.25), StageProgress("report", "report", 0.5)
+    assert new.can_replace(old)
+    assert not new.can_replace(StageProgress("solve", "events", 0.25))
+    assert not new.can_replace(StageFinished("report", "S01", None))   # the end is never dropped
+
+
+def test_event_strip_of_a_long_trial_shows_the_first_events():
+    strip = EventStrip()
+    events = [(0.5 * i, "L" if i % 2 else "R", "Foot Strike", "plate") for i in range(200)]
+    strip.set_events(events)
+    t0, t1 = strip.window(32)          # 30 cells: at most 10 events, 3 cells apart
+    assert (t0, t1) == (0.0, 4.5)
+    lines = strip.render_lines_for_width(32)
+    assert lines[0].count("|") + lines[1].count("|") == 10
+
+
+def test_event_disagreements_are_one_readable_line():
+    tr = make_trial()
+    sidecar = dict(tr.sidecar, quality={"event_disagreements": [["L", "Foot Strike", 19.995, ["plate", "velocity"], 3.21]]})
+    rows = dict(quality_rows(TrialResults("t", {}, {}, sidecar)))
+    assert rows["event disagreements"] == "1: L Foot Strike 20.00 s (plate vs velocity, 3.21 frames)"

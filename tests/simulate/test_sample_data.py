@@ -1,0 +1,50 @@
+"""The committed sample_data/ is what ``python tools/make_sample_data.py`` makes (data equality)."""
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gaittool.io.c3d import read_c3d
+
+REPO = Path(__file__).resolve().parents[2]
+SAMPLE = REPO / "sample_data"
+
+
+def _load_tool():
+    spec = importlib.util.spec_from_file_location("make_sample_data", REPO / "tools" / "make_sample_data.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.skipif(not SAMPLE.is_dir(), reason="sample_data/ is absent")
+def test_regenerated_sample_sessions_equal_the_committed_ones(tmp_path):
+    _load_tool().make(tmp_path)
+    total = 0
+    for name in ("overground", "treadmill"):
+        ref, new = SAMPLE / name, tmp_path / name
+        files = sorted(p.name for p in ref.iterdir() if p.is_file())
+        assert files == sorted(p.name for p in new.iterdir() if p.is_file())
+        for f in files:
+            total += (ref / f).stat().st_size
+            if f.endswith(".c3d"):
+                a, b = read_c3d(ref / f), read_c3d(new / f)
+                assert list(a.markers) == list(b.markers)
+                for k in a.markers:
+                    np.testing.assert_array_equal(a.markers[k], b.markers[k])
+                assert len(a.force_plates) == len(b.force_plates)
+                for p, q in zip(a.force_plates, b.force_plates):
+                    np.testing.assert_array_equal(p.channels, q.channels)
+                    np.testing.assert_array_equal(p.corners, q.corners)
+                assert a.events == b.events and a.subject == b.subject
+            elif f.endswith(".npz"):
+                with np.load(ref / f) as za, np.load(new / f) as zb:
+                    assert sorted(za.files) == sorted(zb.files)
+                    for k in za.files:
+                        np.testing.assert_array_equal(za[k], zb[k])
+            else:
+                assert (ref / f).read_text() == (new / f).read_text()
+    assert total < 15e6
