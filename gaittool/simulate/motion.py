@@ -541,6 +541,7 @@ def _build_stride_once(subject: Subject, pattern: GaitPattern, *, rate: float = 
         info_clearance[side] = float(np.degrees(bump))
     wrench = whole_body_wrench(b.model, q, period=T, speed=v)
     err = cop_total_d[:, :2] - wrench["cop"][:, :2]
+    history.append(float(np.max(np.abs(err))))
 
     # 6. balance: the trunk's tilt and lateral flexion move the centre of pressure onto its
     # designed path (harmonics k >= 1); the mean offset is removed by shifting the pelvis.
@@ -568,10 +569,19 @@ def _build_stride_once(subject: Subject, pattern: GaitPattern, *, rate: float = 
         corr[:, 0] += 0.8 * step[:, 0]
         corr[:, 1] -= 0.8 * step[:, 1]
         corr = np.clip(corr, -np.radians(12), np.radians(12))
-        q[:, trunk] = base_trunk + corr
-        wrench = whole_body_wrench(b.model, q, period=T, speed=v)
-        err = cop_total_d[:, :2] - wrench["cop"][:, :2]
+        q_try = q.copy()
+        q_try[:, trunk] = base_trunk + corr
+        w_try = whole_body_wrench(b.model, q_try, period=T, speed=v)
+        e_try = cop_total_d[:, :2] - w_try["cop"][:, :2]
+        if not np.max(np.abs(e_try)) < history[-1]:
+            break                      # no further improvement: keep the best iterate
+        q, wrench, err = q_try, w_try, e_try
         history.append(float(np.max(np.abs(err))))
+    BW = M_body * G
+    peak = float(np.max(np.abs(wrench["force"]))) / BW
+    if not peak < 3.0:
+        raise SolveError(None, f"the simulated {pattern.name} gait at {v:.2f} m/s needs ground reactions of "
+                         f"{peak:.1f} x body weight", "choose a speed and cadence closer to the preset's defaults")
     qd = spectral_derivative(q - np.outer(b.t, _e0(v)), period=T) + _e0(v)
     qdd = spectral_derivative(q - np.outer(b.t, _e0(v)), period=T, order=2)
     loads = split_loads(wrench, share, cop_d)

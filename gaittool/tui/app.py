@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib
 import math
+import threading
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -53,6 +54,8 @@ TAB_FOCUS = {"curves": "#channels", "params": "#params-table", "events": "#event
              "quality": "#quality-table"}
 #: Unreadable results notified one by one; more are summed up in one notification.
 MAX_ERROR_NOTICES = 3
+#: Longest wait (s) of the load worker for the selected trial to be drawn before reading the others.
+FIRST_DRAW_WAIT = 1.0
 #: Below this many columns the screen gets the ``-narrow`` class.
 NARROW_WIDTH = 100
 
@@ -151,6 +154,7 @@ class GaitBrowser(App[None]):
         self.notices: list[tuple[str, str]] = []
         self.last_output: Path | None = None
         self.created_at = time.perf_counter()
+        self._first_shown = threading.Event()
         self.ready_at: float | None = None
 
     # ------------------------------------------------------------------ layout
@@ -286,8 +290,12 @@ class GaitBrowser(App[None]):
             except Exception as exc:  # shown in the UI as an error row: a broken file must not crash it
                 self.post_message(TrialFailed(key, describe_error(exc)))
                 continue
+            self._first_shown.clear()
             self.post_message(TrialLoaded(key, results, view))
             loaded.append((entry, results))
+            if key == self.current_key:
+                # let the UI draw the trial on screen before parsing the next file (both need the GIL)
+                self._first_shown.wait(FIRST_DRAW_WAIT)
         sessions_seen: dict = {}
         for entry, results in loaded:
             if worker.is_cancelled:
@@ -316,6 +324,7 @@ class GaitBrowser(App[None]):
         self._relabel(message.key)
         if message.key == self.current_key:
             self._show_trial(message.key)
+            self.call_after_refresh(self._first_shown.set)
 
     def on_trial_checked(self, message: TrialChecked) -> None:
         if self._ui_gone():

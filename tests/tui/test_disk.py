@@ -249,3 +249,28 @@ def test_stale_result_is_marked_in_the_list_and_the_quality_tab(tmp_path):
             assert app.query_one(CurvePlot).curve is not None          # stale results are still shown
 
     asyncio.run(go())
+
+
+def test_session_without_results_says_so_and_can_be_reported(tmp_path):
+    session = tmp_path / "S09"
+    session.mkdir()
+    (session / "walk01.c3d").write_bytes(b"c3d placeholder")
+    calls = []
+
+    def report_session(session_dir, *, force=False, progress=None):
+        calls.append(Path(session_dir))
+        progress("report", 1.0)
+        return None
+
+    async def go():
+        app = GaitBrowser(discover(session), stages={"report": report_session})
+        async with app.run_test(size=(80, 24)) as pilot:
+            await settle(app, pilot)
+            assert app.query_one(CurvePlot).message == "no results yet: press r to run the report"
+            assert app.current_session == "S09"
+            await pilot.press("r")
+            await settle(app, pilot)
+            assert calls == [session]
+            assert ("information", "S09: report written") in app.notices
+
+    asyncio.run(go())
