@@ -20,6 +20,24 @@ def _load_tool():
     return mod
 
 
+def _assert_meta_equal(a: str, b: str) -> None:
+    import json
+
+    def flat(d, prefix=""):
+        for k, v in d.items():
+            if isinstance(v, dict):
+                yield from flat(v, f"{prefix}{k}.")
+            else:
+                yield f"{prefix}{k}", v
+    fa, fb = dict(flat(json.loads(a))), dict(flat(json.loads(b)))
+    assert fa.keys() == fb.keys()
+    for k in fa:
+        if isinstance(fa[k], float):
+            assert fa[k] == pytest.approx(fb[k], rel=1e-5), k
+        else:
+            assert fa[k] == fb[k], k
+
+
 @pytest.mark.skipif(not SAMPLE.is_dir(), reason="sample_data/ is absent")
 def test_regenerated_sample_sessions_equal_the_committed_ones(tmp_path):
     _load_tool().make(tmp_path)
@@ -33,18 +51,24 @@ def test_regenerated_sample_sessions_equal_the_committed_ones(tmp_path):
             if f.endswith(".c3d"):
                 a, b = read_c3d(ref / f), read_c3d(new / f)
                 assert list(a.markers) == list(b.markers)
+                # equal to float32 storage precision (a BLAS of another build may move the last bits)
                 for k in a.markers:
-                    np.testing.assert_array_equal(a.markers[k], b.markers[k])
+                    np.testing.assert_allclose(a.markers[k], b.markers[k], rtol=0, atol=2e-6)
                 assert len(a.force_plates) == len(b.force_plates)
                 for p, q in zip(a.force_plates, b.force_plates):
-                    np.testing.assert_array_equal(p.channels, q.channels)
-                    np.testing.assert_array_equal(p.corners, q.corners)
+                    np.testing.assert_allclose(p.channels, q.channels, rtol=1e-5, atol=1e-3)
+                    np.testing.assert_allclose(p.corners, q.corners, rtol=0, atol=1e-9)
                 assert a.events == b.events and a.subject == b.subject
             elif f.endswith(".npz"):
                 with np.load(ref / f) as za, np.load(new / f) as zb:
                     assert sorted(za.files) == sorted(zb.files)
                     for k in za.files:
-                        np.testing.assert_array_equal(za[k], zb[k])
+                        if za[k].dtype.kind in "fc":
+                            np.testing.assert_allclose(za[k], zb[k], rtol=1e-5, atol=1e-6)
+                        elif k == "meta":
+                            _assert_meta_equal(str(za[k]), str(zb[k]))
+                        else:
+                            np.testing.assert_array_equal(za[k], zb[k])
             else:
                 assert (ref / f).read_text() == (new / f).read_text()
     assert total < 15e6
