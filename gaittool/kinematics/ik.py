@@ -77,12 +77,31 @@ def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: floa
     iters = np.zeros(T, int)
     res = np.empty((T, M))
     chunks = [(a, min(T, a + chunk)) for a in range(0, T, chunk)]
+    complete = np.ones(T, bool)
     for a, b in chunks:
-        q0 = initial_guess(model, markers[a:b], w[a:b])
+        q0, complete[a:b] = initial_guess(model, markers[a:b], w[a:b])
         q[a:b], iters[a:b] = _lm(model, markers[a:b], w[a:b], q0, max_iter=max_iter, tol=tol)
         res[a:b] = _residuals(model, q[a:b], markers[a:b])
         if progress:
-            progress(0.8 * b / T)
+            progress(0.7 * b / T)
+    # frames whose guess lacked a segment's pose may have converged to a wrong local minimum:
+    # start them again from the solution interpolated between well-started neighbours, keep the better
+    rms = _weighted_rms(res, w)
+    typical = np.nanmedian(rms[complete]) if complete.any() else np.nanmedian(rms)
+    suspect = ~complete | (rms > max(3.0 * typical, 0.005))
+    good = np.flatnonzero(~suspect)
+    frames = np.flatnonzero(suspect)
+    if frames.size and good.size >= 2:
+        q_int = np.column_stack([np.interp(frames, good, q[good, j]) for j in range(N_DOF)])
+        for i in range(0, frames.size, chunk):
+            f = frames[i:i + chunk]
+            qf, it = _lm(model, markers[f], w[f], q_int[i:i + chunk], max_iter=max_iter, tol=tol)
+            rf = _residuals(model, qf, markers[f])
+            better = _weighted_rms(rf, w[f]) < rms[f]
+            q[f[better]], res[f[better]] = qf[better], rf[better]
+            iters[f] += it
+    if progress:
+        progress(0.8)
     # swaps/ghosts: large residuals relative to the marker's typical fit; drop the worst marker of
     # each offending frame, refit, and repeat (a ghost also drags its neighbours' residuals up)
     fitted = (w > 0).sum(axis=0) > 0
@@ -109,14 +128,21 @@ def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: floa
     # report angles on the branch nearest the static pose (LM may land 2 pi away)
     rot = np.arange(3, N_DOF)
     q[:, rot] = model.q_static[rot] + (q[:, rot] - model.q_static[rot] + np.pi) % (2 * np.pi) - np.pi
-    und = np.concatenate([undetermined_dofs(model, w[a:b], q[a:b]) for a, b in chunks]) if T else np.zeros((0, N_DOF), bool)
-    if und[:, :6].any():   # no pelvis in a frame: nothing is determined there
-        und |= und[:, :1]
+    cond = (np.concatenate([joint_conditioning(model, w[a:b], q[a:b]) for a, b in chunks]) if T
+            else np.zeros((0, len(JOINT_DOFS))))
+    und = undetermined_dofs(cond)
     if progress:
         progress(1.0)
     q = np.where(und, np.nan, q)
     return IKResult(q=q, residuals=np.where(valid, res, np.nan), iterations=iters, undetermined=und,
                     outliers=tuple(outliers), weights=w)
+
+
+def _weighted_rms(res: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Per-frame RMS of the residuals (T, M) over the markers with weight > 0 (NaN if none)."""
+    n = (w > 0).sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.sqrt(np.where(w > 0, np.nan_to_num(res) ** 2, 0.0).sum(axis=1) / n)
 
 
 def _residuals(model: Model, q: np.ndarray, markers: np.ndarray) -> np.ndarray:
@@ -190,35 +216,56 @@ def _runs(mask: np.ndarray):
     return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1))
 
 
-def undetermined_dofs(model: Model, w: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """(T, 21) bool: DOFs of joints that the weighted markers do not determine in a frame.
+def joint_conditioning(model: Model, w: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """(T, J) how well the present markers determine each joint of JOINT_DOFS, in m/rad.
 
-    A joint (its block of Jacobian columns) is undetermined where the smallest singular value
-    of its weighted block, sqrt(w) dr/dq, is below 2 mm/rad: moving it does not move any marker
-    that is present (e.g. a foot with fewer than two markers about its two hinges). The
-    pelvis needs three markers on itself; without the pelvis nothing is determined.
+    The smallest singular value of the joint's weighted Jacobian block, sqrt(w) dr/dq: the least
+    marker motion that a unit rotation of the joint can produce. The pelvis entry is the number of
+    its own present markers instead (it needs three). Inactive joints are +inf.
     """
     T = w.shape[0]
-    und = np.zeros((T, N_DOF), bool)
     P = forward_kinematics(model, np.nan_to_num(q))
     J = (marker_jacobian(model, P) * np.sqrt(w)[:, :, None, None]).reshape(T, -1, N_DOF)
     H = np.swapaxes(J, 1, 2) @ J
-    for seg, dofs in JOINT_DOFS.items():
+    out = np.full((T, len(JOINT_DOFS)), np.inf)
+    for j, (seg, dofs) in enumerate(JOINT_DOFS.items()):
         if not model.dof_active[dofs].any():
             continue
         if seg == "Pelvis":
-            count = (w[:, model.marker_segment == SEGMENT["Pelvis"]] > 0).sum(axis=1)
-            und[:, dofs] |= (count < MIN_MARKERS["Pelvis"])[:, None]
+            out[:, j] = (w[:, model.marker_segment == SEGMENT["Pelvis"]] > 0).sum(axis=1)
+        else:
+            out[:, j] = np.sqrt(np.maximum(np.linalg.eigvalsh(H[:, dofs][:, :, dofs])[:, 0], 0.0))
+    return out
+
+
+def undetermined_dofs(conditioning: np.ndarray, *, absolute: float = 2e-3, relative: float = 0.5) -> np.ndarray:
+    """(T, 21) bool from :func:`joint_conditioning`: a joint is undetermined in a frame where its
+    conditioning is below ``absolute`` (m/rad: no present marker moves with it) or below
+    ``relative`` x its median over the trial (a marker it relies on is missing, so noise is
+    amplified several-fold: such frames are bridged from their neighbours by the smoother).
+    The pelvis needs three of its own markers; without the pelvis nothing is determined."""
+    T = conditioning.shape[0]
+    und = np.zeros((T, N_DOF), bool)
+    for j, (seg, dofs) in enumerate(JOINT_DOFS.items()):
+        c = conditioning[:, j]
+        if np.isinf(c).all():
             continue
-        smin2 = np.linalg.eigvalsh(H[:, dofs][:, :, dofs])[:, 0]
-        und[:, dofs] |= (smin2 < (2e-3) ** 2)[:, None]
+        if seg == "Pelvis":
+            und[:, dofs] |= (c < MIN_MARKERS["Pelvis"])[:, None]
+        else:
+            typical = np.median(c) if T else 0.0
+            und[:, dofs] |= (c < max(absolute, relative * typical))[:, None]
+    und |= und[:, :1]
     return und
 
 
-def initial_guess(model: Model, x: np.ndarray, w: np.ndarray) -> np.ndarray:
+def initial_guess(model: Model, x: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per-frame q from segment poses (weighted Kabsch per segment, proximal joint centre
-    included as a point), falling back to the static pose where a segment has too few markers."""
+    included as a point), falling back to the static pose where a segment has too few markers.
+
+    Returns q0 (T, 21) and complete (T,) bool: every segment's pose came from its own markers."""
     T = x.shape[0]
+    complete = np.ones(T, bool)
     q = np.tile(model.q_static, (T, 1))
     q[:, ~model.dof_active] = model.q_static[~model.dof_active]
     P0 = forward_kinematics(model, model.q_static[None])
@@ -230,6 +277,7 @@ def initial_guess(model: Model, x: np.ndarray, w: np.ndarray) -> np.ndarray:
     idx = np.flatnonzero((model.marker_segment == s))
     Rk, ok_, good = _kabsch(model.marker_local[idx], x[:, idx], w[:, idx] > 0)
     R[good, s], o[good, s] = Rk[good], ok_[good]
+    complete &= good
     # femurs, shanks, feet: markers + proximal joint centre (from the parent's pose)
     for seg in ("RFemur", "LFemur", "RShank", "LShank", "RFoot", "LFoot"):
         s = SEGMENT[seg]
@@ -243,6 +291,7 @@ def initial_guess(model: Model, x: np.ndarray, w: np.ndarray) -> np.ndarray:
         vs = np.concatenate([w[:, idx] > 0, np.ones((T, 1), bool)], axis=1)
         Rk, ok_, good = _kabsch(loc, xs, vs)
         R[good, s], o[good, s] = Rk[good], ok_[good]
+        complete &= good
     # q from the poses
     pel = euler_zxy(R[:, 0])
     q[:, 0:3] = o[:, 0]
@@ -260,7 +309,7 @@ def initial_guess(model: Model, x: np.ndarray, w: np.ndarray) -> np.ndarray:
         q[:, DOF[side + "AnkleFlex"]] = np.arctan2(A[:, 0, 2], A[:, 2, 2]) + np.pi
         q[:, DOF[side + "AnklePron"]] = 0.0
     q[:, [DOF["RAnkleFlex"], DOF["LAnkleFlex"]]] = (q[:, [DOF["RAnkleFlex"], DOF["LAnkleFlex"]]] + np.pi) % (2 * np.pi) - np.pi
-    return np.where(np.isfinite(q), q, model.q_static[None, :])
+    return np.where(np.isfinite(q), q, model.q_static[None, :]), complete
 
 
 def _kabsch(local: np.ndarray, world: np.ndarray, valid: np.ndarray):

@@ -119,6 +119,15 @@ def spectral_derivative(x: np.ndarray, *, period: float, order: int = 1) -> np.n
     return np.fft.irfft(X * w.reshape((-1,) + (1,) * (x.ndim - 1)), n=N, axis=0)
 
 
+def _transfer(u):
+    """Load transfer in double support, f(u) = u - sin(2 pi u) / (4 pi): monotonic, with half the
+    mean slope at contact and at toe off, so the landing foot's force rises through 20 N within a
+    few milliseconds of contact, as a real heel strike's does (a zero-slope ramp would put the
+    threshold crossing one to two frames after the true contact)."""
+    u = np.clip(u, 0.0, 1.0)
+    return u - np.sin(2 * np.pi * u) / (4 * np.pi)
+
+
 def _smootherstep(u):
     u = np.clip(u, 0.0, 1.0)
     return u**3 * (10 - 15 * u + 6 * u * u)
@@ -190,9 +199,9 @@ class _Builder:
             tau = (self.phase - HS_PHASE[side]) % 1.0
             lead = ds & (tau < 0.5)          # this foot has just landed
             ds_len = self.to - 0.5
-            w[lead, i] = _smootherstep(tau[lead] / ds_len)
+            w[lead, i] = _transfer(tau[lead] / ds_len)
             trail = ds & (tau >= 0.5)
-            w[trail, i] = 1.0 - _smootherstep((tau[trail] - 0.5) / ds_len)
+            w[trail, i] = 1.0 - _transfer((tau[trail] - 0.5) / ds_len)
         return w
 
     # -- pattern kinematics -----------------------------------------------------------------

@@ -50,6 +50,6 @@ def test_segment_without_markers_is_undetermined(model):
     x[:, [model.marker_index(n) for n in ("RMEK", "LMEK", "RMM", "LMM")]] = np.nan
     x[10:20, [model.marker_index(n) for n in ("RHEE", "RMT2", "RMT5")]] = np.nan
     r = solve_ik(model, x)
-    assert r.undetermined[10:20, [17, 19]].all() and not r.undetermined[10:20, 15].all()
+    assert r.undetermined[10:20, [17, 19]].all() and not r.undetermined[10:20, [9, 11, 13]].any()
     assert not r.undetermined[:10].any()
     assert np.isnan(r.q[10:20, 17]).all()
