@@ -238,7 +238,7 @@ def joint_conditioning(model: Model, w: np.ndarray, q: np.ndarray) -> np.ndarray
     return out
 
 
-def undetermined_dofs(conditioning: np.ndarray, *, absolute: float = 2e-3, relative: float = 0.5) -> np.ndarray:
+def undetermined_dofs(conditioning: np.ndarray, *, absolute: float = 2e-3, relative: float = 0.25) -> np.ndarray:
     """(T, 21) bool from :func:`joint_conditioning`: a joint is undetermined in a frame where its
     conditioning is below ``absolute`` (m/rad: no present marker moves with it) or below
     ``relative`` x its median over the trial (a marker it relies on is missing, so noise is
