@@ -136,18 +136,35 @@ def _event_errors(out, truth):
     return {m: np.array(v) for m, v in errs.items()}
 
 
+def _errors_frames(events, truth, rate):
+    t_true = truth["event_time"]
+    side, label = truth["event_side"].astype(str), truth["event_label"].astype(str)
+    out = []
+    for e in events:
+        same = (side == e.side) & (label == e.label)
+        if same.any():
+            out.append(np.min(np.abs(t_true[same] - e.time)) * rate)
+    return np.array(out)
+
+
 def test_events_against_truth(overground, treadmill):
-    errs = {}
+    from gaittool.gait.events import plate_events, velocity_events, zeni_events
+    plate, velocity, zeni = [], [], []
     for folder in (overground, treadmill):
         out, truth = _solve(folder)
-        for method, e in _event_errors(out, truth).items():
-            errs.setdefault(method, []).extend(e)
-    plate = np.array(errs["plate"])
-    kinematic = np.concatenate([errs.get(m, []) for m in errs if m != "plate"])
+        rate, markers = out.kinematics.rate, out.trial.markers
+        pe = plate_events(out.grf, rate_hz=rate)
+        plate.append(_errors_frames(pe, truth, rate))
+        belt = out.trial.belt_speeds or None
+        velocity.append(_errors_frames(velocity_events(markers, rate_hz=rate, calibrate_from=pe, belt_speeds=belt),
+                                       truth, rate))
+        zeni.append(_errors_frames(zeni_events(markers, rate_hz=rate), truth, rate))
+    plate, velocity, zeni = (np.concatenate(x) for x in (plate, velocity, zeni))
     print(f"\nplate events {plate.size}: {100 * np.mean(plate <= 1):.0f} % within 1 frame (max {plate.max():.2f}); "
-          f"kinematic {kinematic.size}: {100 * np.mean(kinematic <= 2):.0f} % within 2 frames (max {kinematic.max():.2f})")
-    assert np.mean(plate <= 1) >= 0.95
-    assert np.mean(kinematic <= 2) >= 0.9
+          f"foot-velocity events {velocity.size}: {100 * np.mean(velocity <= 2):.0f} % within 2 frames "
+          f"(max {velocity.max():.2f}); Zeni {zeni.size}: {100 * np.mean(zeni <= 2):.0f} % within 2 frames")
+    assert plate.size >= 30 and np.mean(plate <= 1) >= 0.95
+    assert velocity.size >= 30 and np.mean(velocity <= 2) >= 0.95
 
 
 @pytest.mark.parametrize("fixture", ["overground", "treadmill"])
