@@ -1,0 +1,46 @@
+"""Full pipeline speed on the bundled 60 s treadmill sample: calibrate, solve (IK, filter, plates,
+ID, muscles, events), results, PDF report, from an empty output folder; one core.
+
+Run: ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/bench_pipeline.py``.
+Target (issue 10): under 15 s for a 60 s, 100 Hz trial, report included.
+"""
+from __future__ import annotations
+
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+
+def main():
+    from gaittool.pipeline import report_session
+
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp) / "treadmill"
+        shutil.copytree(REPO / "sample_data" / "treadmill", folder, ignore=shutil.ignore_patterns("gaittool"))
+        stages: dict[str, float] = {}
+        last = [time.perf_counter(), "start"]
+
+        def progress(stage, fraction=None):
+            now = time.perf_counter()
+            key = stage.split(":")[-1].strip() if ":" in stage else stage
+            stages[last[1]] = stages.get(last[1], 0.0) + now - last[0]
+            last[0], last[1] = now, key
+
+        t0 = time.perf_counter()
+        pdf = report_session(folder, progress=progress)
+        total = time.perf_counter() - t0
+        progress("end")
+        print(f"full pipeline + report on a 60 s, 100 Hz treadmill trial: {total:.1f} s ({pdf.name}, "
+              f"{pdf.stat().st_size / 1e6:.1f} MB)")
+        for k, v in stages.items():
+            if k not in ("start", "end") and v > 0.05:
+                print(f"  {k:<12} {v:6.2f} s")
+
+
+if __name__ == "__main__":
+    main()
