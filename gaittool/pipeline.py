@@ -304,16 +304,19 @@ def _result_options(model: Model, options: SolveOptions) -> dict:
     return opts
 
 
-def _measured_residuals(kin: Kinematics, dyn: Dynamics, gait: GaitAnalysis) -> dict:
-    """Pelvis residuals over the frames whose every external load was measured: inside a gait
-    cycle with valid kinetics on both sides (overground, a foot on the floor beside the plates
-    would otherwise count as a residual of body weight)."""
-    t = kin.time
-    ok = {s: np.zeros(len(t), bool) for s in "RL"}
-    for c in gait.cycles:
+def measured_frames(time: np.ndarray, cycles) -> np.ndarray:
+    """(T,) bool: frames whose every external load was measured, i.e. inside a gait cycle with valid
+    kinetics on both sides (overground, a foot on the floor beside the plates is not measured)."""
+    ok = {s: np.zeros(len(time), bool) for s in "RL"}
+    for c in cycles:
         if c.valid_kinetics:
-            ok[c.side] |= (t >= c.start) & (t <= c.end)
-    frames = ok["R"] & ok["L"]
+            ok[c.side] |= (time >= c.start) & (time <= c.end)
+    return ok["R"] & ok["L"]
+
+
+def _measured_residuals(kin: Kinematics, dyn: Dynamics, gait: GaitAnalysis) -> dict:
+    """Pelvis residuals over the frames whose every external load was measured (measured_frames)."""
+    frames = measured_frames(kin.time, gait.cycles)
     if not frames.any():
         return {"frames": 0, "note": "no frame has every external load measured (both feet on plates or in swing)"}
     F = np.linalg.norm(dyn.tau[frames, :3], axis=1)

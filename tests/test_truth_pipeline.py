@@ -13,7 +13,7 @@ import pytest
 
 from gaittool.kinematics.solve import compute_kinematics
 from gaittool.model.dofs import DOF_NAMES, MUSCLE_DOFS
-from gaittool.pipeline import calibrate_session, session_options, solve_session
+from gaittool.pipeline import calibrate_session, measured_frames, session_options, solve_session
 from gaittool.session import load_session
 from gaittool.simulate.effects import Effects
 from gaittool.simulate.session import SessionSpec, simulate_session
@@ -54,13 +54,8 @@ def clean_treadmill(tmp_path_factory):
 
 
 def _covered(out):
-    """Frames in a cycle with valid kinetics on both sides (every external load measured)."""
-    t = out.kinematics.time
-    ok = {s: np.zeros(len(t), bool) for s in "RL"}
-    for c in out.gait.cycles:
-        if c.valid_kinetics:
-            ok[c.side] |= (t >= c.start) & (t <= c.end)
-    return ok["R"] & ok["L"]
+    """Frames whose every external load was measured (gaittool.pipeline.measured_frames)."""
+    return measured_frames(out.kinematics.time, out.gait.cycles)
 
 
 @pytest.mark.parametrize("fixture", ["overground", "treadmill"])

@@ -8,7 +8,7 @@ the issue note (`pytest -s`).
 import numpy as np
 import pytest
 
-from gaittool.pipeline import solve_session
+from gaittool.pipeline import measured_frames, solve_session
 from tests.conftest import SHARED_DATA
 
 PIPE = SHARED_DATA / "opensim" / "opensim-models" / "Pipelines" / "Gait2392_Simbody"
@@ -72,14 +72,8 @@ def _session(tmp_path, files, toml):
 
 
 def _covered_frames(out):
-    """Frames whose external loads are all measured: inside a cycle with valid kinetics on both sides,
-    or (treadmill) everywhere a belt is loaded."""
-    t = out.kinematics.time
-    ok = {s: np.zeros(len(t), bool) for s in "RL"}
-    for c in out.gait.cycles:
-        if c.valid_kinetics:
-            ok[c.side] |= (t >= c.start) & (t <= c.end)
-    return ok["R"] & ok["L"]
+    """Frames whose every external load was measured (gaittool.pipeline.measured_frames)."""
+    return measured_frames(out.kinematics.time, out.gait.cycles)
 
 
 def test_fukuchi_treadmill_pelvis_residuals(tmp_path):
