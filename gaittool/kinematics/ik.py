@@ -178,6 +178,7 @@ def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: 
         diag = np.einsum("taa->ta", H)
         accepted = np.zeros(len(todo), bool)
         step_norm = np.zeros(len(todo))
+        gain = np.ones(len(todo))        # relative cost decrease of the accepted step
         for _inner in range(6):   # raise lam where the step did not reduce the cost
             pending = ~accepted
             if not pending.any():
@@ -197,6 +198,7 @@ def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: 
             q[tt], r[tt] = qn[better], rn[better]
             step_norm[ok] = np.linalg.norm(dq[better], axis=1)
             rel = dec / np.maximum(cost[tt], 1e-30)
+            gain[ok] = rel
             cost[tt] = cn[better]
             lam[tt] = np.maximum(lam[tt] / 10.0, 1e-9)
             accepted[ok] = True
@@ -205,7 +207,11 @@ def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: 
             # frames that converged this step
             step_norm[ok] = np.where(rel < tol, 0.0, step_norm[ok])
         iters[todo] += 1
-        done = accepted & (step_norm < 1e-7) | (~accepted & (lam[todo] > 1e8))
+        # converged: a step below 1e-5 rad (zero-residual data converge quadratically), or below
+        # 1e-4 rad while the cost no longer falls (at the noise floor the steps shrink only
+        # linearly, by ~0.15 a step, and further ones move q by less than 0.001 deg)
+        small = (step_norm < 1e-5) | ((step_norm < 1e-4) & (gain < 1e-3))
+        done = accepted & small | (~accepted & (lam[todo] > 1e8))
         todo = todo[~done]
     return q, iters
 

@@ -11,6 +11,19 @@ def axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """Rotation matrices (..., 3, 3) about a fixed unit ``axis`` (3,) by ``angle`` (...,) rad (Rodrigues)."""
     a = np.asarray(axis, float)
     a = a / np.linalg.norm(a)
+    principal = np.flatnonzero(np.abs(a) == 1.0)
+    if principal.size == 1:   # a coordinate axis (most joints): fill cos and sin directly
+        k = int(principal[0])
+        th = np.asarray(angle, float) * a[k]
+        c, s = np.cos(th), np.sin(th)
+        i, j = (k + 1) % 3, (k + 2) % 3
+        R = np.zeros(th.shape + (3, 3))
+        R[..., k, k] = 1.0
+        R[..., i, i] = c
+        R[..., j, j] = c
+        R[..., i, j] = -s
+        R[..., j, i] = s
+        return R
     th = np.asarray(angle, float)[..., None, None]
     K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
     return np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * (K @ K)
