@@ -137,15 +137,22 @@ def normalise(x: np.ndarray, t: np.ndarray, cycle: Cycle, n: int = 101) -> np.nd
 
 
 def normalise_cycles(x: np.ndarray, t: np.ndarray, cycles, n: int = 101) -> np.ndarray:
-    """(C, n, ...) time-normalised cycles of a (T, ...) signal, all cycles at once (see :func:`normalise`)."""
+    """(C, n, ...) time-normalised cycles of a (T, ...) signal, all cycles at once (see :func:`normalise`).
+
+    x_c(p) = x(t_start + p / (n - 1) (t_end - t_start)), linear interpolation between frames
+    (Winter 2009 §1.3); ``cycles`` are Cycle objects or (start, end) pairs in s; a query time
+    outside [t[0], t[-1]] gives NaN, and NaN in x propagates."""
     x = np.asarray(x, dtype=float)
     t = np.asarray(t, dtype=float)
     if x.shape[0] != t.shape[0]:
         raise InputError(None, f"has a signal of {x.shape[0]} samples and {t.shape[0]} times",
                          "pass one time per sample")
-    cycles = tuple(cycles)
+    bounds = np.array([(c.start, c.end) if hasattr(c, "start") else tuple(c) for c in cycles],
+                      dtype=float).reshape(-1, 2)
+    if len(bounds) == 0 or len(t) < 2:
+        return np.full((len(bounds), n) + x.shape[1:], np.nan)
     frac = np.linspace(0.0, 1.0, n)
-    tq = np.array([c.start + frac * (c.end - c.start) for c in cycles]).reshape(len(cycles), n)
+    tq = bounds[:, :1] + frac[None, :] * (bounds[:, 1:] - bounds[:, :1])
     i1 = np.clip(np.searchsorted(t, tq, side="right"), 1, len(t) - 1)
     i0 = i1 - 1
     with np.errstate(invalid="ignore", divide="ignore"):

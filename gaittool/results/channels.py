@@ -17,50 +17,11 @@ import numpy as np
 from gaittool.kinematics.angles import power_per_kg, q_to_clinical, tau_to_clinical
 from gaittool.model.dofs import DOF_NAMES
 from gaittool.results import labels as L
+from gaittool.gait.cycles import normalise_cycles
 from gaittool.results.data import Channel, Cycle, Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult
 
 G = 9.80665  # m/s², standard gravity for % body weight
-N_POINTS = 101
 _AXES = ("X", "Y", "Z")
-
-
-def normalise_cycles(t: np.ndarray, x: np.ndarray, cycles: Sequence) -> np.ndarray:
-    """Time-normalise a signal to 101 points per cycle by linear interpolation.
-
-    x_c(p) = x(t_start + p / 100 * (t_end - t_start)), p = 0..100, with x linearly interpolated
-    between the two frames around each query time (the usual normalisation, e.g. Winter 2009 §1.3).
-
-    Parameters
-    ----------
-    t : (T,) float64, s
-        Frame times, increasing.
-    x : (T,) or (T, k) float64
-        Signal(s); NaN propagates to the samples interpolated from it.
-    cycles : sequence of Cycle or of (start, end) pairs, s
-
-    Returns
-    -------
-    (n, 101) or (n, 101, k) float64
-        One row per cycle; a query time outside [t[0], t[-1]] gives NaN.
-    """
-    t = np.asarray(t, dtype=float)
-    x = np.asarray(x, dtype=float)
-    bounds = np.array([(c.start, c.end) if isinstance(c, Cycle) else tuple(c) for c in cycles],
-                      dtype=float).reshape(-1, 2)
-    n = len(bounds)
-    if n == 0 or len(t) < 2:
-        return np.full((n, N_POINTS) + x.shape[1:], np.nan)
-    frac = np.linspace(0.0, 1.0, N_POINTS)
-    tq = bounds[:, :1] + frac[None, :] * (bounds[:, 1:] - bounds[:, :1])   # (n, 101)
-    flat = tq.ravel()
-    i = np.clip(np.searchsorted(t, flat, side="right") - 1, 0, len(t) - 2)
-    w = (flat - t[i]) / (t[i + 1] - t[i])
-    if x.ndim > 1:
-        w = w.reshape((-1,) + (1,) * (x.ndim - 1))
-    out = x[i] * (1.0 - w) + x[i + 1] * w
-    outside = (flat < t[0] - 1e-9) | (flat > t[-1] + 1e-9)
-    out[outside] = np.nan
-    return out.reshape((n, N_POINTS) + x.shape[1:])
 
 
 #: Channel kinds normalised on the cycles with valid kinetics (all others: valid kinematics).
@@ -102,12 +63,12 @@ class _Builder:
         kind = spec.kind if spec else "other"
         norm = None
         if cycles and self.gait is not None and side:
-            norm = normalise_cycles(self.time, data, channel_cycles(kind, side, self.gait.cycles))
+            norm = normalise_cycles(data, self.time, channel_cycles(kind, side, self.gait.cycles))
         self.out[label] = Channel(label, unit, side, self.rate, data, norm, kind)
         if cycles and self.gait is not None and not side:
             for s in ("L", "R"):
                 chosen = channel_cycles(kind, s, self.gait.cycles)
-                norm = normalise_cycles(self.time, data, chosen)
+                norm = normalise_cycles(data, self.time, chosen)
                 if row_ok is not None:
                     norm[[not row_ok(c) for c in chosen]] = np.nan
                 copy = L.cycle_label(label, s)

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from gaittool.model.dofs import DOF
-from gaittool.results.channels import build_channels, channel_cycles, normalise_cycles
+from gaittool.gait.cycles import normalise_cycles
+from gaittool.results.channels import build_channels, channel_cycles
 from gaittool.results.data import Cycle
 from tests.results.synthetic import MASS, MUSCLES, make_stages
 
@@ -29,7 +30,7 @@ def test_normalise_linear_signal_is_exact():
     # x = 3 + 2 t is reproduced exactly by linear interpolation at p% of [start, end].
     t = np.arange(0, 3.0, 0.01)
     x = 3.0 + 2.0 * t
-    cyc = normalise_cycles(t, x, [(0.123, 1.2345), Cycle("L", 1.0, 2.5, np.nan, True, True)])
+    cyc = normalise_cycles(x, t, [(0.123, 1.2345), Cycle("L", 1.0, 2.5, np.nan, True, True)])
     assert cyc.shape == (2, 101)
     p = np.arange(101) / 100
     np.testing.assert_allclose(cyc[0], 3 + 2 * (0.123 + p * (1.2345 - 0.123)), atol=1e-12)
@@ -41,7 +42,7 @@ def test_normalise_sine_within_interpolation_error_and_2d():
     h, w = 0.01, 2 * np.pi
     t = np.arange(0, 2.0, h)
     x = np.c_[np.sin(w * t), np.cos(w * t)]
-    cyc = normalise_cycles(t, x, [(0.2, 1.2)])
+    cyc = normalise_cycles(x, t, [(0.2, 1.2)])
     assert cyc.shape == (1, 101, 2)
     tq = 0.2 + np.arange(101) / 100
     assert np.max(np.abs(cyc[0, :, 0] - np.sin(w * tq))) <= w * w * h * h / 8 + 1e-12
@@ -52,11 +53,11 @@ def test_normalise_outside_and_nan():
     t = np.arange(100) / 100.0
     x = t.copy()
     x[50] = np.nan
-    cyc = normalise_cycles(t, x, [(0.5, 1.5)])
+    cyc = normalise_cycles(x, t, [(0.5, 1.5)])
     assert np.isnan(cyc[0, 0])                    # t = 0.5 uses the NaN sample
     assert np.all(np.isnan(cyc[0, 50:]))          # beyond the last frame
     assert cyc[0, 10] == pytest.approx(0.6)
-    assert normalise_cycles(t, x, []).shape == (0, 101)
+    assert normalise_cycles(x, t, []).shape == (0, 101)
 
 
 def test_clinical_angles_follow_the_conventions_table(stages, channels):
