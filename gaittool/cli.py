@@ -52,13 +52,7 @@ def _main(
 
 def _register_commands() -> None:
     for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"gaittool.commands.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"gaittool.commands.{name}":
-                continue  # not built yet: no placeholder command
-            raise
-        module.register(app)
+        importlib.import_module(f"gaittool.commands.{name}").register(app)
 
 
 _register_commands()

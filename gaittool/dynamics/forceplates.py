@@ -65,7 +65,7 @@ def plate_axes(corners: np.ndarray) -> np.ndarray:
 
 
 def has_outline(plate: ForcePlate) -> bool:
-    """Whether the plate's corners span an area (False for placeholder or .mot plates)."""
+    """Whether the plate's corners span an area (False for all-zero or .mot plates)."""
     c = np.asarray(plate.corners, dtype=float)
     return bool(np.linalg.norm(np.cross(c[0] - c[1], c[0] - c[3])) > 1e-8)
 

@@ -18,7 +18,7 @@ Quirks handled on reading (each checked against the files in ../shared/data):
 * ``FORCE_PLATFORM`` types 2, 3 and 4; type 5 (8 Kistler channels, 6 x 8
   ``CAL_MATRIX``, which ezc3d cannot compute) is converted to a type-2 plate,
   ``[F; M_o] = CAL · ch``; an all-zero ``CAL_MATRIX`` is None; plates whose
-  corners and channels are all zero (placeholders) are skipped; any other type
+  corners and channels are all zero (empty plate entries) are skipped; any other type
   (6, 7, 11, 12, 21 ...) is an :class:`~gaittool.errors.InputError` naming it.
   Plate data are made SI: type-2 moment channels in N·m, the moment rows of a
   type-4 calibration matrix scaled so that ``cal @ channels`` gives N and N·m,
@@ -331,7 +331,7 @@ def _read_plates(params, analogs: np.ndarray, units: list[str], length_scale: fl
         c = corners[:, :, i].T * length_scale
         idx = channel[:, i]
         if not np.any(c) and not np.any(idx > 0):
-            continue  # placeholder plate (e.g. Cortex static trials)
+            continue  # empty plate entry (e.g. Cortex static trials)
         if typ not in SUPPORTED_PLATE_TYPES + (5,):
             raise InputError(source, f"has force plate {i + 1} of FORCE_PLATFORM:TYPE {typ}, which gaittool "
                                      "cannot convert (types 2, 3, 4 and 5 only)",

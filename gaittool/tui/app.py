@@ -168,7 +168,7 @@ class GaitBrowser(App[None]):
                 with TabPane("Curves", id="curves"):
                     with Horizontal():
                         with Vertical(id="channels-col"):
-                            yield Input(placeholder="/ filter channels", id="search")
+                            yield Input(None, "/ filter channels", id="search")  # (value, hint)
                             yield OptionList(id="channels")
                         with Vertical(id="plot-col"):
                             yield CurvePlot(id="plot")

@@ -25,13 +25,13 @@ from tests.tui.synthetic import make_trial
 
 
 def write_session(root: Path, name: str, seeds=(1, 2), *, inputs: bool = True) -> Path:
-    """A session folder with C3D placeholders and results written by the store."""
+    """A session folder with stand-in C3D files and results written by the store."""
     session = root / name
     session.mkdir(parents=True)
     for i, seed in enumerate(seeds):
         trial = make_trial(f"walk0{i + 1}", seed=seed)
         if inputs:
-            content = b"c3d placeholder " + trial.name.encode()
+            content = b"not a real c3d " + trial.name.encode()
             (session / f"{trial.name}.c3d").write_bytes(content)
             trial.sidecar["provenance"]["inputs"] = {f"{trial.name}.c3d": hashlib.sha256(content).hexdigest()}
         old = time.time() - 100
@@ -254,7 +254,7 @@ def test_stale_result_is_marked_in_the_list_and_the_quality_tab(tmp_path):
 def test_session_without_results_says_so_and_can_be_reported(tmp_path):
     session = tmp_path / "S09"
     session.mkdir()
-    (session / "walk01.c3d").write_bytes(b"c3d placeholder")
+    (session / "walk01.c3d").write_bytes(b"not a real c3d")
     calls = []
 
     def report_session(session_dir, *, force=False, progress=None):
