@@ -288,7 +288,8 @@ def ground_reactions(trial: Trial, *, foot_points: dict[str, np.ndarray] | None 
     GroundReactions
         ``force`` (T, P, 3) N on the body, ``cop`` (T, P, 3) m, ``free_moment`` (T, P, 3) N·m,
         ``vertical_unfiltered`` (T, P) N: the normal force before filtering, sampled at the marker
-        frames, for event timing,
+        frames, and ``vertical_analog`` / ``analog_rates``: the same at each plate's analog rate,
+        for event timing,
         ``foot_assignment`` (T, P) int8 (0 R, 1 L, -1 none), ``invalid_contacts`` entries
         ``(plate, side, first_frame, last_frame, reason)`` (frames inclusive; side "" = both feet).
 
@@ -316,12 +317,15 @@ def ground_reactions(trial: Trial, *, foot_points: dict[str, np.ndarray] | None 
     cop = np.full((T, P, 3), np.nan)
     free = np.zeros((T, P, 3))
     vertical_raw = np.zeros((T, P))
+    vertical_analog, analog_rates = [], []
     geometry = []
     for p, plate in enumerate(plates):
         F, M, centre, normal = lab_wrench(plate, point_rate=rate)
         fa = float(plate.analog_rate) if plate.analog_rate else rate
         fn = F @ normal
         vertical_raw[:, p] = _to_marker_frames(np.nan_to_num(fn)[:, None], fa, rate, T)[:, 0]
+        vertical_analog.append(np.nan_to_num(fn))
+        analog_rates.append(fa)
         contact = _clean_mask(fn > threshold_n, int(round(MIN_CONTACT_S * fa)))
         contact = _dilate(contact, int(round(EDGE_KEEP_S * fa)))
         W = np.where(contact[:, None], np.concatenate([F, M], axis=1), 0.0)
@@ -353,7 +357,8 @@ def ground_reactions(trial: Trial, *, foot_points: dict[str, np.ndarray] | None 
                 invalid.append((p, who, int(a), int(b - 1), reason))
     return GroundReactions(force=force, cop=cop, free_moment=free, plate_names=tuple(pl.name for pl in plates),
                            foot_assignment=assignment, invalid_contacts=tuple(invalid),
-                           vertical_unfiltered=vertical_raw)
+                           vertical_unfiltered=vertical_raw, vertical_analog=tuple(vertical_analog),
+                           analog_rates=tuple(analog_rates))
 
 
 def foot_wrenches(grf: GroundReactions):

@@ -110,6 +110,22 @@ def _crossing(y0: np.ndarray, y1: np.ndarray, level: float) -> np.ndarray:
     return np.clip(f, 0.0, 1.0)
 
 
+def _analog_crossing(f: np.ndarray, rate: float, t: float, level: float, *, rising: bool) -> float:
+    """The crossing of ``level`` by the analog force ``f`` nearest to the marker-rate estimate ``t``
+    (searched within +-15 ms), linearly interpolated between analog samples; ``t`` if none."""
+    if not np.isfinite(t) or rate <= 0 or len(f) < 2:
+        return t
+    c = int(round(t * rate))
+    a, b = max(0, c - int(0.015 * rate)), min(len(f) - 1, c + int(0.015 * rate))
+    seg = f[a:b + 1]
+    above = seg > level
+    flips = np.flatnonzero(above[1:] & ~above[:-1]) if rising else np.flatnonzero(~above[1:] & above[:-1])
+    if flips.size == 0:
+        return t
+    i = flips[np.argmin(np.abs(a + flips - c))] + a
+    return (i + float(_crossing(f[i], f[i + 1], level))) / rate
+
+
 def _parabolic(y: np.ndarray, k: np.ndarray) -> np.ndarray:
     """Sub-frame location of extrema at frames ``k`` by a parabola through k-1, k, k+1."""
     k = np.asarray(k, dtype=int)
@@ -233,6 +249,7 @@ def plate_contacts(grf: GroundReactions, *, rate_hz: float, threshold_n: float =
     # time contacts on the unfiltered force where the plate stage kept it: the low-pass filter
     # smears the heel-strike edge by one or two frames
     raw = getattr(grf, "vertical_unfiltered", None)
+    analog, analog_rates = tuple(getattr(grf, "vertical_analog", ())), tuple(getattr(grf, "analog_rates", ()))
     fz_all = np.nan_to_num(raw if raw is not None else force[:, :, 2], nan=0.0)
     lo_level = threshold_n - hysteresis_n
     frames = np.arange(T)
@@ -249,6 +266,9 @@ def plate_contacts(grf: GroundReactions, *, rate_hz: float, threshold_n: float =
             k = above[-1]
             start = np.nan if a == 0 else (a - 1 + _crossing(fz[a - 1], fz[a], threshold_n)) / rate_hz
             end = np.nan if k >= T - 1 else (k + _crossing(fz[k], fz[k + 1], threshold_n)) / rate_hz
+            if p < len(analog):   # refine on the analog samples around the marker-frame crossing
+                start = _analog_crossing(analog[p], analog_rates[p], start, threshold_n, rising=True)
+                end = _analog_crossing(analog[p], analog_rates[p], end, threshold_n, rising=False)
             if (k - a + 1) / rate_hz < min_contact_s:
                 continue
             sides = assign[a:b + 1, p]

@@ -76,6 +76,10 @@ class GroundReactions:
     vertical_unfiltered : (T, P) float64 or None, N
         Vertical force at the marker rate before the low-pass filter, for contact (event) timing:
         the filter smears the heel-strike edge by a frame or two.
+    vertical_analog : tuple of (Ta_p,) float64, N
+        Per plate, the unfiltered normal force at its analog rate (``analog_rates``), so that
+        contact times can be found to the analog sample rather than the marker frame.
+    analog_rates : tuple of float, Hz
     """
 
     force: np.ndarray
@@ -85,6 +89,8 @@ class GroundReactions:
     foot_assignment: np.ndarray
     invalid_contacts: tuple = ()
     vertical_unfiltered: np.ndarray | None = None
+    vertical_analog: tuple = ()
+    analog_rates: tuple = ()
 
 
 @dataclass(frozen=True)

@@ -123,7 +123,8 @@ def _transfer(u):
     """Load transfer in double support, f(u) = u - sin(2 pi u) / (4 pi): monotonic, with half the
     mean slope at contact and at toe off, so the landing foot's force rises through 20 N within a
     few milliseconds of contact, as a real heel strike's does (a zero-slope ramp would put the
-    threshold crossing one to two frames after the true contact)."""
+    threshold crossing one to two frames after the true contact). Steeper ends push the landing
+    heel's centre of pressure a few mm behind the footprint."""
     u = np.clip(u, 0.0, 1.0)
     return u - np.sin(2 * np.pi * u) / (4 * np.pi)
 
