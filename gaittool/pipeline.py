@@ -114,7 +114,7 @@ def calibrate_session(session: Session | str | Path, *, force: bool = False,
                          "add one (a file name with 'static' or 'cal') or name it in session.toml [trials] static")
     out = model_path(session)
     inputs = _calibration_inputs(session)
-    options = {"hip_method": session.config.options.hip_method}
+    options = {"hip_method": session.config.options.hip_method, "segments": dict(session.config.segments)}
     if out.is_file() and not force:
         try:
             model = load_model(out)
@@ -139,7 +139,8 @@ def calibrate_session(session: Session | str | Path, *, force: bool = False,
     subject = dict(session.subject)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GaitWarning)
-        model = calibrate_static(static, subject, functional=functional)
+        model = calibrate_static(static, subject, functional=functional,
+                                 extra_segments=dict(session.config.segments) or None)
     model.calibration["inputs"] = inputs
     model.calibration["options"] = options
     model.calibration["functional"] = functional.report if functional else {}

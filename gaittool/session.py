@@ -140,6 +140,10 @@ class SessionConfig:
     """``[frame]``."""
     labels: dict[str, str] = field(default_factory=dict)
     """``[labels]``: file label -> HBM-Gait marker name."""
+    segments: dict[str, str] = field(default_factory=dict)
+    """``[segments]``: tracking marker (beyond the HBM set) -> the segment it is on
+    (Pelvis, Thorax, RFemur, LFemur, RShank, LShank, RFoot, LFoot); unlisted extra markers
+    are assigned from the static pose."""
     options: OptionsConfig = field(default_factory=OptionsConfig)
     """``[options]``."""
 
@@ -222,8 +226,21 @@ def parse_session_toml(path: str | Path) -> SessionConfig:
                                  'write "FILE_LABEL" = "HBM_NAME" lines under [labels]')
             parts["labels"] = {str(k): v for k, v in body.items()}
             continue
+        if section == "segments":
+            from gaittool.model.dofs import SEGMENT_NAMES
+            if not isinstance(body, dict):
+                raise InputError(path, "has segments = ... instead of a [segments] table",
+                                 'write "MARKER" = "SEGMENT" lines under [segments]')
+            for marker, seg in body.items():
+                if seg not in SEGMENT_NAMES or seg == "Abdomen":
+                    close = difflib.get_close_matches(str(seg), SEGMENT_NAMES, n=1)
+                    raise InputError(path, f"puts marker {marker} on the unknown segment {seg!r}",
+                                     f"use {close[0]!r}" if close else
+                                     "use one of Pelvis, Thorax, RFemur, LFemur, RShank, LShank, RFoot, LFoot")
+            parts["segments"] = {str(k): str(v) for k, v in body.items()}
+            continue
         if section not in _SECTIONS:
-            raise _unknown(path, "the top level", section, list(_SECTIONS) + ["labels"])
+            raise _unknown(path, "the top level", section, list(_SECTIONS) + ["labels", "segments"])
         if not isinstance(body, dict):
             raise InputError(path, f"has {section} = ... instead of a [{section}] table", f"write [{section}] on its own line")
         cls = _SECTIONS[section]

@@ -72,3 +72,13 @@ def test_named_trial_must_exist(tmp_path):
     (tmp_path / "session.toml").write_text('[trials]\nstatic = "nope.c3d"\n')
     with pytest.raises(InputError, match="names the static trial 'nope.c3d'"):
         load_session(tmp_path)
+
+
+def test_segments_table_assigns_extra_markers(tmp_path):
+    from gaittool.session import parse_session_toml
+    p = tmp_path / "session.toml"
+    p.write_text('[segments]\n"RTH1" = "RFemur"\n')
+    assert parse_session_toml(p).segments == {"RTH1": "RFemur"}
+    p.write_text('[segments]\n"RTH1" = "RFemr"\n')
+    with pytest.raises(InputError, match="unknown segment 'RFemr'; use 'RFemur'"):
+        parse_session_toml(p)

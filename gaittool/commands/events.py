@@ -12,8 +12,8 @@ def register(app: typer.Typer) -> None:
     def events(
         session: Annotated[Path, typer.Argument(help="Session folder (or its session.toml).")],
         trial: Annotated[Optional[list[Path]], typer.Option("--trial", help="Only these walking trials.")] = None,
-        file_events: Annotated[bool, typer.Option("--file-events", help="Use the events stored in the input files "
-                                                  "instead of detecting them.")] = False,
+        events_from: Annotated[str, typer.Option("--events", help="'detect' (plates, foot velocity, Zeni) or "
+                                                 "'file': the events stored in the input files.")] = "detect",
     ):
         """Detect events (plates, Zeni, foot velocity), cut gait cycles, compute the parameters; write the results."""
         from gaittool.commands._progress import progress_bar
@@ -21,8 +21,11 @@ def register(app: typer.Typer) -> None:
         from gaittool.pipeline import session_options, solve_session
         from gaittool.session import load_session
 
+        if events_from not in ("detect", "file"):
+            from gaittool.errors import InputError
+            raise InputError("--events", f"is {events_from!r}", "use --events detect or --events file")
         s = load_session(session)
-        options = session_options(s, use_file_events=file_events)
+        options = session_options(s, use_file_events=events_from == "file")
         with progress_bar("events") as progress:
             outs = solve_session(s, options=options, trials=[t.resolve() for t in trial] if trial else None,
                                  progress=progress)

@@ -85,3 +85,15 @@ def test_no_trunk_markers_disables_trunk_dofs():
     model = calibrate_static(standing_trial(trunk=False), SUBJECT)
     assert not model.dof_active[6:9].any() and model.dof_active[9:].all()
     assert "not tracked" in model.calibration["methods"]["trunk"]
+
+
+def test_extra_markers_assigned_automatically_or_by_the_map():
+    t = standing_trial()
+    markers = dict(t.markers)
+    markers["RTH1"] = np.tile([0.03, -0.12, 0.70], (len(t.time), 1))      # on the right thigh
+    markers["CLUSTER9"] = np.tile([0.05, -0.10, 0.30], (len(t.time), 1))  # on the right shank
+    auto = calibrate_static(t.with_markers(markers), SUBJECT)
+    seg = dict(zip(auto.marker_names, auto.marker_segment))
+    assert seg["RTH1"] == 3 and seg["CLUSTER9"] == 5
+    mapped = calibrate_static(t.with_markers(markers), SUBJECT, extra_segments={"RTH1": "Pelvis"})
+    assert dict(zip(mapped.marker_names, mapped.marker_segment))["RTH1"] == 0
