@@ -20,6 +20,9 @@ from gaittool.model.dofs import DOF, N_DOF, SEGMENT, SEGMENT_NAMES
 from gaittool.model.rotations import euler_yxz, euler_zxy
 from gaittool.model.skeleton import Model, subtree
 
+#: Median residual (m) above which an extra tracking marker is taken as not rigid with its segment.
+LOOSE_MARKER_M = 0.020
+
 #: Minimum valid markers on the pelvis for the root to be determined.
 MIN_MARKERS = {"Pelvis": 3}
 #: The DOFs each segment's joint carries.
@@ -84,6 +87,17 @@ def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: floa
         res[a:b] = _residuals(model, q[a:b], markers[a:b])
         if progress:
             progress(0.7 * b / T)
+    # an extra (non-HBM) tracking marker that does not follow its segment (median residual above
+    # 20 mm: a wrong automatic assignment, a loose cluster) is left out of the whole trial
+    from gaittool.model.markerset import HBM
+    loose = [i for i, n in enumerate(model.marker_names) if n not in HBM and (w[:, i] > 0).any()
+             and np.nanmedian(np.where(w[:, i] > 0, res[:, i], np.nan)) > LOOSE_MARKER_M]
+    if loose:
+        w[:, loose] = 0.0
+        for a, b in chunks:
+            q[a:b], it = _lm(model, markers[a:b], w[a:b], q[a:b], max_iter=max_iter, tol=tol)
+            iters[a:b] += it
+            res[a:b] = _residuals(model, q[a:b], markers[a:b])
     # frames whose guess lacked a segment's pose may have converged to a wrong local minimum:
     # start them again from the solution interpolated between well-started neighbours, keep the better
     rms = _weighted_rms(res, w)
@@ -125,6 +139,7 @@ def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: floa
             res[f] = _residuals(model, q[f], markers[f])
     outliers = [(model.marker_names[m_idx], int(first), int(last))
                 for m_idx in np.flatnonzero(dropped.any(axis=0)) for first, last in _runs(dropped[:, m_idx])]
+    outliers += [(model.marker_names[i], 0, T - 1) for i in loose]
     # report angles on the branch nearest the static pose (LM may land 2 pi away)
     rot = np.arange(3, N_DOF)
     q[:, rot] = model.q_static[rot] + (q[:, rot] - model.q_static[rot] + np.pi) % (2 * np.pi) - np.pi

@@ -23,7 +23,7 @@ from gaittool.io.trial import Trial
 from gaittool.kinematics.fk import forward_kinematics, joint_centres, marker_positions
 from gaittool.model.dofs import DOF, N_DOF, SEGMENT_NAMES, TRUNK_DOFS
 from gaittool.model.markerset import (EXTRA_MARKER_WEIGHT, HBM, PELVIS_MARKERS, REQUIRED_STATIC,
-                                      TRUNK_MARKERS)
+                                      PIG_VIRTUAL_POINT, TRUNK_MARKERS, UPPER_BODY_LABEL)
 from gaittool.model.rotations import euler_yxz, euler_zxy, frame_from_axes
 from gaittool.model.skeleton import Model, SkeletonGeometry, build_model
 
@@ -110,8 +110,16 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
     use_medial : bool
         Use the medial knee/ankle markers where present (else the widths).
     """
-    m, spread = static_pose(trial)
     src = trial.source or "static trial"
+    for key, unit in (("mass", "kg"), ("height", "m")):
+        value = subject.get(key)
+        if value is None or value == "":
+            raise InputError(src, f"comes with no subject {key} (neither session.toml nor the file gives it)",
+                             f"add {key} = ... ({unit}) under [subject] in session.toml")
+        if not float(value) > 0:
+            raise InputError(src, f"comes with a subject {key} of {value} {unit}",
+                             f"give a positive {key} in {unit} under [subject] in session.toml")
+    m, spread = static_pose(trial)
     missing = [n for n in REQUIRED_STATIC if n not in m]
     if missing:
         raise InputError(src, f"lacks the marker(s) {', '.join(missing)} that static calibration needs",
@@ -268,6 +276,8 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
                 continue
             seg, weight = spec.segment, spec.weight
         else:
+            if name not in assigned and (UPPER_BODY_LABEL.search(name) or PIG_VIRTUAL_POINT.match(name)):
+                continue
             seg = assigned.get(name) or _nearest_segment(pos, centres, m)
             if seg is None or (seg in ("Abdomen", "Thorax") and not has_trunk):
                 continue   # unassigned, or on a trunk that is not tracked (it would pull the pelvis)

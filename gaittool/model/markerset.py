@@ -7,6 +7,7 @@ markers are optional and needed only for trunk kinematics.
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 
@@ -56,3 +57,14 @@ REQUIRED_STATIC = ("LASIS", "RASIS", "LPSIS", "RPSIS", "LLEK", "RLEK", "LLM", "R
 
 #: IK weight of an extra (non-HBM) tracking marker assigned to a segment at calibration.
 EXTRA_MARKER_WEIGHT = 1.0
+
+#: Labels of head and upper-limb markers (Plug-in Gait / CGM full body, OpenSim tutorial set):
+#: never assigned automatically, since hanging wrists sit beside the thighs in a static pose and
+#: the arms move on their own in walking. A session.toml [segments] entry still assigns them.
+UPPER_BODY_LABEL = re.compile(
+    r"(HD|HEAD|TEMPLE|SHO|ACROM|UPA|BICEP|ELB|ELBOW|FRA|FRM|WR[AB]|WRIST|FIN|FINGER|HAND|THUMB)",
+    re.IGNORECASE)
+
+#: Plug-in Gait's virtual bone points (segment origin O, anterior A, lateral L, proximal P, e.g.
+#: PELO, LFEA, RTIL, TRXP) that Nexus stores beside the markers: model outputs, never tracked.
+PIG_VIRTUAL_POINT = re.compile(r"^(PEL|HED|TRX|CSP|[LR](FE|TI|FO|TO|CL|HU|RA|HN))[OALP]$")

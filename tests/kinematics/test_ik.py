@@ -53,3 +53,17 @@ def test_segment_without_markers_is_undetermined(model):
     assert r.undetermined[10:20, [17, 19]].all() and not r.undetermined[10:20, [9, 11, 13]].any()
     assert not r.undetermined[:10].any()
     assert np.isnan(r.q[10:20, 17]).all()
+
+
+def test_extra_marker_that_does_not_follow_its_segment_is_left_out():
+    t = standing_trial()
+    markers = dict(t.markers)
+    markers["RTH1"] = np.tile([0.03, -0.12, 0.70], (len(t.time), 1))
+    model = calibrate_static(t.with_markers(markers), SUBJECT)
+    q = _motion(model, T=120, seed=4)
+    x = marker_positions(model, q)
+    x[:, [model.marker_index(n) for n in ("RMEK", "LMEK", "RMM", "LMM")]] = np.nan
+    x[:, model.marker_index("RTH1")] += np.random.default_rng(1).normal(scale=0.05, size=(120, 3))  # loose
+    r = solve_ik(model, x)
+    assert ("RTH1", 0, 119) in r.outliers
+    np.testing.assert_allclose(r.q, q, atol=1e-6)
