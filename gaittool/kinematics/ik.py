@@ -16,9 +16,10 @@ from typing import Callable
 import numpy as np
 
 from gaittool.kinematics.fk import forward_kinematics, marker_jacobian, marker_positions
-from gaittool.model.dofs import DOF, N_DOF, SEGMENT, SEGMENT_NAMES
+from gaittool.model.dofs import DOF, N_DOF, SEGMENT
+from gaittool.model.markerset import HBM
 from gaittool.model.rotations import euler_yxz, euler_zxy
-from gaittool.model.skeleton import Model, subtree
+from gaittool.model.skeleton import Model
 
 #: Median residual (m) above which an extra tracking marker is taken as not rigid with its segment.
 LOOSE_MARKER_M = 0.020
@@ -52,6 +53,11 @@ def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: floa
              progress: Callable[[float], None] | None = None) -> IKResult:
     """Fit the model to measured markers in every frame.
 
+    Steps: (1) LM from each frame's segment-pose guess; (2) extra tracking markers that do not
+    follow their segment are left out; (3) frames whose guess was incomplete or whose fit is poor
+    restart from the solution interpolated between good neighbours; (4) swapped or ghost markers
+    are dropped frame by frame; (5) joints the present markers do not determine are flagged.
+
     Parameters
     ----------
     model : Model
@@ -60,7 +66,7 @@ def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: floa
     max_iter : int
         LM iterations per frame at most.
     tol : float
-        Convergence: relative cost decrease below ``tol`` or step norm below 1e-9.
+        Relative cost decrease below which a step counts as converged (with its step norm).
     chunk : int
         Frames solved together (memory ~ chunk x M x 3 x 21 x 8 bytes x a few).
     outlier_mm : float
@@ -81,44 +87,72 @@ def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: floa
     res = np.empty((T, M))
     chunks = [(a, min(T, a + chunk)) for a in range(0, T, chunk)]
     complete = np.ones(T, bool)
-    for a, b in chunks:
+    lm = dict(max_iter=max_iter, tol=tol, chunk=chunk)
+
+    for a, b in chunks:                                           # (1)
         q0, complete[a:b] = initial_guess(model, markers[a:b], w[a:b])
-        q[a:b], iters[a:b] = _lm(model, markers[a:b], w[a:b], q0, max_iter=max_iter, tol=tol)
-        res[a:b] = _residuals(model, q[a:b], markers[a:b])
+        _refit(model, markers, w, q, res, iters, np.arange(a, b), start=q0, **lm)
         if progress:
             progress(0.7 * b / T)
-    # an extra (non-HBM) tracking marker that does not follow its segment (median residual above
-    # 20 mm: a wrong automatic assignment, a loose cluster) is left out of the whole trial
-    from gaittool.model.markerset import HBM
-    loose = [i for i, n in enumerate(model.marker_names) if n not in HBM and (w[:, i] > 0).any()
-             and np.nanmedian(np.where(w[:, i] > 0, res[:, i], np.nan)) > LOOSE_MARKER_M]
-    if loose:
+
+    extra = np.array([n not in HBM for n in model.marker_names]) & (w > 0).any(axis=0)   # (2)
+    typical_res = np.zeros(M)
+    typical_res[extra] = np.nanmedian(np.where(w[:, extra] > 0, res[:, extra], np.nan), axis=0)
+    loose = np.flatnonzero(typical_res > LOOSE_MARKER_M)
+    if loose.size:
         w[:, loose] = 0.0
-        for a, b in chunks:
-            q[a:b], it = _lm(model, markers[a:b], w[a:b], q[a:b], max_iter=max_iter, tol=tol)
-            iters[a:b] += it
-            res[a:b] = _residuals(model, q[a:b], markers[a:b])
-    # frames whose guess lacked a segment's pose may have converged to a wrong local minimum:
-    # start them again from the solution interpolated between well-started neighbours, keep the better
-    rms = _weighted_rms(res, w)
+        _refit(model, markers, w, q, res, iters, np.arange(T), **lm)
+
+    rms = _weighted_rms(res, w)                                   # (3)
     typical = np.nanmedian(rms[complete]) if complete.any() else np.nanmedian(rms)
     suspect = ~complete | (rms > max(3.0 * typical, 0.005))
     good = np.flatnonzero(~suspect)
-    frames = np.flatnonzero(suspect)
-    if frames.size and good.size >= 2:
-        q_int = np.column_stack([np.interp(frames, good, q[good, j]) for j in range(N_DOF)])
-        for i in range(0, frames.size, chunk):
-            f = frames[i:i + chunk]
-            qf, it = _lm(model, markers[f], w[f], q_int[i:i + chunk], max_iter=max_iter, tol=tol)
-            rf = _residuals(model, qf, markers[f])
-            better = _weighted_rms(rf, w[f]) < rms[f]
-            q[f[better]], res[f[better]] = qf[better], rf[better]
-            iters[f] += it
+    if suspect.any() and good.size >= 2:
+        frames = np.flatnonzero(suspect)
+        start = np.column_stack([np.interp(frames, good, q[good, j]) for j in range(N_DOF)])
+        _refit(model, markers, w, q, res, iters, frames, start=start, keep_better=True, **lm)
     if progress:
         progress(0.8)
-    # swaps/ghosts: large residuals relative to the marker's typical fit; drop the worst marker of
-    # each offending frame, refit, and repeat (a ghost also drags its neighbours' residuals up)
-    fitted = (w > 0).sum(axis=0) > 0
+
+    dropped = _drop_outliers(model, markers, w, q, res, iters, outlier_mm=outlier_mm, **lm)   # (4)
+    outliers = [(model.marker_names[m], int(first), int(last))
+                for m in np.flatnonzero(dropped.any(axis=0)) for first, last in _runs(dropped[:, m])]
+    outliers += [(model.marker_names[i], 0, T - 1) for i in loose]
+
+    # report angles on the branch nearest the static pose (LM may land 2 pi away)
+    rot = np.arange(3, N_DOF)
+    q[:, rot] = model.q_static[rot] + (q[:, rot] - model.q_static[rot] + np.pi) % (2 * np.pi) - np.pi
+    cond = (np.concatenate([joint_conditioning(model, w[a:b], q[a:b]) for a, b in chunks]) if T
+            else np.zeros((0, len(JOINT_DOFS))))                  # (5)
+    und = undetermined_dofs(cond)
+    if progress:
+        progress(1.0)
+    return IKResult(q=np.where(und, np.nan, q), residuals=np.where(valid, res, np.nan), iterations=iters,
+                    undetermined=und, outliers=tuple(outliers), weights=w)
+
+
+def _refit(model, markers, w, q, res, iters, frames, *, start=None, keep_better=False, max_iter, tol, chunk):
+    """LM on ``frames`` in chunks, from ``start`` (default: the current q); updates q, res and
+    iters in place (only where the new fit is better, with ``keep_better``)."""
+    start = q[frames] if start is None else start
+    for i in range(0, frames.size, chunk):
+        f = frames[i:i + chunk]
+        qf, it = _lm(model, markers[f], w[f], start[i:i + chunk], max_iter=max_iter, tol=tol)
+        rf = _residuals(model, qf, markers[f])
+        iters[f] += it
+        if keep_better:
+            better = _weighted_rms(rf, w[f]) < _weighted_rms(res[f], w[f])
+            f, qf, rf = f[better], qf[better], rf[better]
+        q[f], res[f] = qf, rf
+
+
+def _drop_outliers(model, markers, w, q, res, iters, *, outlier_mm, max_iter, tol, chunk) -> np.ndarray:
+    """Swaps and ghosts: a residual above max(outlier_mm, 6 x the marker's median residual).
+    The worst marker of each offending frame gets weight 0 and the frame is refitted, up to
+    three rounds (a ghost also drags its neighbours' residuals up). Returns the (T, M) mask of
+    dropped samples; w, q, res and iters are updated in place."""
+    T, M = res.shape
+    fitted = (w > 0).any(axis=0)
     med = np.zeros(M)
     if fitted.any():
         med[fitted] = np.nanmedian(np.where(w[:, fitted] > 0, res[:, fitted], np.nan), axis=0)
@@ -132,25 +166,8 @@ def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: floa
         worst = ratio[frames].argmax(axis=1)
         dropped[frames, worst] = True
         w[frames, worst] = 0.0
-        for i in range(0, frames.size, chunk):
-            f = frames[i:i + chunk]
-            qf, it = _lm(model, markers[f], w[f], q[f], max_iter=max_iter, tol=tol)
-            q[f], iters[f] = qf, iters[f] + it
-            res[f] = _residuals(model, q[f], markers[f])
-    outliers = [(model.marker_names[m_idx], int(first), int(last))
-                for m_idx in np.flatnonzero(dropped.any(axis=0)) for first, last in _runs(dropped[:, m_idx])]
-    outliers += [(model.marker_names[i], 0, T - 1) for i in loose]
-    # report angles on the branch nearest the static pose (LM may land 2 pi away)
-    rot = np.arange(3, N_DOF)
-    q[:, rot] = model.q_static[rot] + (q[:, rot] - model.q_static[rot] + np.pi) % (2 * np.pi) - np.pi
-    cond = (np.concatenate([joint_conditioning(model, w[a:b], q[a:b]) for a, b in chunks]) if T
-            else np.zeros((0, len(JOINT_DOFS))))
-    und = undetermined_dofs(cond)
-    if progress:
-        progress(1.0)
-    q = np.where(und, np.nan, q)
-    return IKResult(q=q, residuals=np.where(valid, res, np.nan), iterations=iters, undetermined=und,
-                    outliers=tuple(outliers), weights=w)
+        _refit(model, markers, w, q, res, iters, frames, max_iter=max_iter, tol=tol, chunk=chunk)
+    return dropped
 
 
 def _weighted_rms(res: np.ndarray, w: np.ndarray) -> np.ndarray:
