@@ -221,13 +221,11 @@ def _load_cache(path: Path, key: str, trial: Trial, mass: float):
 
 def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Path, *,
                 options: SolveOptions, force: bool = False, progress: Progress = _noop) -> TrialOutputs:
-    """Solve one walking trial and write its results (module docstring)."""
-    from gaittool.dynamics.forceplates import foot_wrenches, ground_reactions
-    from gaittool.dynamics.inverse import inverse_dynamics
-    from gaittool.gait.parameters import analyse_gait, foot_progression
-    from gaittool.kinematics.solve import compute_kinematics
-    from gaittool.results.channels import build_channels
-    from gaittool.results.store import make_sidecar, make_trial_results, write_results
+    """Solve one walking trial and write its results (module docstring).
+
+    Kinematics, dynamics and muscles are reused from ``TRIAL.solve.npz`` when its key (input
+    hashes, options, version) matches; plates, events and the results files are always redone."""
+    from gaittool.gait.parameters import analyse_gait
 
     name = Path(trial_path).stem
     progress(f"{name}: read", 0.0)
@@ -241,45 +239,77 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
                             "muscles": options.muscles, "belt": options.assign_plates_by_belt,
                             "threshold": options.threshold_n, "version": __version__}, sort_keys=True)
     cache = _cache_path(session, trial_path)
+    grf = _plate_loads(session, trial, options)
     cached = None if force else _load_cache(cache, solve_key, trial, model.body_mass)
-
-    grf = None
-    if trial.force_plates:
-        from gaittool.gait.parameters import is_treadmill
-        treadmill = session.config.treadmill.enabled
-        if treadmill is None:
-            treadmill = is_treadmill(trial.markers, rate_hz=trial.rate, belt_speeds=trial.belt_speeds)
-        by_belt = options.assign_plates_by_belt and bool(treadmill)
-        # on a split-belt treadmill each belt's outline spans the walking area of both feet, so the
-        # marker-based two-feet / off-edge checks would flag every contact: assign by belt alone
-        grf = ground_reactions(trial, foot_points=None if by_belt else _foot_points(trial),
-                               cutoff_hz=options.cutoff_hz, threshold_n=options.threshold_n,
-                               filter_mode=options.filter_mode, assign_by_belt=by_belt)
     if cached is not None:
         kin, dyn, mus = cached
     else:
-        kin = compute_kinematics(model, trial, cutoff_hz=options.cutoff_hz, filter_mode=options.filter_mode,
-                                 progress=lambda f: progress(f"{name}: kinematics", f))
-        dyn = mus = None
-        if grf is not None:
-            progress(f"{name}: dynamics", 0.0)
-            loads, valid = foot_wrenches(grf)
-            dyn = inverse_dynamics(model, kin.q, kin.qd, kin.qdd, foot_loads=loads, kinetics_valid=valid)
-            if options.muscles:
-                from gaittool.muscles.optimize import solve_muscles
-                from gaittool.muscles.polynomial import load_muscle_model
-                progress(f"{name}: muscles", 0.0)
-                mm = load_muscle_model(scale=model_scale(model))
-                mus = solve_muscles(mm, kin.q, dyn.tau,
-                                    progress=lambda done, total: progress(f"{name}: muscles", done / max(total, 1)))
+        kin, dyn, mus = _solve_arrays(model, trial, grf, options, lambda stage, f: progress(f"{name}: {stage}", f))
         _save_cache(cache, solve_key, kin, dyn, mus)
     progress(f"{name}: events", 0.0)
     # cycle kinetics validity comes from the clean plate contacts of each stance (gait/parameters)
     gait = analyse_gait(trial, grf=grf, kinematics=kin, use_file_events=options.use_file_events,
                         threshold_n=options.threshold_n)
-    fp = foot_progression(trial.markers)
+    results = _trial_results(session, model, model_file, model_hash, trial, name, inputs, options,
+                             kin, grf, dyn, mus, gait)
+    from gaittool.results.store import write_results
+    path = write_results(session.out_dir, results)
+    progress(f"{name}: done", 1.0)
+    return TrialOutputs(trial, kin, grf, dyn, mus, gait, results, path)
+
+
+def _plate_loads(session: Session, trial: Trial, options: SolveOptions) -> GroundReactions | None:
+    """The trial's ground reactions, or None without plates. On a split-belt treadmill each belt's
+    outline spans the walking area of both feet, so the marker-based two-feet / off-edge checks
+    would flag every contact: there the plates are assigned by belt alone."""
+    from gaittool.dynamics.forceplates import ground_reactions
+    from gaittool.gait.parameters import is_treadmill
+
+    if not trial.force_plates:
+        return None
+    treadmill = session.config.treadmill.enabled
+    if treadmill is None:
+        treadmill = is_treadmill(trial.markers, rate_hz=trial.rate, belt_speeds=trial.belt_speeds)
+    by_belt = options.assign_plates_by_belt and bool(treadmill)
+    return ground_reactions(trial, foot_points=None if by_belt else _foot_points(trial),
+                            cutoff_hz=options.cutoff_hz, threshold_n=options.threshold_n,
+                            filter_mode=options.filter_mode, assign_by_belt=by_belt)
+
+
+def _solve_arrays(model: Model, trial: Trial, grf: GroundReactions | None, options: SolveOptions,
+                  progress: Progress) -> tuple[Kinematics, Dynamics | None, MuscleResult | None]:
+    """IK + filter, then (with plates) inverse dynamics and (if asked) muscle forces."""
+    from gaittool.dynamics.forceplates import foot_wrenches
+    from gaittool.dynamics.inverse import inverse_dynamics
+    from gaittool.kinematics.solve import compute_kinematics
+
+    kin = compute_kinematics(model, trial, cutoff_hz=options.cutoff_hz, filter_mode=options.filter_mode,
+                             progress=lambda f: progress("kinematics", f))
+    if grf is None:
+        return kin, None, None
+    progress("dynamics", 0.0)
+    loads, valid = foot_wrenches(grf)
+    dyn = inverse_dynamics(model, kin.q, kin.qd, kin.qdd, foot_loads=loads, kinetics_valid=valid)
+    if not options.muscles:
+        return kin, dyn, None
+    from gaittool.muscles.optimize import solve_muscles
+    from gaittool.muscles.polynomial import load_muscle_model
+    progress("muscles", 0.0)
+    mus = solve_muscles(load_muscle_model(scale=model_scale(model)), kin.q, dyn.tau,
+                        progress=lambda done, total: progress("muscles", done / max(total, 1)))
+    return kin, dyn, mus
+
+
+def _trial_results(session, model, model_file, model_hash, trial, name, inputs, options,
+                   kin, grf, dyn, mus, gait) -> TrialResults:
+    """Channels, sidecar and header of one trial's results."""
+    from gaittool.gait.parameters import foot_progression
+    from gaittool.results.channels import build_channels
+    from gaittool.results.store import make_sidecar, make_trial_results
+
     channels = build_channels(kinematics=kin, dynamics=dyn, muscles=mus, grf=grf, gait=gait,
-                              mass=model.body_mass, belt_speeds=trial.belt_speeds or None, foot_progression=fp)
+                              mass=model.body_mass, belt_speeds=trial.belt_speeds or None,
+                              foot_progression=foot_progression(trial.markers))
     subject = {k: v for k, v in model.subject.items() if isinstance(v, (int, float, str))}
     sidecar = make_sidecar(subject=subject, inputs=inputs, options=_result_options(model, options),
                            model_file=str(model_file), model_sha256=model_hash, gait=gait, kinematics=kin,
@@ -289,12 +319,9 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
         sidecar["quality"]["pelvis_residuals_measured_frames"] = _measured_residuals(kin, dyn, gait)
     speed = gait.parameters.get("walking_speed", {}).get("", [None])[0]
     header = {"patient": {k: session.subject.get(k) for k in ("name", "id", "birth_date") if session.subject.get(k)},
-              "trial": {"name": name, "file": Path(trial_path).name, "session": session.folder.name},
+              "trial": {"name": name, "file": Path(trial.source).name, "session": session.folder.name},
               "walking_velocity": speed}
-    results = make_trial_results(name, header, channels, sidecar)
-    path = write_results(session.out_dir, results)
-    progress(f"{name}: done", 1.0)
-    return TrialOutputs(trial, kin, grf, dyn, mus, gait, results, path)
+    return make_trial_results(name, header, channels, sidecar)
 
 
 def _result_options(model: Model, options: SolveOptions) -> dict:
