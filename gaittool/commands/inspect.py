@@ -27,7 +27,7 @@ def inspect_trial(path: str | Path, *, label_map=None, vertical=None, forward=No
     (per HBM name: file label, % valid, longest gap in frames; missing names listed),
     other_markers, plates (name, type, size m, peak vertical force N), events, subject, belts.
     """
-    from gaittool.io.c3d import plate_wrench
+    from gaittool.dynamics.forceplates import plate_loads
     from gaittool.io.frame import axis_name
     from gaittool.io.read import read_trial
 
@@ -42,7 +42,7 @@ def inspect_trial(path: str | Path, *, label_map=None, vertical=None, forward=No
                              "longest_gap_frames": _longest_run(valid)}
     plates = []
     for p in t.force_plates:
-        w = plate_wrench(p, point_rate=t.rate)
+        w = plate_loads(p, point_rate=t.rate)
         edges = np.linalg.norm(np.diff(np.vstack([p.corners, p.corners[:1]]), axis=0), axis=1)
         fz = w["force"][:, 2]
         plates.append({"name": p.name, "type": p.type, "size_m": [round(float(edges[0]), 3), round(float(edges[1]), 3)],

@@ -251,6 +251,38 @@ def centre_of_pressure(force, moment, centre, normal, *, threshold_n: float = 20
     return cop, free
 
 
+def kistler_cop_correction(plate: ForcePlate, cop: np.ndarray, force: np.ndarray, moment: np.ndarray,
+                           centre: np.ndarray, normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Apply a type-3 plate's FPCOPPOLY correction (``ForcePlate.cop_poly``) to lab-frame COPs.
+
+    In plate coordinates p = R^T (COP - c): p_xy <- p_xy - Δ(p_xy) with Kistler's polynomial
+    (``ForcePlate.cop_poly``); the free moment follows from the corrected point,
+    T = ((M_c - (COP - c) × F) · n) n. Other plates are returned unchanged.
+    """
+    c = plate.cop_poly
+    if plate.type != 3 or c is None:
+        return cop, None
+    R = plate_axes(plate.corners)
+    p = (cop - centre) @ R
+    x, y = p[..., 0], p[..., 1]
+    p[..., 0] = x - ((c[0] * y**4 + c[1] * y**2 + c[2]) * x**3 + (c[3] * y**4 + c[4] * y**2 + c[5]) * x)
+    p[..., 1] = y - ((c[6] * x**4 + c[7] * x**2 + c[8]) * y**3 + (c[9] * x**4 + c[10] * x**2 + c[11]) * y)
+    corrected = centre + p @ R.T
+    d = corrected - centre
+    free = ((moment - np.cross(d, force)) @ normal)[..., None] * normal
+    return corrected, np.where(np.isfinite(corrected).all(axis=-1, keepdims=True), free, np.nan)
+
+
+def plate_loads(plate: ForcePlate, *, point_rate: float | None = None, threshold_n: float = 20.0) -> dict:
+    """One plate's unfiltered loads on the body in the canonical lab frame, at its analog rate:
+    ``force`` (Ta, 3) N, ``moment`` (Ta, 3) N·m about the surface centre, ``cop`` (Ta, 3) m (NaN
+    below ``threshold_n``, Kistler-corrected for type 3), ``free_moment`` (Ta, 3) N·m."""
+    F, M, centre, normal = lab_wrench(plate, point_rate=point_rate)
+    cop, free = centre_of_pressure(F, M, centre, normal, threshold_n=threshold_n)
+    cop, corrected_free = kistler_cop_correction(plate, cop, F, M, centre, normal)
+    return {"force": F, "moment": M, "cop": cop, "free_moment": free if corrected_free is None else corrected_free}
+
+
 # ------------------------------------------------------------------------------ whole trial
 def ground_reactions(trial: Trial, *, foot_points: dict[str, np.ndarray] | None = None,
                      cutoff_hz: float = 6.0, threshold_n: float = 20.0, filter_mode: str = "zero-lag",
@@ -333,6 +365,8 @@ def ground_reactions(trial: Trial, *, foot_points: dict[str, np.ndarray] | None 
         Wf, _, _ = butter_lowpass(W, cutoff_hz=cutoff_hz, rate_hz=fa, mode=filter_mode)
         Wm = _to_marker_frames(Wf, fa, rate, T)
         c, tz = centre_of_pressure(Wm[:, :3], Wm[:, 3:], centre, normal, threshold_n=threshold_n)
+        c, tz_k = kistler_cop_correction(plate, c, Wm[:, :3], Wm[:, 3:], centre, normal)
+        tz = tz if tz_k is None else tz_k
         loaded = np.isfinite(c).all(axis=1)
         force[:, p] = np.where(loaded[:, None], Wm[:, :3], 0.0)
         cop[:, p] = c

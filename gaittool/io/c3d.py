@@ -32,7 +32,7 @@ Quirks handled on reading (each checked against the files in ../shared/data):
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +47,6 @@ SUPPORTED_PLATE_TYPES = (2, 3, 4)
 """FORCE_PLATFORM:TYPE values a ForcePlate carries (type 5 is converted to type 2 on reading)."""
 MODEL_OUTPUT_GROUPS = ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS", "MODELED_MARKERS")
 """POINT parameters that list model outputs (not markers)."""
-COP_MIN_FORCE = 20.0
 """Vertical force (N) below which the centre of pressure is undefined (NaN)."""
 
 _LENGTH_UNITS = {"mm": 1e-3, "millimeter": 1e-3, "millimetre": 1e-3, "cm": 1e-2, "m": 1.0,
@@ -182,123 +181,8 @@ def _unique(names: list[str]) -> list[str]:
 
 
 # ------------------------------------------------------------------------------------ force plates
-@dataclass(frozen=True)
-class KistlerPlate(ForcePlate):
-    """A type-3 (8-channel Kistler) plate with its COP correction polynomial.
-
-    Attributes
-    ----------
-    cop_poly : (12,) float64 or None
-        FORCE_PLATFORM:FPCOPPOLY converted to metres: the COP is corrected by
-        Δx = (c0 y⁴ + c1 y² + c2) x³ + (c3 y⁴ + c4 y² + c5) x and
-        Δy = (c6 x⁴ + c7 x² + c8) y³ + (c9 x⁴ + c10 x² + c11) y (plate coordinates, m),
-        COP ← COP − Δ (Kistler manual, as ezc3d applies it).
-    """
-
-    cop_poly: np.ndarray | None = None
-
-
 # exponent (p of x, q of y) of each FPCOPPOLY term in the Δx and Δy polynomials
 _COP_POLY_PQ = ((3, 4), (3, 2), (3, 0), (1, 4), (1, 2), (1, 0), (4, 3), (2, 3), (0, 3), (4, 1), (2, 1), (0, 1))
-
-
-def _cop_correction(cop_p: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Δ (T, 2) of the Kistler COP polynomial at plate-frame COP (T, 2), m."""
-    x, y = cop_p[:, 0], cop_p[:, 1]
-    dx = (c[0] * y**4 + c[1] * y**2 + c[2]) * x**3 + (c[3] * y**4 + c[4] * y**2 + c[5]) * x
-    dy = (c[6] * x**4 + c[7] * x**2 + c[8]) * y**3 + (c[9] * x**4 + c[10] * x**2 + c[11]) * y
-    return np.stack([dx, dy], axis=1)
-
-
-def plate_axes(corners: np.ndarray) -> np.ndarray:
-    """Plate axes in the lab frame from its corners (C3D order), as ezc3d computes them.
-
-    x = c1 − c2, y = c1 − c4, z = x × y, y ← z × x (normalised); columns of the
-    returned (3, 3) are the plate x, y, z axes. The plate z axis points down into
-    the plate when the corners follow the C3D order.
-    """
-    c = np.asarray(corners, dtype=float)
-    x = c[0] - c[1]
-    y = c[0] - c[3]
-    z = np.cross(x, y)
-    y = np.cross(z, x)
-    axes = np.stack([x, y, z], axis=1)
-    return axes / np.linalg.norm(axes, axis=0)
-
-
-def plate_wrench(plate: ForcePlate, *, point_rate: float | None = None) -> dict[str, np.ndarray]:
-    """Ground reaction wrench of one plate in the canonical lab frame, all analog samples at once.
-
-    Types 2/4: ``[F; M_o] = ch`` (type 4: ``cal @ ch``) in plate axes; type 3:
-    F = (ch1+ch2, ch3+ch4, ch5+…+ch8), M_o from the sensor offsets (a, b) =
-    ORIGIN[:2] (Kistler 8-channel equations). The moment is moved to the top-surface
-    centre ``M_c = M_o + F × o`` with ``o`` = ORIGIN (z made ≤ 0, as ezc3d does);
-    COP_plate = (−M_c,y/F_z, M_c,x/F_z, 0); free moment T = M_c − COP × F;
-    then lab = A @ plate + centre (A from :func:`plate_axes`). Type 0 plates carry
-    these already (``lab_forces``). C3D files store the force on the subject, so
-    the vertical component is positive in stance.
-
-    Parameters
-    ----------
-    plate : ForcePlate
-    point_rate : float, Hz, optional
-        Marker rate; when given and ``plate.zero`` is a valid frame range, the mean of
-        the channels over those frames is removed first (FORCE_PLATFORM:ZERO).
-
-    Returns
-    -------
-    dict with ``force`` (Ta, 3) N, ``moment`` (Ta, 3) N·m about the plate surface
-    centre, ``cop`` (Ta, 3) m (NaN where F_z < 20 N), ``free_moment`` (Ta, 3) N·m.
-    """
-    corners = np.asarray(plate.corners, dtype=float)
-    centre = corners.mean(axis=0)
-    if plate.type == 0:
-        lf = plate.lab_forces or {}
-        F = np.asarray(lf["force"], dtype=float)
-        cop = np.asarray(lf["cop"], dtype=float)
-        T = np.asarray(lf["free_moment"], dtype=float)
-        lever = np.nan_to_num(cop - centre)
-        M = T + np.cross(lever, F)
-        cop = np.where((F[:, 2] >= COP_MIN_FORCE)[:, None], cop, np.nan)
-        return {"force": F, "moment": M, "cop": cop, "free_moment": T}
-    ch = np.asarray(plate.channels, dtype=float)
-    z0, z1 = plate.zero
-    if point_rate and 1 <= z0 <= z1:
-        ratio = max(int(round(plate.analog_rate / point_rate)), 1)
-        seg = ch[(z0 - 1) * ratio: z1 * ratio]
-        if len(seg):
-            ch = ch - seg.mean(axis=0)
-    o = np.asarray(plate.origin, dtype=float).copy()
-    if o[2] > 0:
-        o = -o
-    if plate.type == 3:
-        a, b = o[0], o[1]
-        F = np.stack([ch[:, 0] + ch[:, 1], ch[:, 2] + ch[:, 3], ch[:, 4:8].sum(axis=1)], axis=1)
-        M = np.stack([
-            b * (ch[:, 4] + ch[:, 5] - ch[:, 6] - ch[:, 7]),
-            a * (ch[:, 5] + ch[:, 6] - ch[:, 4] - ch[:, 7]),
-            b * (ch[:, 1] - ch[:, 0]) + a * (ch[:, 2] - ch[:, 3]),
-        ], axis=1)
-        M = M + np.cross(F, np.array([0.0, 0.0, o[2]]))
-    else:
-        w = ch[:, :6]
-        if plate.type == 4 and plate.cal_matrix is not None:
-            w = w @ np.asarray(plate.cal_matrix, dtype=float).T
-        F, M = w[:, :3], w[:, 3:6]
-        M = M + np.cross(F, o)
-    A = plate_axes(corners)
-    F_lab = F @ A.T
-    loaded = np.abs(F[:, 2]) > 1e-9
-    fz = np.where(loaded, F[:, 2], 1.0)
-    cop_p = np.stack([np.where(loaded, -M[:, 1] / fz, 0.0), np.where(loaded, M[:, 0] / fz, 0.0),
-                      np.zeros(len(F))], axis=1)
-    poly = getattr(plate, "cop_poly", None)
-    if plate.type == 3 and poly is not None:
-        cop_p[:, :2] -= _cop_correction(cop_p, poly)
-    T = M - np.cross(cop_p, F)
-    out_cop = cop_p @ A.T + centre
-    out_cop[~(F_lab[:, 2] >= COP_MIN_FORCE)] = np.nan
-    return {"force": F_lab, "moment": M @ A.T, "cop": out_cop, "free_moment": T @ A.T}
 
 
 def _read_plates(params, analogs: np.ndarray, units: list[str], length_scale: float, rate_a: float,
@@ -375,7 +259,7 @@ def _read_plates(params, analogs: np.ndarray, units: list[str], length_scale: fl
                   cal_matrix=cal_i, zero=zero, units=ch_units, name=f"FP{i + 1}")
         if typ == 3 and poly is not None and len(poly) >= 12 * (i + 1) and np.any(poly[12 * i: 12 * i + 12]):
             scale = np.array([length_scale ** (1 - p - q) for p, q in _COP_POLY_PQ])
-            plates.append(KistlerPlate(**kw, cop_poly=poly[12 * i: 12 * i + 12] * scale))
+            plates.append(ForcePlate(**kw, cop_poly=poly[12 * i: 12 * i + 12] * scale))
         else:
             plates.append(ForcePlate(**kw))
         taken.update(int(j) for j in idx)
@@ -581,9 +465,10 @@ def _set_param(c, group: str, name: str, value) -> None:
 
 def _type2_from_lab(plate: ForcePlate) -> np.ndarray:
     """Type-2 channels (Ta, 6) [N, N·m] about the surface centre of a type-0 plate, in plate axes."""
-    w = plate_wrench(plate)
+    from gaittool.dynamics.forceplates import lab_wrench, plate_axes
+    force, moment, _, _ = lab_wrench(plate)
     A = plate_axes(plate.corners)
-    return np.concatenate([w["force"] @ A, w["moment"] @ A], axis=1)
+    return np.concatenate([force @ A, moment @ A], axis=1)
 
 
 def write_c3d(path: str | Path, trial: Trial, *, mark_canonical: bool = True) -> None:
@@ -720,7 +605,7 @@ def write_c3d(path: str | Path, trial: Trial, *, mark_canonical: bool = True) ->
         _set_param(c, "FORCE_PLATFORM", "CHANNEL", channel)
         _set_param(c, "FORCE_PLATFORM", "CAL_MATRIX", cal)
         _set_param(c, "FORCE_PLATFORM", "ZERO", np.array(plate_rows[0][5], dtype=np.int64))
-        polys = [getattr(p, "cop_poly", None) for p in trial.force_plates]
+        polys = [p.cop_poly for p in trial.force_plates]
         if any(q is not None for q in polys):
             to_mm = np.array([1e-3 ** (p + q - 1) for p, q in _COP_POLY_PQ])
             table = np.zeros((12, n))

@@ -43,6 +43,11 @@ class ForcePlate:
     analog_rate : float, Hz
     units : tuple of str
         Units of each channel as stored (e.g. ``("N", "N", "N", "Nmm", "Nmm", "Nmm")``).
+    cop_poly : (12,) float64 or None
+        Type 3 (Kistler) FORCE_PLATFORM:FPCOPPOLY in metres: the COP in plate coordinates is
+        corrected by Δx = (c0 y⁴ + c1 y² + c2) x³ + (c3 y⁴ + c4 y² + c5) x,
+        Δy = (c6 x⁴ + c7 x² + c8) y³ + (c9 x⁴ + c10 x² + c11) y, COP <- COP - Δ (Kistler's
+        COP correction, as ezc3d applies it); None where the file has none.
     lab_forces : dict or None
         For type 0 only: ``{"force": (Ta,3) N, "cop": (Ta,3) m, "free_moment": (Ta,3) N·m}``
         already in the canonical lab frame.
@@ -58,6 +63,7 @@ class ForcePlate:
     units: tuple[str, ...] = ()
     lab_forces: dict | None = None
     name: str = ""
+    cop_poly: np.ndarray | None = None
 
     def __post_init__(self):
         if np.shape(self.corners) != (4, 3):

@@ -206,12 +206,12 @@ def plate_channels(corners: np.ndarray, origin: np.ndarray, force: np.ndarray, c
                    free_moment: np.ndarray) -> np.ndarray:
     """Type-2 channels (Ta, 6) [N, N·m] of a plate loaded by forces (Ta, k, 3) at COPs (Ta, k, 3).
 
-    The inverse of the plate equations (as ``gaittool.io.c3d.plate_wrench`` applies them):
+    The inverse of the plate equations (as ``gaittool.dynamics.forceplates.plate_wrench`` applies them):
     lab moment about the surface centre c, M_c = sum (p - c) x F + T e_z; in plate axes A
     (columns x, y, z; z down), F_p = A^T F, M_p = A^T M_c; the channels are the moment about
     the transducer origin o (plate frame, z <= 0), M_o = M_p - F_p x o.
     """
-    from gaittool.io.c3d import plate_axes
+    from gaittool.dynamics.forceplates import plate_axes
 
     A = plate_axes(corners)
     c = corners.mean(0)

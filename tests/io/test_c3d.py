@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from gaittool.errors import InputError
-from gaittool.io.c3d import KistlerPlate, plate_axes, plate_wrench, read_c3d, write_c3d
+from gaittool.dynamics.forceplates import plate_axes, plate_loads
+from gaittool.io.c3d import read_c3d, write_c3d
 from gaittool.io.trial import Event, ForcePlate, Trial
 
 # corners of a 0.6 x 0.4 m plate in C3D order, plate z pointing down (x_plate = +Y lab, y_plate = +X lab)
@@ -45,7 +46,7 @@ def test_round_trip_values(tmp_path):
         assert b.type == a.type
         np.testing.assert_allclose(b.corners, a.corners, atol=1e-6)
         np.testing.assert_allclose(b.origin, a.origin, atol=1e-6)
-        wa, wb = plate_wrench(a), plate_wrench(b)
+        wa, wb = plate_loads(a), plate_loads(b)
         np.testing.assert_allclose(wb["force"], wa["force"], rtol=1e-5, atol=1e-4)
         np.testing.assert_allclose(wb["moment"], wa["moment"], rtol=1e-5, atol=1e-4)
     np.testing.assert_allclose(back.analogs["EMG"], tr.analogs["EMG"], rtol=1e-6, atol=1e-6)
@@ -67,7 +68,7 @@ def test_type0_plate_written_as_type2_keeps_the_wrench(tmp_path):
                     analog_rate=500.0, lab_forces={"force": F, "cop": cop, "free_moment": tz})
     tr = Trial(markers={"LASIS": np.zeros((T, 3)) + 1.0}, rate=100.0, force_plates=(fp,))
     write_c3d(tmp_path / "z.c3d", tr)
-    w = plate_wrench(read_c3d(tmp_path / "z.c3d").force_plates[0])
+    w = plate_loads(read_c3d(tmp_path / "z.c3d").force_plates[0])
     np.testing.assert_allclose(w["force"], F, atol=1e-3)
     np.testing.assert_allclose(w["cop"], cop, atol=1e-6)
     np.testing.assert_allclose(w["free_moment"], tz, atol=1e-4)
@@ -82,7 +83,7 @@ def test_plate_wrench_type2_analytic_cop():
     Mp = np.cross(r, Fp)                       # moment about the surface centre (origin 0)
     plate = ForcePlate(type=2, corners=CORNERS, origin=np.zeros(3), channels=np.tile(np.r_[Fp, Mp], (3, 1)),
                        analog_rate=1000.0)
-    w = plate_wrench(plate)
+    w = plate_loads(plate)
     centre = CORNERS.mean(axis=0)
     np.testing.assert_allclose(w["force"][0], [0, 0, 700.0])
     np.testing.assert_allclose(w["cop"][0], centre + A @ r, atol=1e-12)
@@ -93,7 +94,7 @@ def test_plate_wrench_type3_kistler_equations():
     # Kistler: Fz split over 4 sensors at (±a, ±b): equal loads put the COP at the centre
     ch = np.tile([0, 0, 0, 0, -200.0, -200.0, -200.0, -200.0], (2, 1))  # GRF up = -z_plate
     plate = ForcePlate(type=3, corners=CORNERS, origin=np.array([0.12, 0.2, 0.0]), channels=ch, analog_rate=500.0)
-    w = plate_wrench(plate)
+    w = plate_loads(plate)
     assert w["force"][0, 2] == pytest.approx(800.0)
     np.testing.assert_allclose(w["cop"][0, :2], CORNERS.mean(axis=0)[:2], atol=1e-12)
 
@@ -136,21 +137,21 @@ def test_kistler_cop_polynomial_applied_and_round_tripped(tmp_path):
     ch = np.tile(np.r_[0, 0, 0, 0, loads], (10, 1))
     poly = np.zeros(12)
     poly[5] = 0.1
-    plate = KistlerPlate(type=3, corners=CORNERS, origin=np.array([a, b, 0.0]), channels=ch, analog_rate=1000.0,
+    plate = ForcePlate(type=3, corners=CORNERS, origin=np.array([a, b, 0.0]), channels=ch, analog_rate=1000.0,
                          cop_poly=poly)
     A = plate_axes(CORNERS)
-    plain = plate_wrench(ForcePlate(type=3, corners=CORNERS, origin=np.array([a, b, 0.0]), channels=ch,
+    plain = plate_loads(ForcePlate(type=3, corners=CORNERS, origin=np.array([a, b, 0.0]), channels=ch,
                                     analog_rate=1000.0))
     centre = CORNERS.mean(axis=0)
     np.testing.assert_allclose(A.T @ (plain["cop"][0] - centre), [x, 0, 0], atol=1e-12)
-    w = plate_wrench(plate)
+    w = plate_loads(plate)
     np.testing.assert_allclose(A.T @ (w["cop"][0] - centre), [0.9 * x, 0, 0], atol=1e-12)
     tr = Trial(markers={"LASIS": np.ones((10, 3))}, rate=1000.0, force_plates=(plate,))
     write_c3d(tmp_path / "k.c3d", tr)
     back = read_c3d(tmp_path / "k.c3d").force_plates[0]
-    assert isinstance(back, KistlerPlate)
+    assert back.cop_poly is not None
     np.testing.assert_allclose(back.cop_poly, poly, rtol=1e-6)
-    np.testing.assert_allclose(plate_wrench(back)["cop"], w["cop"], atol=1e-6)
+    np.testing.assert_allclose(plate_loads(back)["cop"], w["cop"], atol=1e-6)
 
 
 def _patch_param(data: bytearray, name: bytes, fmt: str, values) -> None:

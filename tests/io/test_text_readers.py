@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from gaittool.errors import InputError
-from gaittool.io.c3d import plate_wrench
+from gaittool.dynamics.forceplates import plate_loads
 from gaittool.io.dflow import read_dflow
 from gaittool.io.mot import read_grf_mot
 from gaittool.io.read import read_trial
@@ -62,7 +62,7 @@ def test_mot_plates_rotate_with_the_trc(tmp_path):
     (p,) = read_grf_mot(mot)
     assert p.type == 0 and p.analog_rate == pytest.approx(600.0)
     t = read_trial(trc)  # finds w_grf.mot beside w.trc
-    w = plate_wrench(t.force_plates[0])
+    w = plate_loads(t.force_plates[0])
     np.testing.assert_allclose(w["force"][0], [10.0, 5.0, 700.0])     # file (x, y, z) -> canonical (x, -z, y)
     np.testing.assert_allclose(w["cop"][0], [0.3, -0.1, 0.0])
     np.testing.assert_allclose(w["free_moment"][0], [0.0, 0.0, 1.5])
@@ -88,7 +88,7 @@ def test_dflow_zero_markers_frame_numbers_and_plates(tmp_path):
     assert np.isnan(t.markers["LHEE"][1]).all()                           # 0.000000 -> NaN
     assert np.isnan(t.markers["LASIS"][3]).all()                          # frame 13 missing
     np.testing.assert_allclose(t.rotation, [[1, 0, 0], [0, 0, -1], [0, 1, 0]], atol=1e-12)
-    w = plate_wrench(t.force_plates[0])
+    w = plate_loads(t.force_plates[0])
     np.testing.assert_allclose(w["force"][0], [0, 0, 700.0])
     np.testing.assert_allclose(w["cop"][0], [0.4, -0.2, 0.0], atol=1e-9)   # file (0.4, 0, 0.2) -> (0.4, -0.2, 0)
 

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from gaittool.errors import InputError
-from gaittool.io.c3d import plate_wrench, read_c3d, read_c3d_model_outputs
+from gaittool.dynamics.forceplates import plate_loads
+from gaittool.io.c3d import read_c3d, read_c3d_model_outputs
 from tests.conftest import shared_file
 
 Y_UP = np.array([0.0, 1.0, 0.0])
@@ -16,7 +17,7 @@ Z_UP = np.array([0.0, 0.0, 1.0])
 
 def _peaks(trial):
     """Peak |F| per plate (N), the figure SOURCES.md lists from ezc3d."""
-    return [float(np.nanmax(np.linalg.norm(plate_wrench(p, point_rate=trial.rate)["force"], axis=1)))
+    return [float(np.nanmax(np.linalg.norm(plate_loads(p, point_rate=trial.rate)["force"], axis=1)))
             for p in trial.force_plates]
 
 
@@ -100,7 +101,7 @@ def test_type5_plates_are_converted_like_pycgm2_did():
     np.testing.assert_allclose(_peaks(raw), [1038.0, 824.0], rtol=0.02)
     pro = read_c3d(shared_file("qualisys-cgm2", "WithNewPafFields__processed__Gait_CGM2_3.c3d"))
     for a, b in zip(raw.force_plates, pro.force_plates):
-        fa, fb = plate_wrench(a)["force"][:, 2], plate_wrench(b)["force"][:, 2]
+        fa, fb = plate_loads(a)["force"][:, 2], plate_loads(b)["force"][:, 2]
         stance = fb > 200.0
         assert np.median(np.abs(fa[stance] - fb[stance])) < 0.02 * fb.max()
 
@@ -148,7 +149,7 @@ def test_plate_wrench_matches_ezc3d(parts):
     ref = ezc3d.c3d(str(f), extract_forceplat_data=True)["data"]["platform"]
     R = t.rotation
     for p, e in zip(t.force_plates, ref):
-        w = plate_wrench(p)
+        w = plate_loads(p)
         F = e["force"].T @ R.T
         np.testing.assert_allclose(w["force"], F, atol=1e-3 * np.abs(F).max())
         M = e["moment"].T @ R.T / 1000.0
@@ -157,4 +158,6 @@ def test_plate_wrench_matches_ezc3d(parts):
         assert ok.sum() > 50
         with np.errstate(invalid="ignore"):  # ezc3d's COP is NaN where F_z = 0
             ref_cop = e["center_of_pressure"].T @ R.T / 1000.0
-        np.testing.assert_allclose(w["cop"][ok], ref_cop[ok], atol=1e-4)
+        # type 3: the Kistler COP polynomial is applied to our surface-centre moment, which differs
+        # from ezc3d's in the fourth digit; 0.5 mm (without the correction the COP is ~1 cm off)
+        np.testing.assert_allclose(w["cop"][ok], ref_cop[ok], atol=5e-4 if p.type == 3 else 1e-4)

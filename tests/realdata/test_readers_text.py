@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gaittool.io.c3d import plate_wrench
+from gaittool.dynamics.forceplates import plate_loads
 from gaittool.io.dflow import read_dflow, read_dflow_record
 from gaittool.io.mot import read_grf_mot
 from gaittool.io.read import read_trial
@@ -25,10 +25,10 @@ def test_opensim_walk_trc_with_grf():
     assert [p.name for p in t.force_plates] == ["ground", "1_ground"]
     for p, col in zip(t.force_plates, (2, 8)):
         assert p.type == 0 and p.analog_rate == 600.0
-        fz = plate_wrench(p)["force"][:, 2]
+        fz = plate_loads(p)["force"][:, 2]
         assert np.nanmax(fz) == pytest.approx(raw[:, col].max(), rel=1e-9)
     # the canonical COP of the right foot is the file's (x, -z) on the floor
-    w = plate_wrench(t.force_plates[0])
+    w = plate_loads(t.force_plates[0])
     k = int(np.argmax(raw[:, 2]))
     np.testing.assert_allclose(w["cop"][k], [raw[k, 4], -raw[k, 6], raw[k, 5]])
 
@@ -50,7 +50,7 @@ def test_dflow_hbm_rawdata():
     np.testing.assert_allclose(t.markers["RLEK"][:, [0, 2]], raw[:, [5, 6]])  # file (X, Y) -> canonical (X, Z)
     (fp,) = t.force_plates
     assert fp.name == "FP2" and fp.type == 0
-    np.testing.assert_allclose(plate_wrench(fp)["force"][:, 2], raw[:, 14])
+    np.testing.assert_allclose(plate_loads(fp)["force"][:, 2], raw[:, 14])
 
 
 def test_dflow_record_module_events_and_belts():
