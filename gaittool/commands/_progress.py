@@ -12,10 +12,11 @@ def progress_bar(description: str = "working") -> Iterator:
     if not sys.stderr.isatty():
         yield lambda stage, fraction: None
         return
+    from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     with Progress(TextColumn("{task.description:<32}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
-                  TimeElapsedColumn(), transient=True, stderr=True) as bar:
+                  TimeElapsedColumn(), transient=True, console=Console(stderr=True)) as bar:
         task = bar.add_task(description, total=1.0)
 
         def update(stage: str, fraction: float) -> None:
