@@ -168,7 +168,7 @@ def test_spatiotemporal_parameters_against_truth(fixture, request):
     P = out.gait.parameters
     lines = []
     for name, rel in (("walking_speed", 0.01), ("stride_length", 0.01), ("step_length", 0.01),
-                      ("stride_time", 0.01), ("cadence", 0.01), ("stance_time", 0.02), ("step_width", 0.06)):
+                      ("stride_time", 0.01), ("cadence", 0.01), ("stance_time", 0.01), ("step_width", 0.02)):
         true = float(truth[f"st_{name}"]) * (1.0 if name != "cadence" else 1.0)
         ours = P[name][""][0]
         lines.append(f"{name} {ours:.4f} vs {true:.4f} ({100 * (ours / true - 1):+.2f} %)")

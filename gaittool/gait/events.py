@@ -111,8 +111,10 @@ def _crossing(y0: np.ndarray, y1: np.ndarray, level: float) -> np.ndarray:
 
 
 def _analog_crossing(f: np.ndarray, rate: float, t: float, level: float, *, rising: bool) -> float:
-    """The crossing of ``level`` by the analog force ``f`` nearest to the marker-rate estimate ``t``
-    (searched within +-15 ms), linearly interpolated between analog samples; ``t`` if none."""
+    """Contact onset (rising) or end (falling) from the analog force ``f`` near the marker-rate
+    estimate ``t``: the crossing of ``level`` nearest to ``t`` (within +-15 ms, interpolated
+    between analog samples), moved back along the edge to zero force (level / slope, slope over
+    the next 3 ms, at most 10 ms); ``t`` if there is no crossing."""
     if not np.isfinite(t) or rate <= 0 or len(f) < 2:
         return t
     c = int(round(t * rate))
@@ -123,7 +125,17 @@ def _analog_crossing(f: np.ndarray, rate: float, t: float, level: float, *, risi
     if flips.size == 0:
         return t
     i = flips[np.argmin(np.abs(a + flips - c))] + a
-    return (i + float(_crossing(f[i], f[i + 1], level))) / rate
+    t_cross = (i + float(_crossing(f[i], f[i + 1], level))) / rate
+    # the threshold is reached level / slope after the force leaves zero: extrapolate the edge
+    # (slope over the 3 ms beyond the crossing, inwards), at most 10 ms
+    k = max(2, int(round(0.003 * rate)))
+    if rising:
+        j = min(len(f) - 1, i + 1 + k)
+        slope = (f[j] - f[i + 1]) / ((j - i - 1) / rate) if j > i + 1 else 0.0
+        return t_cross - min(level / slope, 0.010) if slope > 0 else t_cross
+    j = max(0, i - k)
+    slope = (f[j] - f[i]) / ((i - j) / rate) if i > j else 0.0
+    return t_cross + min(level / slope, 0.010) if slope > 0 else t_cross
 
 
 def _parabolic(y: np.ndarray, k: np.ndarray) -> np.ndarray:
@@ -309,12 +321,18 @@ def plate_events(grf: GroundReactions, *, rate_hz: float, threshold_n: float = 2
     return sorted(out, key=lambda e: e.time)
 
 
-def clean_contact_mask(contacts: list[Contact], *, side: str, n_frames: int) -> np.ndarray:
-    """(T,) bool: frames in which a clean contact of ``side`` is on a plate."""
+def clean_contact_mask(contacts: list[Contact], *, side: str, n_frames: int, rate_hz: float | None = None) -> np.ndarray:
+    """(T,) bool: frames in which a clean contact of ``side`` is on a plate: its loaded frames and,
+    with ``rate_hz``, every frame from its onset time to its end time (the onset precedes the
+    first frame above the threshold)."""
     mask = np.zeros(n_frames, dtype=bool)
     for c in contacts:
         if c.clean and c.side == side:
-            mask[c.first:c.last + 1] = True
+            first, last = c.first, c.last
+            if rate_hz and np.isfinite(c.start) and np.isfinite(c.end):
+                first = min(first, int(np.floor(c.start * rate_hz)))
+                last = max(last, int(np.ceil(c.end * rate_hz)))
+            mask[max(first, 0):last + 1] = True
     return mask
 
 

@@ -305,7 +305,7 @@ def _kinetics_mask(events, contacts, *, n_frames: int, rate_hz: float) -> dict[s
             later = [t for t in fo if t > t0]
             t1 = later[0] if later else (n_frames - 1) / rate_hz
             stance[int(np.ceil(t0 * rate_hz)):int(np.floor(t1 * rate_hz)) + 1] = True
-        clean = clean_contact_mask(contacts, side=s, n_frames=n_frames)
+        clean = clean_contact_mask(contacts, side=s, n_frames=n_frames, rate_hz=rate_hz)
         # a contact's threshold frames may start a frame after the kinematic strike: allow one frame of slack
         clean = clean | np.roll(clean, -1) | np.roll(clean, 1)
         out[s] = ~stance | clean
