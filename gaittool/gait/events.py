@@ -113,8 +113,8 @@ def _crossing(y0: np.ndarray, y1: np.ndarray, level: float) -> np.ndarray:
 def _analog_crossing(f: np.ndarray, rate: float, t: float, level: float, *, rising: bool) -> float:
     """Contact onset (rising) or end (falling) from the analog force ``f`` near the marker-rate
     estimate ``t``: the crossing of ``level`` nearest to ``t`` (within +-15 ms, interpolated
-    between analog samples), moved back along the edge to zero force (level / slope, slope over
-    the next 3 ms, at most 10 ms); ``t`` if there is no crossing."""
+    between analog samples); an onset is moved back along the rising edge to zero force
+    (level / slope, slope over the next 3 ms, at most 10 ms); ``t`` if there is no crossing."""
     if not np.isfinite(t) or rate <= 0 or len(f) < 2:
         return t
     c = int(round(t * rate))
@@ -126,16 +126,15 @@ def _analog_crossing(f: np.ndarray, rate: float, t: float, level: float, *, risi
         return t
     i = flips[np.argmin(np.abs(a + flips - c))] + a
     t_cross = (i + float(_crossing(f[i], f[i + 1], level))) / rate
-    # the threshold is reached level / slope after the force leaves zero: extrapolate the edge
-    # (slope over the 3 ms beyond the crossing, inwards), at most 10 ms
+    # the threshold is reached level / slope after the heel lands: move the onset back along the
+    # rising edge (slope over the next 3 ms), at most 10 ms. Toe off keeps the crossing itself:
+    # the unloading tail is shallow and plates with a baseline offset would push it late
     k = max(2, int(round(0.003 * rate)))
     if rising:
         j = min(len(f) - 1, i + 1 + k)
         slope = (f[j] - f[i + 1]) / ((j - i - 1) / rate) if j > i + 1 else 0.0
         return t_cross - min(level / slope, 0.010) if slope > 0 else t_cross
-    j = max(0, i - k)
-    slope = (f[j] - f[i]) / ((i - j) / rate) if i > j else 0.0
-    return t_cross + min(level / slope, 0.010) if slope > 0 else t_cross
+    return t_cross
 
 
 def _parabolic(y: np.ndarray, k: np.ndarray) -> np.ndarray:
