@@ -25,8 +25,6 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-_state = {"debug": False}
-
 # Command modules, in the order `gaittool --help` lists them.
 COMMANDS = (
     "inspect", "calibrate", "solve", "events", "report", "batch", "export",
@@ -47,7 +45,6 @@ def _main(
     debug: Annotated[bool, typer.Option("--debug", help="Show full tracebacks on errors.")] = False,
 ):
     """Offline clinical gait analysis with the HBM-Gait model."""
-    _state["debug"] = debug
 
 
 def _register_commands() -> None:

@@ -230,11 +230,8 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
     name = Path(trial_path).stem
     progress(f"{name}: read", 0.0)
     trial = _read(session, trial_path)
-    model_hash = file_hash(model_file)
-    inputs = {str(trial_path): trial.source_hash or file_hash(trial_path), str(model_file): model_hash}
-    toml = session.folder / "session.toml"
-    if toml.is_file():
-        inputs[str(toml)] = file_hash(toml)
+    inputs = _trial_inputs(session, trial_path, model_file, trial_hash=trial.source_hash)
+    model_hash = inputs[str(model_file)]
     solve_key = json.dumps({"inputs": inputs, "cutoff": options.cutoff_hz, "mode": options.filter_mode,
                             "muscles": options.muscles, "belt": options.assign_plates_by_belt,
                             "threshold": options.threshold_n, "version": __version__}, sort_keys=True)
@@ -256,6 +253,15 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
     path = write_results(session.out_dir, results)
     progress(f"{name}: done", 1.0)
     return TrialOutputs(trial, kin, grf, dyn, mus, gait, results, path)
+
+
+def _trial_inputs(session: Session, trial_path: Path, model_file: Path, *, trial_hash: str = "") -> dict[str, str]:
+    """Path -> SHA-256 of what a trial's results depend on: the trial, the model file, session.toml."""
+    inputs = {str(trial_path): trial_hash or file_hash(trial_path), str(model_file): file_hash(model_file)}
+    toml = session.folder / "session.toml"
+    if toml.is_file():
+        inputs[str(toml)] = file_hash(toml)
+    return inputs
 
 
 def _plate_loads(session: Session, trial: Trial, options: SolveOptions) -> GroundReactions | None:
@@ -407,12 +413,9 @@ def trial_is_up_to_date(session: Session, trial_path: Path, options: SolveOption
         return False
     if model.calibration.get("inputs") != _calibration_inputs(session):
         return False
-    inputs = {str(trial_path): file_hash(trial_path), str(mfile): file_hash(mfile)}
-    toml = session.folder / "session.toml"
-    if toml.is_file():
-        inputs[str(toml)] = file_hash(toml)
     try:
-        return not is_stale(mox, inputs=inputs, options=_result_options(model, options))
+        return not is_stale(mox, inputs=_trial_inputs(session, trial_path, mfile),
+                            options=_result_options(model, options))
     except InputError:
         return False
 

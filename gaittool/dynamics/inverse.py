@@ -60,38 +60,24 @@ def inverse_dynamics(model: Model, q: np.ndarray, qd: np.ndarray, qdd: np.ndarra
     omega = np.zeros((T, S, 3))
     alpha = np.zeros((T, S, 3))
     acc_o = np.zeros((T, S, 3))       # acceleration of each segment origin
-    op_axes = []                       # (segment, dof, coef, kind, w, point) as FK lists them
-    ax_iter = iter(P.axes)
+    axes_of = [[ax for ax in P.axes if ax[0] == s] for s in range(S)]
     for s, parent in enumerate(SEGMENT_PARENT):
         if parent < 0:
             om, al, a, pt = (np.zeros((T, 3)) for _ in range(4))
         else:
             om, al = omega[:, parent].copy(), alpha[:, parent].copy()
             pt = P.o[:, parent] + P.R[:, parent] @ model.joint_offset[s]
-            d = pt - P.o[:, parent]
-            a = acc_o[:, parent] + cross(al, d) + cross(om, cross(om, d))
-        for op in model.ops[s]:
-            kind = op[0]
-            if kind == "R":
-                continue
-            if kind == "t":
-                # fixed offset of the moving point: find it from the next axis' point or the origin
-                continue
-            s_, dof, coef, k, w, point = next(ax_iter)
-            op_axes.append((s_, dof, coef, k, w, point))
-            d = point - pt
-            a = a + cross(al, d) + cross(om, cross(om, d))
+            a = _rigid(acc_o[:, parent], al, om, pt - P.o[:, parent])
+        for _, dof, coef, k, w, point in axes_of[s]:   # fixed offsets between axes: rigid transfer
+            a = _rigid(a, al, om, point - pt)
             pt = point
-            if k == "t":
+            if k == "t":   # sliding joint: Coriolis and relative acceleration along w
                 a = a + 2 * cross(om, w * qd[:, dof, None]) + w * qdd[:, dof, None]
-                # the point moves along w; its new position is reached through the next point
             else:
                 wq = coef * w * qd[:, dof, None]
                 al = al + coef * w * qdd[:, dof, None] + cross(om, wq)
                 om = om + wq
-        d = P.o[:, s] - pt
-        a = a + cross(al, d) + cross(om, cross(om, d))
-        omega[:, s], alpha[:, s], acc_o[:, s] = om, al, a
+        omega[:, s], alpha[:, s], acc_o[:, s] = om, al, _rigid(a, al, om, P.o[:, s] - pt)
     # inertial wrench of each segment about the world origin
     c = P.o + np.einsum("tsij,sj->tsi", P.R, model.com)
     r_c = c - P.o
@@ -114,7 +100,7 @@ def inverse_dynamics(model: Model, q: np.ndarray, qd: np.ndarray, qdd: np.ndarra
         f[:, p] += f[:, s]
         n[:, p] += n[:, s]
     tau = np.zeros((T, N_DOF))
-    for s, dof, coef, k, w, point in op_axes:
+    for s, dof, coef, k, w, point in P.axes:
         if k == "t":
             tau[:, dof] += np.einsum("ti,ti->t", w, f[:, s])
         else:
@@ -128,3 +114,8 @@ def inverse_dynamics(model: Model, q: np.ndarray, qd: np.ndarray, qdd: np.ndarra
     valid = kinetics_valid or {s: np.ones(T, bool) for s in "RL"}
     return Dynamics(tau=tau, power=power, foot_loads=dict(foot_loads or {}), kinetics_valid=valid,
                     mass=model.body_mass)
+
+
+def _rigid(a: np.ndarray, alpha: np.ndarray, omega: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Acceleration of a point fixed at offset d (T, 3) in a body: a + alpha x d + omega x (omega x d)."""
+    return a + cross(alpha, d) + cross(omega, cross(omega, d))

@@ -25,9 +25,6 @@ MOMENT_SIGNS: dict[str, float] = {
     "KneeFlex": -1.0, "AnkleFlex": 1.0, "AnklePron": 1.0,
 }
 
-ROTATIONAL_DOFS: tuple[str, ...] = DOF_NAMES[3:]
-
-
 def _key(dof: str) -> str:
     return dof[1:] if dof[0] in "LR" and dof[1:] in ANGLE_SIGNS else dof
 

@@ -88,9 +88,8 @@ def marker_jacobian(model: Model, poses: Poses, markers: np.ndarray | None = Non
         markers = marker_positions(model, poses)
     T, M, _ = markers.shape
     J = np.zeros((T, M, 3, N_DOF))
-    distal = _distal_markers(model)
     for s, dof, coef, kind, w, point in poses.axes:
-        idx = distal[s]
+        idx = model.distal_markers[s]
         if len(idx) == 0:
             continue
         Jd = J[..., dof]  # view (T, M, 3)
@@ -99,11 +98,6 @@ def marker_jacobian(model: Model, poses: Poses, markers: np.ndarray | None = Non
         else:
             Jd[:, idx] += coef * cross(w[:, None, :], markers[:, idx] - point[:, None, :])
     return J
-
-
-def _distal_markers(model: Model) -> dict[int, np.ndarray]:
-    from gaittool.model.skeleton import subtree
-    return {s: np.flatnonzero(np.isin(model.marker_segment, subtree(s))) for s in range(len(SEGMENT_NAMES))}
 
 
 def joint_centres(model: Model, q_or_poses) -> dict[str, np.ndarray]:

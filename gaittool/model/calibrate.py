@@ -24,7 +24,7 @@ from gaittool.kinematics.fk import forward_kinematics, joint_centres, marker_pos
 from gaittool.model.dofs import DOF, N_DOF, SEGMENT_NAMES, TRUNK_DOFS
 from gaittool.model.markerset import (EXTRA_MARKER_WEIGHT, HBM, PELVIS_MARKERS, REQUIRED_STATIC,
                                       PIG_VIRTUAL_POINT, TRUNK_MARKERS, UPPER_BODY_LABEL)
-from gaittool.model.rotations import euler_yxz, euler_zxy, frame_from_axes
+from gaittool.model.rotations import euler_yxz, euler_zxy, frame_from_axes, rot_x, rot_y, rot_z
 from gaittool.model.skeleton import Model, SkeletonGeometry, build_model
 
 #: Harrington et al. (2007) J Biomech 40:595-602, regression on pelvic width PW and depth PD
@@ -44,9 +44,9 @@ class FunctionalCentres:
     """Results of functional calibration to feed the static one (manual §3: functional first).
 
     hip : dict side -> (3,) hip centre in the pelvis frame (m);
-    knee_axis : dict side -> ((3,) point, (3,) unit direction) in the thigh technical frame is not
-    portable, so knee axes are given in the pelvis-independent form the static trial needs:
-    the axis direction in world coordinates of the static pose and a point on it.
+    knee_axis : dict side -> ((3,) point, (3,) unit direction): the functional knee axis mapped
+    into the static trial's lab coordinates (m);
+    report : dict of the fits' figures and any rejection reason.
     """
 
     hip: dict
@@ -237,16 +237,16 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
         q[DOF[f"{s}HipFlex"]], q[DOF[f"{s}HipAbAd"]], q[DOF[f"{s}HipRot"]] = a, sign * b, sign * c
         a, b, c = euler_yxz(Rf[s].T @ Rs[s])
         q[DOF[f"{s}KneeFlex"]] = a
-        knee_off[s] = _rx(b) @ _rz(c)
+        knee_off[s] = rot_x(b) @ rot_z(c)
         a, b, c = euler_yxz(Rs[s].T @ Rft[s])
         q[DOF[f"{s}AnkleFlex"]] = a + np.pi
-        ankle_off[s] = _rx(b) @ _rz(c)
+        ankle_off[s] = rot_x(b) @ rot_z(c)
         heel_toe[s] = np.array([(Rft[s].T @ (m[f"{s}HEE"] - stj[s]))[2], (Rft[s].T @ (m[f"{s}MT2"] - stj[s]))[2]])
     q[DOF["RAnkleFlex"]] = _wrap(q[DOF["RAnkleFlex"]])
     q[DOF["LAnkleFlex"]] = _wrap(q[DOF["LAnkleFlex"]])
     trunk_rel = Rp.T @ Rt
     qt = euler_yxz(trunk_rel) if has_trunk else np.zeros(3)
-    half = _ryxz(0.5 * qt)
+    half = rot_y(0.5 * qt[0]) @ rot_x(0.5 * qt[1]) @ rot_z(0.5 * qt[2])
     abd_off = (Rp.T @ Ra) @ half.T
     th_off = (Ra.T @ Rt) @ half.T
     q[list(TRUNK_DOFS)] = qt
@@ -331,25 +331,6 @@ def _nearest_segment(pos: np.ndarray, c: dict[str, np.ndarray], m: dict[str, np.
         if d < dist:
             best, dist = seg, d
     return best
-
-
-def _rx(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def _rz(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-
-
-def _ry(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def _ryxz(a):
-    return _ry(a[0]) @ _rx(a[1]) @ _rz(a[2])
 
 
 def _wrap(a):

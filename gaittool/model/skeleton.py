@@ -119,6 +119,7 @@ class Model:
     marker_weight : (M,)              IK weight (0: calibration only)
     mass : (S,) kg;  com : (S, 3) m (segment frame);  inertia : (S, 3, 3) kg·m² (about the CM)
     dof_active : (21,) bool           DOFs the IK solves (trunk off without trunk markers)
+    distal_markers : tuple of (k,) int  per segment, the markers its joint moves (derived)
     q_static : (21,)                  the static trial's pose
     subject : dict                    mass, height, sex, widths, marker_diameter, name
     calibration : dict                methods used, joint centres in the static pose, residuals, warnings
@@ -138,6 +139,13 @@ class Model:
     q_static: np.ndarray
     subject: dict
     calibration: dict = field(default_factory=dict)
+    distal_markers: tuple = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        # per segment, the markers its joint operations move (itself and its descendants),
+        # compiled once: the Jacobian needs it at every LM iteration
+        object.__setattr__(self, "distal_markers", tuple(
+            np.flatnonzero(np.isin(self.marker_segment, subtree(s))) for s in range(len(SEGMENT_NAMES))))
 
     @property
     def body_mass(self) -> float:
