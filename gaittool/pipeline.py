@@ -114,7 +114,8 @@ def calibrate_session(session: Session | str | Path, *, force: bool = False,
                          "add one (a file name with 'static' or 'cal') or name it in session.toml [trials] static")
     out = model_path(session)
     inputs = _calibration_inputs(session)
-    options = {"hip_method": session.config.options.hip_method, "segments": dict(session.config.segments)}
+    options = {"hip_method": session.config.options.hip_method, "segments": dict(session.config.segments),
+               "angle_convention": session.config.options.angle_convention}
     if out.is_file() and not force:
         try:
             model = load_model(out)
@@ -140,7 +141,8 @@ def calibrate_session(session: Session | str | Path, *, force: bool = False,
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GaitWarning)
         model = calibrate_static(static, subject, functional=functional,
-                                 extra_segments=dict(session.config.segments) or None)
+                                 extra_segments=dict(session.config.segments) or None,
+                                 convention=session.config.options.angle_convention)
     model.calibration["inputs"] = inputs
     model.calibration["options"] = options
     model.calibration["functional"] = functional.report if functional else {}

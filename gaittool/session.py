@@ -122,6 +122,9 @@ class OptionsConfig:
     """Hip joint centre: ``"harrington"`` (Harrington 2007 regression) or ``"functional"`` (sphere fit)."""
     muscles: bool = True
     """Estimate muscle forces (static optimisation)."""
+    angle_convention: str = "hbm"
+    """Knee and ankle centres: ``"hbm"`` (manual §4) or ``"pig"`` (Plug-in Gait's chord construction with
+    the thigh and shank markers, to compare levels with Plug-in Gait outputs and norms; docs/validity.md)."""
 
 
 @dataclass(frozen=True)
@@ -154,7 +157,7 @@ _RANGES = {"mass": (0.0, 500.0, "kg"), "height": (0.3, 3.0, "m"), "left_knee_wid
            "right_knee_width": (0.0, 0.4, "m"), "left_ankle_width": (0.0, 0.3, "m"),
            "right_ankle_width": (0.0, 0.3, "m"), "marker_diameter": (0.0, 0.05, "m"), "cutoff_hz": (0.0, 1000.0, "Hz")}
 _CHOICES = {"sex": ("male", "female"), "mode": ("zero-lag", "state-variable"),
-            "hip_method": ("harrington", "functional")}
+            "hip_method": ("harrington", "functional"), "angle_convention": ("hbm", "pig")}
 
 
 def _unknown(path, where: str, key: str, valid) -> InputError:

@@ -193,7 +193,8 @@ def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: 
     P = forward_kinematics(model, q)
     f = marker_positions(model, P)
     r = (xm - f) * sw
-    cost = np.einsum("tmi,tmi->t", r, r)
+    prior_dofs, prior_k = subtalar_prior(model, active)
+    cost = np.einsum("tmi,tmi->t", r, r) + _prior_cost(model, q, prior_dofs, prior_k)
     todo = np.arange(T)
     eye = np.eye(len(active))
     for _ in range(max_iter):
@@ -207,6 +208,9 @@ def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: 
         Jt = np.swapaxes(J, 1, 2)
         H = Jt @ J
         g = (Jt @ rt[..., None])[..., 0]
+        if prior_dofs.size:
+            H[:, prior_dofs, prior_dofs] += prior_k
+            g[:, prior_dofs] += prior_k * (model.q_static[active[prior_dofs]] - q[todo][:, active[prior_dofs]])
         diag = np.einsum("taa->ta", H)
         accepted = np.zeros(len(todo), bool)
         step_norm = np.zeros(len(todo))
@@ -222,7 +226,7 @@ def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: 
             qn[:, active] += dq
             fn = marker_positions(model, qn)
             rn = (xm[todo[idx]] - fn) * sw[todo[idx]]
-            cn = np.einsum("tmi,tmi->t", rn, rn)
+            cn = np.einsum("tmi,tmi->t", rn, rn) + _prior_cost(model, qn, prior_dofs, prior_k)
             better = cn <= cost[todo[idx]]
             ok = idx[better]
             tt = todo[ok]
@@ -246,6 +250,40 @@ def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: 
         done = accepted & small | (~accepted & (lam[todo] > 1e8))
         todo = todo[~done]
     return q, iters
+
+
+#: Stiffness of the subtalar angle's pull towards the static pose, as the lever (m/rad) of one
+#: virtual marker: a 1 deg departure costs as much as a 1.7 mm marker residual (docs/validity.md).
+SUBTALAR_PRIOR_M_PER_RAD = 0.10
+#: Spread (m) of a foot's markers off their best-fit line below which they count as collinear.
+COLLINEAR_M = 0.010
+
+
+def subtalar_prior(model: Model, active: np.ndarray) -> tuple[np.ndarray, float]:
+    """The regularised subtalar DOFs (positions in ``active``) and the prior weight k (m^2/rad^2).
+
+    A foot whose IK markers are collinear (heel and one forefoot marker, as Plug-in Gait's HEE and
+    TOE) does not see rotation about its heel-toe line, which the oblique Isman & Inman axis
+    contains, so its subtalar angle is regularised: the IK cost gains k (q - q_static)^2 (Tikhonov,
+    towards the static pose; issue 17). Feet with three or more non-collinear markers (HEE, MT2,
+    MT5) keep the free DOF."""
+    dofs = []
+    for side in "RL":
+        on_foot = (model.marker_segment == SEGMENT[side + "Foot"]) & (model.marker_weight > 0)
+        local = model.marker_local[on_foot]
+        spread = (np.linalg.svd(local - local.mean(axis=0), compute_uv=False)[1:2] if len(local) >= 3
+                  else np.zeros(1))
+        if spread.size == 0 or spread[0] < COLLINEAR_M * np.sqrt(len(local)):
+            dofs.append(DOF[side + "AnklePron"])
+    return np.flatnonzero(np.isin(active, dofs)), SUBTALAR_PRIOR_M_PER_RAD ** 2
+
+
+def _prior_cost(model: Model, q: np.ndarray, dofs: np.ndarray, k: float) -> np.ndarray:
+    """(T,) k sum (q - q_static)^2 over the prior's DOFs (indices into the active DOFs)."""
+    if dofs.size == 0:
+        return np.zeros(q.shape[0])
+    active = np.flatnonzero(model.dof_active)[dofs]
+    return k * ((q[:, active] - model.q_static[active]) ** 2).sum(axis=1)
 
 
 def _runs(mask: np.ndarray):

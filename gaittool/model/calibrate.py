@@ -88,12 +88,36 @@ def harrington_hip(pw: float, pd: float) -> dict[str, np.ndarray]:
     return {"R": np.array([x, -lat, z]), "L": np.array([x, lat, z])}
 
 
+def chord_centre(wand: np.ndarray, proximal: np.ndarray, lateral: np.ndarray, offset: float,
+                 medial: np.ndarray) -> np.ndarray:
+    """Plug-in Gait's "chord" joint centre (Davis et al. 1991; Vicon Plug-in Gait manual).
+
+    The centre J lies in the plane of the wand marker, the proximal joint centre and the lateral
+    marker, ``offset`` (half the joint width + the marker radius) from the lateral marker, with the
+    lateral-marker-to-J line perpendicular to the J-to-proximal-centre line (J on the Thales
+    circle over lateral-proximal): J = lateral + offset (cos(phi) u + sin(phi) v), cos(phi) =
+    offset / |proximal - lateral|, u towards the proximal centre, v in the plane, on the
+    ``medial`` side.
+    """
+    d = proximal - lateral
+    length = float(np.linalg.norm(d))
+    u = d / length
+    normal = np.cross(wand - lateral, d)
+    v = np.cross(normal, u)
+    v /= np.linalg.norm(v)
+    if v @ medial < 0:
+        v = -v
+    cos_phi = offset / length
+    return lateral + offset * (cos_phi * u + np.sqrt(1.0 - cos_phi ** 2) * v)
+
+
 def _sex_key(sex: str) -> str:
     return "female" if str(sex).lower().startswith("f") else "male"
 
 
 def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentres | None = None,
-                     extra_segments: dict[str, str] | None = None, use_medial: bool = True) -> Model:
+                     extra_segments: dict[str, str] | None = None, use_medial: bool = True,
+                     convention: str = "hbm") -> Model:
     """Build the subject's Model from a static trial.
 
     Parameters
@@ -109,6 +133,11 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
         Segment of tracking markers beyond the HBM set (default: assigned automatically).
     use_medial : bool
         Use the medial knee/ankle markers where present (else the widths).
+    convention : {"hbm", "pig"}
+        ``"hbm"``: knee and ankle centres as the manual §4.1-4.2 defines them. ``"pig"``: Plug-in
+        Gait's chord construction (:func:`chord_centre`) with the thigh (LTHI) and shank (LSHA)
+        markers, the widths (or the medial-marker distance) and the shank's Y axis along
+        AJC-LM, so that levels compare with Plug-in Gait outputs and norms (docs/validity.md).
     """
     src = trial.source or "static trial"
     for key, unit in (("mass", "kg"), ("height", "m")):
@@ -142,6 +171,16 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
         methods["hip"] = "Harrington 2007"
     hjc = {s: op + Rp @ hip_p[s] for s in "RL"}
 
+    if convention not in ("hbm", "pig"):
+        raise InputError(src, f"is to be calibrated with the unknown angle convention {convention!r}",
+                         'use angle_convention = "hbm" or "pig" in session.toml [options]')
+    pig = convention == "pig"
+    if pig:
+        absent = [n for s in "RL" for n in (f"{s}LTHI", f"{s}LSHA") if n not in m]
+        if absent:
+            raise InputError(src, f"lacks the thigh/shank marker(s) {', '.join(absent)} that the Plug-in Gait "
+                             "chord construction needs", 'set angle_convention = "hbm" or label those markers')
+        methods["convention"] = "pig"
     # medial direction: horizontal projection of RASIS -> LASIS (manual §4.1, §4.2)
     left = m["LASIS"] - m["RASIS"]
     left_h = left - (left @ np.array([0, 0, 1.0])) * np.array([0, 0, 1.0])
@@ -150,7 +189,11 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
     for s in "RL":
         medial = left_h if s == "R" else -left_h
         lek, mek = m[f"{s}LEK"], m.get(f"{s}MEK")
-        if use_medial and mek is not None:
+        if pig:
+            offset = _half_width(subject, s, "knee", lek, mek, radius, src) + radius
+            kjc[s] = chord_centre(m[f"{s}LTHI"], hjc[s], lek, offset, medial)
+            methods[f"{s}knee"] = "Plug-in Gait chord (LTHI)"
+        elif use_medial and mek is not None:
             kjc[s] = 0.5 * (lek + mek)
             methods[f"{s}knee"] = "medial marker"
         else:
@@ -169,7 +212,12 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
         else:
             knee_y[s] = (kjc[s] - lek) if s == "R" else (lek - kjc[s])
         lm, mm = m[f"{s}LM"], m.get(f"{s}MM")
-        if use_medial and mm is not None:
+        if pig:
+            offset = _half_width(subject, s, "ankle", lm, mm, radius, src) + radius
+            ajc[s] = chord_centre(m[f"{s}LSHA"], kjc[s], lm, offset, medial)
+            methods[f"{s}ankle"] = "Plug-in Gait chord (LSHA)"
+            ankle_y[s] = (ajc[s] - lm) if s == "R" else (lm - ajc[s])
+        elif use_medial and mm is not None:
             ajc[s] = 0.5 * (lm + mm)
             methods[f"{s}ankle"] = "medial marker"
             ankle_y[s] = (mm - lm) if s == "R" else (lm - mm)
@@ -193,7 +241,7 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
     for s in "RL":
         Rf[s] = frame_from_axes(z=hjc[s] - kjc[s], y=knee_y[s], primary="z", secondary="y")
         Rs[s] = frame_from_axes(z=kjc[s] - ajc[s], y=ankle_y[s], primary="z", secondary="y")
-        foot_y = ankle_y[s] if (use_medial and f"{s}MM" in m) else left_h
+        foot_y = ankle_y[s] if (pig or (use_medial and f"{s}MM" in m)) else left_h
         Rft[s] = frame_from_axes(z=m[f"{s}HEE"] - m[f"{s}MT2"], y=foot_y, primary="z", secondary="y")
         tibia = float(np.linalg.norm(m[f"{s}LEK"] - m[f"{s}LM"]))
         d_stj[s] = STJ_BASE_OFFSET * tibia / STJ_REFERENCE_TIBIA
@@ -310,6 +358,18 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
     model.calibration["static_residuals_mm"] = {n: round(float(np.linalg.norm(r)) * 1000, 3)
                                     for n, r in zip(model.marker_names, res)}
     return model
+
+
+def _half_width(subject: dict, side: str, joint: str, lateral: np.ndarray, medial_marker, radius: float,
+                src) -> float:
+    """Half the knee or ankle width (m): the subject's measurement, else the medial-marker distance."""
+    key = f"{'right' if side == 'R' else 'left'}_{joint}_width"
+    if subject.get(key):
+        return 0.5 * float(subject[key])
+    if medial_marker is not None:
+        return 0.5 * (float(np.linalg.norm(lateral - medial_marker)) - 2 * radius)
+    raise InputError(src, f"has no {joint} width for side {side} (neither the subject nor a medial marker gives it)",
+                     f"add {key} (m) to session.toml [subject]")
 
 
 def _nearest_segment(pos: np.ndarray, c: dict[str, np.ndarray], m: dict[str, np.ndarray]) -> str | None:
