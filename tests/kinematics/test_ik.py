@@ -67,3 +67,45 @@ def test_extra_marker_that_does_not_follow_its_segment_is_left_out():
     r = solve_ik(model, x)
     assert ("RTH1", 0, 119) in r.outliers
     np.testing.assert_allclose(r.q, q, atol=1e-6)
+
+
+def _rearfoot_model():
+    """Standing model whose feet carry only HEE and MT2 (Plug-in Gait's HEE and TOE): collinear."""
+    t = standing_trial()
+    for s in "RL":
+        del t.markers[f"{s}MT5"]
+    return calibrate_static(t, SUBJECT)
+
+
+def test_subtalar_prior_only_on_feet_with_collinear_markers(model):
+    from gaittool.kinematics.ik import subtalar_prior
+    active = np.flatnonzero(model.dof_active)
+    assert subtalar_prior(model, active)[0].size == 0          # HEE, MT2, MT5: the DOF stays free
+    rear = _rearfoot_model()
+    dofs, k = subtalar_prior(rear, np.flatnonzero(rear.dof_active))
+    assert sorted(np.flatnonzero(rear.dof_active)[dofs]) == [19, 20] and k == pytest.approx(0.01)
+
+
+def test_subtalar_prior_solution_minimises_the_regularised_cost():
+    from gaittool.kinematics.ik import SUBTALAR_PRIOR_M_PER_RAD
+    rear = _rearfoot_model()
+    q = _motion(rear, T=40, amp=0.2, seed=3)
+    rng = np.random.default_rng(4)
+    x = marker_positions(rear, q) + 0.004 * rng.standard_normal((40, rear.n_markers, 3))
+    x[:, [rear.marker_index(n) for n in ("RMEK", "LMEK", "RMM", "LMM")]] = np.nan
+    r = solve_ik(rear, x)
+    w = rear.marker_weight
+
+    def cost(qq):
+        d = np.nan_to_num(marker_positions(rear, qq) - x)
+        prior = SUBTALAR_PRIOR_M_PER_RAD ** 2 * ((qq[:, [19, 20]] - rear.q_static[[19, 20]]) ** 2).sum(axis=1)
+        return (w[None, :, None] * d ** 2).sum(axis=(1, 2)) + prior
+
+    base = cost(r.q)
+    for j in (17, 19, 20):                  # ankle flexion and both subtalar angles: a minimum
+        for h in (-1e-3, 1e-3):
+            qq = r.q.copy()
+            qq[:, j] += h
+            assert (cost(qq) >= base - 1e-12).all()
+    # the prior pulls the subtalar angle towards the static pose: less range than the truth
+    assert np.ptp(r.q[:, 19]) < np.ptp(q[:, 19])

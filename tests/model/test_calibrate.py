@@ -97,3 +97,49 @@ def test_extra_markers_assigned_automatically_or_by_the_map():
     assert seg["RTH1"] == 3 and seg["CLUSTER9"] == 5
     mapped = calibrate_static(t.with_markers(markers), SUBJECT, extra_segments={"RTH1": "Pelvis"})
     assert dict(zip(mapped.marker_names, mapped.marker_segment))["RTH1"] == 0
+
+
+def test_chord_centre_is_on_the_thales_circle_in_the_wand_plane():
+    from gaittool.model.calibrate import chord_centre
+    lateral, proximal, wand = np.array([0.0, -0.1, 0.5]), np.array([0.02, 0.0, 0.9]), np.array([0.05, -0.12, 0.7])
+    j = chord_centre(wand, proximal, lateral, 0.057, medial=np.array([0.0, 1.0, 0.0]))
+    assert np.linalg.norm(j - lateral) == pytest.approx(0.057, abs=1e-12)     # half width + radius
+    assert (j - lateral) @ (proximal - j) == pytest.approx(0.0, abs=1e-12)      # right angle at J
+    normal = np.cross(wand - lateral, proximal - lateral)
+    assert (j - lateral) @ normal == pytest.approx(0.0, abs=1e-12)              # in the wand plane
+    assert j[1] > lateral[1]                                                    # medial side
+
+
+def _wand_trial(degrees: float) -> Trial:
+    """Standing trial without medial markers, thigh markers rotated ``degrees`` internally (anteriorly)."""
+    markers = standing_markers(trunk=False, medial=False)
+    a = np.radians(degrees)
+    for s, sign in (("R", 1.0), ("L", -1.0)):
+        markers[f"{s}LTHI"] = markers[f"{s}LEK"] + np.array([0.1 * np.sin(a), -sign * 0.1 * np.cos(a), 0.22])
+    return Trial(markers={k: np.tile(v, (20, 1)) for k, v in markers.items()}, rate=100.0, source="wand.c3d")
+
+
+def test_pig_convention_rotates_the_knee_centre_with_the_thigh_wand():
+    # PiG's knee centre turns with the thigh wand (half width + radius = 57 mm from LEK, issue 17's
+    # cadop static: 48 mm posterior); the manual's centre stays horizontally medial to LEK
+    hbm = calibrate_static(_wand_trial(30), SUBJECT)
+    straight, rotated = (calibrate_static(_wand_trial(d), SUBJECT, convention="pig") for d in (0, 30))
+    assert rotated.calibration["methods"]["Rknee"].startswith("Plug-in Gait chord")
+    lek = standing_markers()["RLEK"]
+    kjc = {name: np.array(m.calibration["joint_centres_static"]["RKJC"]) for name, m in
+           (("hbm", hbm), ("straight", straight), ("rotated", rotated))}
+    assert kjc["hbm"][0] == pytest.approx(lek[0], abs=1e-9)
+    assert np.linalg.norm(kjc["rotated"] - lek) == pytest.approx(0.057, abs=1e-9)
+    # a 30 deg wand rotation moves the centre posteriorly by ~57 mm x (sin 30 deg) x cos(hip-knee tilt)
+    assert -0.035 < kjc["rotated"][0] - kjc["straight"][0] < -0.020
+    # the knee reads straighter with the posterior knee centre
+    assert np.degrees(rotated.q_static[15]) < np.degrees(straight.q_static[15]) - 2.0
+
+
+def test_pig_convention_needs_the_wand_markers():
+    trial = standing_trial(medial=False)
+    del trial.markers["RLSHA"]
+    with pytest.raises(InputError, match="RLSHA"):
+        calibrate_static(trial, SUBJECT, convention="pig")
+    with pytest.raises(InputError, match="angle convention"):
+        calibrate_static(standing_trial(), SUBJECT, convention="vicon")
