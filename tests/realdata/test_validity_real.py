@@ -101,3 +101,40 @@ def test_pig_foot_subtalar_range_under_15_deg(cadop):
         lo, hi = np.nanpercentile(a[f"{s}AnklePron"], [5, 95])
         print(f"\n{s} subtalar 5-95 % range {hi - lo:.1f} deg")
         assert hi - lo < 15.0          # 24.3 / 15.6 deg before the prior (issue 17 item 3)
+
+
+def _read_sto(path):
+    lines = path.read_text().splitlines()
+    i = next(k for k, line in enumerate(lines) if line.strip() == "endheader")
+    cols = lines[i + 1].split("\t")
+    data = np.array([[float(v) for v in line.split()] for line in lines[i + 2:] if line.strip()])
+    return {c: data[:, k] for k, c in enumerate(cols)}
+
+
+@pytest.mark.parametrize("hip", ["harrington", "gait2392"])
+def test_opensim_hip_moment_difference_is_the_hip_centre(hip):
+    from gaittool.dynamics.forceplates import foot_wrenches, ground_reactions
+    from gaittool.dynamics.inverse import inverse_dynamics
+    from gaittool.kinematics.angles import tau_to_clinical
+    from gaittool.pipeline import _foot_points
+
+    static = read_trial(shared_file(*TUTORIAL, "subject01_static.trc"), label_map=TOE_TIP)
+    walk = read_trial(shared_file(*TUTORIAL, "subject01_walk1.trc"), label_map=TOE_TIP)
+    ref = _read_sto(shared_file(*TUTORIAL, "OutputReference", "ResultsInverseDynamics", "InverseDynamicsOutput.sto"))
+    functional = FunctionalCentres(hip=GAIT2392_HIP, knee_axis={}, report={}) if hip == "gait2392" else None
+    model = _calibrate(static, {"sex": "male", "mass": 72.6, "height": 1.8034}, functional=functional)
+    k = compute_kinematics(model, walk)
+    loads, valid = foot_wrenches(ground_reactions(walk, foot_points=_foot_points(walk)))
+    moments = tau_to_clinical(inverse_dynamics(model, k.q, k.qd, k.qdd, foot_loads=loads, kinetics_valid=valid).tau,
+                              mass=72.6)
+    # OpenSim's ID runs from 0.40 s but its coordinates file starts at 0.517 s: compare where it has data
+    keep = ref["time"] >= 0.5167
+    for s in "rl":
+        ours = np.interp(ref["time"][keep], k.time, moments[f"{s.upper()}HipFlex"])
+        theirs = -ref[f"hip_flexion_{s}_moment"][keep] / 72.6
+        r, rms = np.corrcoef(ours, theirs)[0, 1], np.sqrt(np.mean((ours - theirs) ** 2))
+        print(f"\n{hip} {s} hip moment vs OpenSim ID: r {r:.3f}, RMS {rms:.3f} N m/kg")
+        if hip == "gait2392":
+            assert r > 0.9 and rms < 0.15            # issue 17 item 2 target, with the same hip centre
+        else:
+            assert r > 0.85 and 0.15 < rms < 0.25    # Harrington's centre 35 mm anterior (docs/validity.md)
