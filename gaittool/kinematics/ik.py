@@ -255,26 +255,14 @@ def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: 
 #: Stiffness of the subtalar angle's pull towards the static pose, as the lever (m/rad) of one
 #: virtual marker: a 1 deg departure costs as much as a 1.7 mm marker residual (docs/validity.md).
 SUBTALAR_PRIOR_M_PER_RAD = 0.10
-#: Spread (m) of a foot's markers off their best-fit line below which they count as collinear.
-COLLINEAR_M = 0.010
-
-
 def subtalar_prior(model: Model, active: np.ndarray) -> tuple[np.ndarray, float]:
     """The regularised subtalar DOFs (positions in ``active``) and the prior weight k (m^2/rad^2).
 
-    A foot whose IK markers are collinear (heel and one forefoot marker, as Plug-in Gait's HEE and
-    TOE) does not see rotation about its heel-toe line, which the oblique Isman & Inman axis
-    contains, so its subtalar angle is regularised: the IK cost gains k (q - q_static)^2 (Tikhonov,
-    towards the static pose; issue 17). Feet with three or more non-collinear markers (HEE, MT2,
-    MT5) keep the free DOF."""
-    dofs = []
-    for side in "RL":
-        on_foot = (model.marker_segment == SEGMENT[side + "Foot"]) & (model.marker_weight > 0)
-        local = model.marker_local[on_foot]
-        spread = (np.linalg.svd(local - local.mean(axis=0), compute_uv=False)[1:2] if len(local) >= 3
-                  else np.zeros(1))
-        if spread.size == 0 or spread[0] < COLLINEAR_M * np.sqrt(len(local)):
-            dofs.append(DOF[side + "AnklePron"])
+    On a foot whose IK markers are collinear (:attr:`Model.rearfoot_only`: heel and one forefoot
+    marker, as Plug-in Gait's HEE and TOE) the IK cost gains k (q - q_static)^2 for its subtalar
+    angle (Tikhonov regularisation towards the static pose; issue 17). Feet with three or more
+    non-collinear markers (HEE, MT2, MT5) keep the free DOF."""
+    dofs = [DOF[side + "AnklePron"] for side, rear in model.rearfoot_only.items() if rear]
     return np.flatnonzero(np.isin(active, dofs)), SUBTALAR_PRIOR_M_PER_RAD ** 2
 
 

@@ -354,6 +354,9 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
              "source": trial.source, "source_hash": trial.source_hash}
     model = build_model(geometry, markers=markers, subject=subj, dof_active=dof_active, q_static=q,
                         calibration=calib)
+    for s, rear in model.rearfoot_only.items():
+        model.calibration["methods"][f"{s}subtalar"] = (
+            "regularised towards the static pose (collinear foot markers)" if rear else "free (Isman & Inman axis)")
     res = marker_positions(model, q[None])[0] - np.array([m[n] for n in model.marker_names])
     model.calibration["static_residuals_mm"] = {n: round(float(np.linalg.norm(r)) * 1000, 3)
                                     for n, r in zip(model.marker_names, res)}

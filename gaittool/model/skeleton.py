@@ -26,6 +26,9 @@ from gaittool.model.rotations import rot_y
 
 EX, EY, EZ = np.eye(3)
 
+#: Spread (m) of a foot's markers off their best-fit line below which they count as collinear.
+COLLINEAR_FOOT_M = 0.010
+
 #: Isman & Inman (1969) subtalar axis of the right foot, in the right foot frame
 #: (X dorsal, Y left, Z posterior): 42 deg above the horizontal, 23 deg medial, pointing forward.
 STJ_AXIS_RIGHT = np.array([np.sin(np.radians(42)),
@@ -157,6 +160,20 @@ class Model:
 
     def marker_index(self, name: str) -> int:
         return self.marker_names.index(name)
+
+    @property
+    def rearfoot_only(self) -> dict[str, bool]:
+        """Per side, whether the foot's IK markers are collinear (heel and one forefoot marker, as
+        Plug-in Gait's HEE and TOE): their spread off the best-fit line is under COLLINEAR_FOOT_M
+        per marker. Such a foot does not see rotation about its heel-toe line, which the oblique
+        subtalar axis contains, so the IK regularises its subtalar angle (docs/validity.md)."""
+        out = {}
+        for side in "RL":
+            on_foot = (self.marker_segment == SEGMENT_NAMES.index(side + "Foot")) & (self.marker_weight > 0)
+            local = self.marker_local[on_foot]
+            spread = (np.linalg.svd(local - local.mean(axis=0), compute_uv=False)[1] if len(local) >= 3 else 0.0)
+            out[side] = bool(spread < COLLINEAR_FOOT_M * np.sqrt(max(len(local), 1)))
+        return out
 
     @property
     def segment_lengths(self) -> dict[str, float]:

@@ -109,3 +109,8 @@ def test_subtalar_prior_solution_minimises_the_regularised_cost():
             assert (cost(qq) >= base - 1e-12).all()
     # the prior pulls the subtalar angle towards the static pose: less range than the truth
     assert np.ptp(r.q[:, 19]) < np.ptp(q[:, 19])
+
+
+def test_calibration_records_the_subtalar_choice(model):
+    assert model.calibration["methods"]["Rsubtalar"].startswith("free")
+    assert _rearfoot_model().calibration["methods"]["Lsubtalar"].startswith("regularised")
