@@ -100,21 +100,14 @@ def cadop(shared: Path, work: Path, options: list[str]) -> list[tuple]:
 
 
 def _pig_moments(name: str, out, ref: dict) -> list[tuple]:
-    """Sagittal moments over the stances with valid kinetics (reference stored in N mm/kg)."""
+    """Sagittal moments over the reference's stances (its ankle moment non-zero; stored in N mm/kg).
+    Compared as stored: Nexus's and pyCGM2's X components, against our extension-positive moments."""
     rows = []
     ch = out.results.channels
-    t = out.kinematics.time
     for s in "RL":
-        sel = np.zeros(len(t), bool)
-        for c in out.gait.cycles:
-            if c.side == s and c.valid_kinetics:
-                sel |= (t >= c.start) & (t <= c.foot_off)
+        stance = np.abs(ref[f"{s}AnkleMoment"][:, 0]) > 50.0
         for dof, joint, k in PIG_MOMENTS:
-            if f"{s}{joint}Moment" not in ref:
-                continue
-            theirs = ref[f"{s}{joint}Moment"][:, k] / 1000.0
-            theirs = np.where(sel & (np.abs(ref[f"{s}AnkleMoment"][:, 0]) > 50.0), theirs, np.nan)
-            # Nexus reports the knee moment with flexion positive on its X axis: same sign as ours
+            theirs = np.where(stance, ref[f"{s}{joint}Moment"][:, k] / 1000.0, np.nan)
             rows.append((name + " moment", s + dof, *stats(ch[f"Moment {s}{dof}"].data, theirs)))
     return rows
 
