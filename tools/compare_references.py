@@ -99,6 +99,26 @@ def cadop(shared: Path, work: Path, options: list[str]) -> list[tuple]:
     return rows
 
 
+def cadop_segments(shared: Path, work: Path, options: list[str]) -> list[tuple]:
+    """The stair trial with Plug-in Gait's chord centres and each segment fitted to its own markers
+    (the IK's initial guess: weighted Kabsch of the segment's markers and proximal joint centre),
+    i.e. Plug-in Gait's per-segment construction, instead of the global fit (docs/validity.md)."""
+    from gaittool.io.read import read_trial
+    from gaittool.kinematics.ik import initial_guess
+    from gaittool.model.calibrate import calibrate_static
+
+    d = shared / "cadop-pyCGM"
+    static, walk = read_trial(d / "Static_trial.c3d"), read_trial(d / "Movement_trial.c3d")
+    model = calibrate_static(static, {"sex": "male", **static.subject}, convention="pig")
+    x = walk.marker_array(list(model.marker_names))
+    w = np.where(np.all(np.isfinite(x), axis=2), model.marker_weight[None], 0.0)
+    q, complete = initial_guess(model, x, w)
+    a = q_to_clinical(np.where(complete[:, None], q, np.nan))
+    ref = read_c3d_model_outputs(d / "Movement_trial.c3d")
+    return [("Nexus PiG stair, pig centres, segments alone", s + dof, *stats(a[s + dof], ref[f"{s}{joint}Angles"][:, k]))
+            for s in "RL" for joint, dof, k in JOINTS]
+
+
 def _pig_moments(name: str, out, ref: dict) -> list[tuple]:
     """Sagittal moments over the reference's stances (its ankle moment non-zero; stored in N mm/kg).
     Compared as stored: Nexus's and pyCGM2's X components, against our extension-positive moments."""
@@ -244,7 +264,7 @@ def early_stance(shared: Path) -> list[str]:
     return lines
 
 
-REFERENCES = {"cadop": cadop, "opensim": opensim, "opensim-hip": opensim_gait2392_hip, "qualisys": qualisys}
+REFERENCES = {"cadop": cadop, "cadop-segments": cadop_segments, "opensim": opensim, "opensim-hip": opensim_gait2392_hip, "qualisys": qualisys}
 
 
 def main(argv=None) -> int:
