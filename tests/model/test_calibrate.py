@@ -143,3 +143,21 @@ def test_pig_convention_needs_the_wand_markers():
         calibrate_static(trial, SUBJECT, convention="pig")
     with pytest.raises(InputError, match="angle convention"):
         calibrate_static(standing_trial(), SUBJECT, convention="vicon")
+
+
+def test_session_option_selects_the_pig_convention_and_recalibrates(tmp_path):
+    from gaittool.io.c3d import write_c3d
+    from gaittool.pipeline import calibrate_session
+
+    write_c3d(tmp_path / "static.c3d", _wand_trial(30))
+    subject = "".join(f"{k} = {v!r}\n".replace("'", '"') for k, v in SUBJECT.items())
+    toml = tmp_path / "session.toml"
+    toml.write_text(f"[subject]\n{subject}[trials]\nstatic = \"static.c3d\"\n")
+    default, _, ran = calibrate_session(tmp_path)
+    assert ran and default.calibration["methods"]["Rknee"] == "knee width"
+    toml.write_text(toml.read_text() + '[options]\nangle_convention = "pig"\n')
+    pig, _, ran = calibrate_session(tmp_path)
+    assert ran and pig.calibration["methods"]["Rknee"].startswith("Plug-in Gait chord")
+    toml.write_text(toml.read_text().replace('"pig"', '"nexus"'))
+    with pytest.raises(InputError, match="'hbm', 'pig'"):
+        calibrate_session(tmp_path)
