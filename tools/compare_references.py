@@ -264,7 +264,8 @@ def early_stance(shared: Path) -> list[str]:
     return lines
 
 
-REFERENCES = {"cadop": cadop, "cadop-segments": cadop_segments, "opensim": opensim, "opensim-hip": opensim_gait2392_hip, "qualisys": qualisys}
+REFERENCES = {"cadop": cadop, "cadop-segments": cadop_segments, "opensim": opensim,
+              "opensim-hip": opensim_gait2392_hip, "qualisys": qualisys}
 
 
 def main(argv=None) -> int:
