@@ -310,17 +310,22 @@ def _trial_results(session, model, model_file, model_hash, trial, name, inputs, 
                    kin, grf, dyn, mus, gait) -> TrialResults:
     """Channels, sidecar and header of one trial's results."""
     from gaittool.gait.parameters import foot_progression
+    from gaittool.gait.stability import stability_parameters
     from gaittool.results.channels import build_channels
     from gaittool.results.store import make_sidecar, make_trial_results
 
+    balance = _stability(model, trial, kin, gait)
+    gait = replace(gait, parameters={**gait.parameters, **stability_parameters(balance, list(gait.cycles))})
     channels = build_channels(kinematics=kin, dynamics=dyn, muscles=mus, grf=grf, gait=gait,
                               mass=model.body_mass, belt_speeds=trial.belt_speeds or None,
-                              foot_progression=foot_progression(trial.markers))
+                              foot_progression=foot_progression(trial.markers), stability=balance)
     subject = {k: v for k, v in model.subject.items() if isinstance(v, (int, float, str))}
     sidecar = make_sidecar(subject=subject, inputs=inputs, options=_result_options(model, options),
                            model_file=str(model_file), model_sha256=model_hash, gait=gait, kinematics=kin,
                            dynamics=dyn, muscles=mus)
     sidecar["quality"]["calibration_warnings"] = list(model.calibration.get("warnings", []))
+    sidecar["stability"] = {"leg_length_m": balance.leg_length, "omega0_per_s": balance.omega0,
+                            "belt_frame": bool(trial.belt_speeds), "per_cycle": balance.per_cycle}
     if dyn is not None:
         sidecar["quality"]["pelvis_residuals_measured_frames"] = _measured_residuals(kin, dyn, gait)
     speed = gait.parameters.get("walking_speed", {}).get("", [None])[0]
@@ -328,6 +333,16 @@ def _trial_results(session, model, model_file, model_hash, trial, name, inputs, 
               "trial": {"name": name, "file": Path(trial.source).name, "session": session.folder.name},
               "walking_velocity": speed}
     return make_trial_results(name, header, channels, sidecar)
+
+
+def _stability(model: Model, trial: Trial, kin: Kinematics, gait: GaitAnalysis):
+    """CoM, XCoM, margins of stability and toe clearance (gait/stability.py); on a treadmill the CoM
+    velocity is taken in the frame of the belts (their mean speed)."""
+    from gaittool.gait.stability import stability
+
+    belts = [np.asarray(v, float) for v in (trial.belt_speeds or {}).values()]
+    belt = np.mean(belts, axis=0) if belts else None
+    return stability(model, kin.q, rate_hz=kin.rate, cycles=list(gait.cycles), belt_speed=belt)
 
 
 def _result_options(model: Model, options: SolveOptions) -> dict:

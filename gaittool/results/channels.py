@@ -77,7 +77,8 @@ class _Builder:
 
 def build_channels(*, kinematics: Kinematics, dynamics: Dynamics | None = None, muscles: MuscleResult | None = None,
                    grf: GroundReactions | None = None, gait: GaitAnalysis | None = None, mass: float,
-                   belt_speeds: dict | None = None, foot_progression: dict | None = None) -> dict[str, Channel]:
+                   belt_speeds: dict | None = None, foot_progression: dict | None = None,
+                   stability=None) -> dict[str, Channel]:
     """All output channels of one trial, by label, in writing order.
 
     Parameters
@@ -99,6 +100,8 @@ def build_channels(*, kinematics: Kinematics, dynamics: Dynamics | None = None, 
     foot_progression : dict[str, (T,) float64] or None, deg
         Foot progression angle per side (``"L"``, ``"R"``), in-toeing positive (manual §6), in
         degrees as :func:`gaittool.gait.parameters.foot_progression` returns it.
+    stability : gaittool.gait.stability.Stability or None
+        Whole-body CoM (T, 3) m, extrapolated CoM and margins of stability (T,) m.
 
     Returns
     -------
@@ -170,6 +173,14 @@ def build_channels(*, kinematics: Kinematics, dynamics: Dynamics | None = None, 
                 spec = L.lookup(label)
                 mean *= L.PARAMETER_SCALE.get(name, 1.0)
                 b.out[label] = Channel(label, spec.unit if spec else "", side, 0.0, np.array([mean]), None, "parameter")
+
+    if stability is not None:
+        for a, axis in enumerate(_AXES):
+            b.add(f"CoM.{axis}", stability.com[:, a])
+        for a, axis in enumerate(_AXES[:2]):
+            b.add(f"XCoM.{axis}", stability.xcom[:, a])
+        b.add("MoS.AP", stability.mos_ap)
+        b.add("MoS.ML", stability.mos_ml)
 
     if kinematics.marker_residuals is not None and len(kinematics.marker_labels):
         b.add(L.marker_residual_label("RMS"), np.asarray(kinematics.frame_rms, dtype=float) * 1000.0)

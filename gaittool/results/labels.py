@@ -150,6 +150,16 @@ def pelvis_residual_label(quantity: str, axis: str) -> str:
     return f"Residual Pelvis.{quantity}.{axis}"
 
 
+#: Whole-body balance channels (gait/stability.py): label -> description; all in m, lab frame.
+STABILITY_CHANNELS: dict[str, str] = {
+    "CoM.X": "whole-body centre of mass X", "CoM.Y": "whole-body centre of mass Y",
+    "CoM.Z": "whole-body centre of mass Z",
+    "XCoM.X": "extrapolated centre of mass X (Hof 2005)", "XCoM.Y": "extrapolated centre of mass Y (Hof 2005)",
+    "MoS.AP": "margin of stability, anterior-posterior, to the feet in contact",
+    "MoS.ML": "margin of stability, medio-lateral, to the feet in contact",
+}
+
+
 def cycle_label(label: str, side: str) -> str:
     """Normalised-only per-side copy of a side-less channel: ``"L.Rotation PelvicTil"``."""
     return f"{side}.{label}"
@@ -173,6 +183,9 @@ PARAMETERS: dict[str, tuple[str, str, int, str]] = {
     "double_support_time": ("Double.Support.Time", "s", 4, "double support time"),
     "double_support_pct": ("Double.Support.Percent", "%", 3, "double support, % gait cycle"),
     "foot_progression": ("Foot.Progression", "deg", 3, "mean foot progression angle in stance, in-toeing +"),
+    "mos_ap_hs": ("MoS.AP.HeelStrike", "m", 4, "margin of stability AP at heel strike (Hof 2005)"),
+    "mos_ml_hs": ("MoS.ML.HeelStrike", "m", 4, "margin of stability ML at heel strike (Hof 2005)"),
+    "min_toe_clearance": ("Min.Toe.Clearance", "m", 4, "minimum toe clearance in mid-swing"),
 }
 _PARAM_FROM_BASE = {v[0]: k for k, v in PARAMETERS.items()}
 
@@ -237,6 +250,8 @@ def _fixed_table() -> tuple[LabelSpec, ...]:
         for side in ("", "L", "R"):
             rows.append(LabelSpec(parameter_label(name, side), unit, side, "parameter", dec,
                                   (_SIDE_WORD[side] + text).strip()))
+    for label, text in STABILITY_CHANNELS.items():
+        rows.append(LabelSpec(label, "m", "", "other", 5, text))
     rows.append(LabelSpec(marker_residual_label("RMS"), "mm", "", "residual", 3,
                           "RMS marker residual over the markers present"))
     return tuple(rows)
