@@ -11,6 +11,12 @@ The library API (imported lazily so that ``import gaittool`` stays cheap)::
     model, path, _ = gaittool.calibrate(session)
     outputs = gaittool.solve(session)              # IK, filter, plates, ID, muscles, events
     pdf = gaittool.write_report_for_session("SESSION")
+
+For notebooks (``gaittool/api.py``, ``docs/api.md``)::
+
+    trial = gaittool.load("SESSION/gaittool/walk01.mox")   # time series, units, rate, events, cycles
+    gaittool.run("SESSION")                                 # the whole pipeline, then the report
+    rows, failed = gaittool.features(["ROOT"])              # one row per gait cycle
 """
 from __future__ import annotations
 
@@ -34,6 +40,9 @@ _LAZY = {
     "write_report": ("gaittool.report.pdf", "write_report"),
     "write_report_for_session": ("gaittool.pipeline", "report_session"),
     "load_model": ("gaittool.model.modelfile", "load_model"),
+    "load": ("gaittool.api", "load"),
+    "run": ("gaittool.api", "run"),
+    "features": ("gaittool.api", "features"),
 }
 
 __all__ = ["__version__", "GaitError", "GaitWarning", "InputError", "SolveError", *_LAZY]

@@ -28,7 +28,7 @@ app = typer.Typer(
 # Command modules, in the order `gaittool --help` lists them.
 COMMANDS = (
     "inspect", "calibrate", "solve", "events", "report", "batch", "export",
-    "normative", "browse", "simulate",
+    "normative", "browse", "simulate", "features",
 )
 
 

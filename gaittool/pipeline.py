@@ -312,7 +312,7 @@ def _trial_results(session, model, model_file, model_hash, trial, name, inputs, 
     from gaittool.gait.parameters import foot_progression
     from gaittool.gait.stability import stability_parameters
     from gaittool.results.channels import build_channels
-    from gaittool.results.store import make_sidecar, make_trial_results
+    from gaittool.results.store import jsonable, make_sidecar, make_trial_results
 
     balance = _stability(model, trial, kin, gait)
     gait = replace(gait, parameters={**gait.parameters, **stability_parameters(balance, list(gait.cycles))})
@@ -324,6 +324,7 @@ def _trial_results(session, model, model_file, model_hash, trial, name, inputs, 
                            model_file=str(model_file), model_sha256=model_hash, gait=gait, kinematics=kin,
                            dynamics=dyn, muscles=mus)
     sidecar["quality"]["calibration_warnings"] = list(model.calibration.get("warnings", []))
+    sidecar["per_cycle"] = jsonable(gait.per_cycle)
     sidecar["stability"] = {"leg_length_m": balance.leg_length, "omega0_per_s": balance.omega0,
                             "belt_frame": bool(trial.belt_speeds), "per_cycle": balance.per_cycle}
     if dyn is not None:
