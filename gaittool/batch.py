@@ -143,7 +143,8 @@ def _log_path(session: Path) -> str:
 def run_batch(root: str | Path, *, jobs: int = 1, force: bool = False, since: _dt.datetime | None = None,
               template: str = "clinical", normative: str | Path | None = None,
               stage: Callable | None = None, is_up_to_date: Callable | None = None,
-              on_outcome: Callable[[SessionOutcome], None] | None = None) -> BatchSummary:
+              on_outcome: Callable[[SessionOutcome], None] | None = None,
+              scheduler: str | None = None) -> BatchSummary:
     """Report every session below ``root``; returns the summary and writes ``ROOT/gaittool-batch.json``.
 
     Parameters
@@ -155,6 +156,9 @@ def run_batch(root: str | Path, *, jobs: int = 1, force: bool = False, since: _d
     template, normative : passed to the stage.
     stage, is_up_to_date : the per-session functions (defaults: ``gaittool.pipeline``'s).
     on_outcome : called in the parent process with each outcome as it arrives (progress display).
+    scheduler : address of a Dask distributed scheduler (``tcp://HOST:PORT``): each session is then
+        one task on that cluster instead of a local process (``jobs`` is ignored); the workers read
+        the sessions by path, so they must see the same shared filesystem (docs/batch.md).
 
     Notes
     -----
@@ -181,7 +185,11 @@ def run_batch(root: str | Path, *, jobs: int = 1, force: bool = False, since: _d
         else:
             todo.append(s)
 
-    pending = _run_pool(todo, max(1, int(jobs)), stage, template, normative, force, record)
+    if scheduler:
+        _run_dask(todo, scheduler, stage, template, normative, force, record)
+        pending = []
+    else:
+        pending = _run_pool(todo, max(1, int(jobs)), stage, template, normative, force, record)
     for s in pending:  # the pool broke: one fresh single-worker pool per unfinished session
         left = _run_pool([s], 1, stage, template, normative, force, record)
         for crashed in left:
@@ -211,6 +219,34 @@ def _run_pool(todo, jobs, stage, template, normative, force, record) -> list[Pat
             unfinished.remove(s)
             record(outcome)
     return unfinished
+
+
+def _run_dask(todo, address, stage, template, normative, force, record) -> None:
+    """Run sessions as tasks on a Dask distributed cluster, recording each outcome as it finishes.
+    A task whose worker died is recorded as failed; the others go on."""
+    if not todo:
+        return
+    try:
+        from distributed import Client, as_completed as finished
+    except ImportError:
+        raise InputError(address, "is a Dask scheduler, but dask.distributed is not installed",
+                         "pip install 'gaittool[distributed]', or run with --jobs N on this machine") from None
+    try:
+        client = Client(address, timeout="10s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise InputError(address, f"is a Dask scheduler that cannot be reached ({exc})",
+                         "start it (dask scheduler / dask-jobqueue) or check HOST:PORT") from None
+    with client:
+        futures = {client.submit(_run_one, str(s), stage, template, normative, force, _log_path(s),
+                                 key=f"gaittool-{s}", pure=False): s for s in todo}
+        for fut in finished(futures):
+            s = futures[fut]
+            try:
+                outcome = fut.result()
+            except Exception as exc:  # the worker died or the task was lost: pin it to its session
+                outcome = SessionOutcome(str(s), "failed", f"the Dask task failed ({type(exc).__name__}: {exc})",
+                                         log=_log_path(s))
+            record(outcome)
 
 
 def write_summary(summary: BatchSummary, path: str | Path) -> Path:

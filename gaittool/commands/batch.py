@@ -19,6 +19,9 @@ def register(app: typer.Typer) -> None:
                                                      "(e.g. 2026-12-01).")] = None,
         template: Annotated[str, typer.Option("--template", "-t", help="Template name or .toml file.")] = "clinical",
         normative: Annotated[Optional[Path], typer.Option("--normative", "-n", help="Normative data file.")] = None,
+        scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address "
+                                                         "(tcp://HOST:PORT): run each session as a task on that "
+                                                         "cluster; needs gaittool[distributed].")] = None,
     ):
         """Report every session below ROOT in parallel; exit code 1 when any session failed (cron-friendly)."""
         from rich.console import Console
@@ -37,7 +40,7 @@ def register(app: typer.Typer) -> None:
                           soft_wrap=True)
 
         summary = run_batch(root, jobs=jobs, force=force, since=when, template=template, normative=normative,
-                            on_outcome=show)
+                            on_outcome=show, scheduler=scheduler)
         table = Table(title=f"gaittool batch {summary.root}")
         for col in ("session", "status", "time (s)", "reason / report"):
             table.add_column(col)
