@@ -76,8 +76,11 @@ def session_options(session: Session, **overrides) -> SolveOptions:
 
 
 def _read(session: Session, path: Path) -> Trial:
+    from gaittool.session import with_belt_speed
+
     f = session.config.frame
-    return read_trial(path, label_map=session.config.labels or None, vertical=f.vertical, forward=f.forward)
+    trial = read_trial(path, label_map=session.config.labels or None, vertical=f.vertical, forward=f.forward)
+    return with_belt_speed(trial, session.config)
 
 
 def _subject_name(session: Session) -> str:
@@ -145,7 +148,11 @@ def calibrate_session(session: Session | str | Path, *, force: bool = False,
     model.calibration["options"] = options
     model.calibration["functional"] = functional.report if functional else {}
     model.calibration["conflicts"] = list(session.conflicts)
+    model.calibration["session_notes"] = list(session.notes)
+    model.calibration["subject_estimates"] = {k: {"value": e["value"], "method": e["method"]}
+                                              for k, e in session.estimates.items()}
     model.calibration.setdefault("warnings", [])
+    model.calibration["warnings"] = list(session.warnings) + model.calibration["warnings"]
     for w in caught:
         if str(w.message) not in model.calibration["warnings"]:
             model.calibration["warnings"].append(str(w.message))

@@ -11,6 +11,8 @@ walking trials and ``session.toml``::
     [trials]
     static = "static.c3d"
     walking = ["walk01.c3d", "walk02.c3d"]
+    [treadmill]
+    belt_speed = 0.49         # m/s, where the files carry no belt speed
     [frame]
     vertical = "y"            # override the detected up axis (file axes)
     [labels]
@@ -18,15 +20,19 @@ walking trials and ``session.toml``::
 
 Every section and key is optional. An unknown key is an InputError naming the
 closest valid key. Trials not named in ``[trials]`` are found by name (static/cal
--> static; hip/star -> functional hip; knee -> functional knee; others walking).
+-> static; hip/star -> functional hip; knee -> functional knee; walk/gait -> walking), and where
+the names leave it open (``FunctionalStatic.c3d``, ``Movement_trial.c3d`` with no static by name)
+by their content (:mod:`gaittool.io.roles`); :attr:`Session.notes` says which file was taken as
+what by content and which files were left out, and why.
 Subject values the toml leaves out are filled from the static trial's file
 (C3D PROCESSING parameters); where both give a value and they differ by more
-than 1 %, the toml wins and :attr:`Session.conflicts` says so.
+than 1 %, the toml wins and :attr:`Session.conflicts` says so. A height or mass neither gives is
+estimated from the static trial (:func:`estimate_subject`), with a warning in :attr:`Session.warnings`.
 """
 from __future__ import annotations
 
 import difflib
-import re
+import os
 import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -92,6 +98,9 @@ class TreadmillConfig:
     """True for treadmill walking; None: decide from the data (belt speeds, pelvis displacement)."""
     assign_plates_by_belt: bool = True
     """Assign the left belt's plate to the left foot and the right belt's to the right."""
+    belt_speed: float | None = None
+    """Belt speed, m/s, for trials whose files carry none (e.g. the Fukuchi 2018 C3Ds); a trial's
+    own belt-speed channels win. Setting it marks the walking trials as treadmill trials."""
 
 
 @dataclass(frozen=True)
@@ -152,7 +161,8 @@ _SECTIONS = {"subject": SubjectConfig, "trials": TrialsConfig, "treadmill": Trea
              "filter": FilterConfig, "frame": FrameConfig, "options": OptionsConfig}
 _RANGES = {"mass": (0.0, 500.0, "kg"), "height": (0.3, 3.0, "m"), "left_knee_width": (0.0, 0.4, "m"),
            "right_knee_width": (0.0, 0.4, "m"), "left_ankle_width": (0.0, 0.3, "m"),
-           "right_ankle_width": (0.0, 0.3, "m"), "marker_diameter": (0.0, 0.05, "m"), "cutoff_hz": (0.0, 1000.0, "Hz")}
+           "right_ankle_width": (0.0, 0.3, "m"), "marker_diameter": (0.0, 0.05, "m"),
+           "belt_speed": (0.0, 10.0, "m/s"), "cutoff_hz": (0.0, 1000.0, "Hz")}
 _CHOICES = {"sex": ("male", "female"), "mode": ("zero-lag", "state-variable"),
             "hip_method": ("harrington", "functional")}
 
@@ -280,6 +290,13 @@ class Session:
     """Subject values on which session.toml and the static trial disagree (session.toml used)."""
     out_dir: Path = Path(".")
     """Where outputs go: ``SESSION/gaittool/``."""
+    notes: list[str] = field(default_factory=list)
+    """How the trials were found: each file taken by its content, each file left out and why."""
+    warnings: list[str] = field(default_factory=list)
+    """Subject values that were estimated, not given (height from the static markers, mass from the
+    plates), and stand-in markers; they go into the model's calibration warnings and the report."""
+    estimates: dict = field(default_factory=dict)
+    """Estimated subject values: ``{key: {"value": ..., "method": ...}}``."""
 
     @property
     def trials(self) -> tuple[Path, ...]:
@@ -292,32 +309,52 @@ class Session:
         return tuple(seen)
 
 
-def _word(stem: str, *words: str) -> bool:
-    s = stem.lower()
-    return any(re.search(rf"(?<![a-z]){w}(?![a-z])", s) for w in words)
-
-
-def _is_trial_file(p: Path) -> bool:
-    if p.suffix.lower() not in TRIAL_SUFFIXES or p.name.startswith("."):
-        return False
-    if p.suffix.lower() in (".txt", ".tsv"):
-        if "record-module" in p.name:
-            return False
+def is_record_module(p: Path) -> bool:
+    """Whether a text file is a D-Flow record-module export (``Time LeftBeltSpeed RightBeltSpeed``)."""
+    if "record-module" in p.name:
+        return True
+    try:
         with open(p, "r", encoding="utf-8", errors="replace") as fh:
-            return "timestamp" in fh.readline().lower()
-    return True
+            head = fh.readline().lower()
+    except OSError:
+        return False
+    return "beltspeed" in head.replace(" ", "") and "timestamp" not in head
 
 
-def _side(stem: str) -> str:
-    if _word(stem, "left", "l", "links", "lt"):
-        return "L"
-    if _word(stem, "right", "r", "rechts", "rt"):
-        return "R"
-    return ""
+def _is_trial_file(p: Path) -> tuple[bool, str]:
+    """Whether a file is a trial, and why not when it looks like one but is not."""
+    suffix = p.suffix.lower()
+    if suffix not in TRIAL_SUFFIXES or p.name.startswith("."):
+        return False, ""
+    if suffix in (".txt", ".tsv"):
+        if is_record_module(p):
+            return False, "a D-Flow record-module file (belt speeds and events, no markers)"
+        with open(p, "r", encoding="utf-8", errors="replace") as fh:
+            if "timestamp" not in fh.readline().lower():
+                return False, "a text file without a D-Flow TimeStamp column"
+    return True, ""
 
 
-def discover_trials(folder: Path, trials: TrialsConfig, *, source=None) -> dict:
-    """Trial files by role: those named in ``[trials]`` (must exist), the rest by file name."""
+def _abs(p: Path) -> Path:
+    """Absolute path that keeps a symbolic link's own name (its name says what the trial is)."""
+    return Path(os.path.abspath(p))
+
+
+_ROLE_KEYS = {"hip": "functional_hip", "knee": "functional_knee"}
+
+
+def discover_trials(folder: Path, trials: TrialsConfig, *, source=None, config: "SessionConfig | None" = None,
+                    notes: list | None = None) -> dict:
+    """Trial files by role: those named in ``[trials]`` (must exist), the rest by name, then by content.
+
+    A file whose name points to one role (:func:`gaittool.io.roles.name_roles`) takes it; where no
+    static trial is known by name, files with ambiguous or role-less names are read and classified
+    by their motion (:func:`gaittool.io.roles.motion_role`). ``notes`` (if given) collects one
+    sentence per file taken by content and per file left out, with the reason.
+    """
+    from gaittool.io.roles import name_roles, name_side
+
+    notes = notes if notes is not None else []
     roles: dict = {"static": None, "functional_hip_left": None, "functional_hip_right": None,
                    "functional_knee_left": None, "functional_knee_right": None, "walking": ()}
     named: set[Path] = set()
@@ -326,7 +363,7 @@ def discover_trials(folder: Path, trials: TrialsConfig, *, source=None) -> dict:
         items = value if isinstance(value, tuple) else (value,) if value else ()
         paths = []
         for item in items:
-            p = (folder / item).resolve()
+            p = _abs(folder / item)
             if not p.is_file():
                 raise InputError(source or folder, f"names the {f.name} trial {item!r}, which is not in {folder}",
                                  "correct the file name in [trials]")
@@ -334,27 +371,98 @@ def discover_trials(folder: Path, trials: TrialsConfig, *, source=None) -> dict:
             named.add(p)
         if paths:
             roles[f.name] = tuple(paths) if f.name == "walking" else paths[0]
-    files = sorted(p.resolve() for p in folder.iterdir() if p.is_file() and _is_trial_file(p))
+    files = []
+    for entry in sorted(folder.iterdir()):
+        p = _abs(entry)
+        if p.suffix.lower() not in TRIAL_SUFFIXES or p.name.startswith("."):
+            continue
+        if p.is_symlink() and not p.exists():
+            notes.append(f"{p.name} left out: a symbolic link to {os.readlink(p)}, which does not exist")
+            continue
+        if not p.is_file() or p in named:
+            continue
+        ok, why = _is_trial_file(p)
+        if ok:
+            files.append(p)
+        elif why:
+            notes.append(f"{p.name} left out: {why}")
+    by_name: dict[Path, str] = {}
+    ambiguous: list[Path] = []
+    roleless: list[Path] = []
+    for p in files:
+        r = name_roles(p.stem)
+        if r & {"hip", "knee"}:
+            r.discard("functional")
+        if len(r) == 1 and r != {"functional"}:
+            by_name[p] = r.pop()
+        elif r:
+            ambiguous.append(p)
+        else:
+            by_name[p] = "walking"     # no role word: walking, unless the content says otherwise
+            roleless.append(p)
+    static_known = roles["static"] is not None or "static" in by_name.values()
+    sides: dict[Path, str] = {}
+    to_read = ambiguous + ([] if static_known else roleless)
+    if to_read:
+        content = _roles_by_content(to_read, config, notes)
+        for p, (role, side) in content.items():
+            by_name[p], sides[p] = role, side
     walking = list(roles["walking"])
     for p in files:
-        if p in named:
-            continue
-        stem = p.stem
-        if _word(stem, "static", "cal", "calib", "calibration"):
+        role = by_name.get(p, "")
+        if role == "static":
             if roles["static"] is None:
                 roles["static"] = p
+            else:
+                notes.append(f"{p.name} left out: a second static trial ({Path(roles['static']).name} is used); "
+                             "name the one to use in session.toml [trials] static")
             continue
-        kind = "hip" if _word(stem, "hip", "star", "hjc") else "knee" if _word(stem, "knee", "kjc") else ""
-        if kind:
-            side = _side(stem)
-            for s, key in (("L", f"functional_{kind}_left"), ("R", f"functional_{kind}_right")):
+        if role in ("hip", "knee"):
+            side = sides.get(p) or name_side(p.stem)
+            taken = False
+            for s, key in (("L", f"{_ROLE_KEYS[role]}_left"), ("R", f"{_ROLE_KEYS[role]}_right")):
                 if side in (s, "") and roles[key] is None:
                     roles[key] = p
+                    taken = True
+            if not taken:
+                notes.append(f"{p.name} left out: a second functional {role} trial of the same side; "
+                             f"name the one to use in session.toml [trials]")
+            continue
+        if role == "unreadable":
+            continue
+        if role == "":
+            notes.append(f"{p.name} left out: neither its name nor its motion says what it is; "
+                         "name it in session.toml [trials]")
             continue
         if not trials.walking:
             walking.append(p)
+        else:
+            notes.append(f"{p.name} left out: session.toml [trials] walking lists the walking trials")
     roles["walking"] = tuple(walking)
     return roles
+
+
+def _roles_by_content(paths: list[Path], config: "SessionConfig | None", notes: list) -> dict:
+    """Roles of trials whose names do not say, from their motion (one note per file)."""
+    from gaittool.io.read import read_trial
+    from gaittool.io.roles import motion_role, motion_summary
+
+    c = config or SessionConfig()
+    out: dict = {}
+    for p in paths:
+        try:
+            t = read_trial(p, label_map=c.labels or None, vertical=c.frame.vertical, forward=c.frame.forward)
+        except InputError as exc:
+            notes.append(f"{p.name} left out: it could not be read ({exc.problem})")
+            out[p] = ("unreadable", "")
+            continue
+        m = motion_summary(t)
+        role, side = motion_role(m)
+        out[p] = (role, side)
+        what = {"static": "the static trial", "walking": "a walking trial", "hip": f"the {side} functional hip trial",
+                "knee": f"the {side} functional knee trial", "": "nothing"}[role]
+        notes.append(f"{p.name} taken as {what} by its content ({m.describe()})")
+    return out
 
 
 def load_session(path: str | Path) -> Session:
@@ -380,15 +488,19 @@ def load_session(path: str | Path) -> Session:
     folder = path.parent if path.is_file() else path
     toml = path if path.is_file() else folder / SESSION_FILE
     config = parse_session_toml(toml) if toml.is_file() else SessionConfig()
-    roles = discover_trials(folder, config.trials, source=toml if toml.is_file() else folder)
+    notes: list[str] = []
+    roles = discover_trials(folder, config.trials, source=toml if toml.is_file() else folder, config=config,
+                            notes=notes)
     subject = {k: v for k, v in vars(config.subject).items() if v is not None}
     conflicts: list[str] = []
+    warns: list[str] = []
+    estimates: dict = {}
     if roles["static"] is not None:
         from gaittool.io.read import read_trial
 
-        found = read_trial(roles["static"], label_map=config.labels or None, vertical=config.frame.vertical,
-                           forward=config.frame.forward).subject
-        for key, value in found.items():
+        static = read_trial(roles["static"], label_map=config.labels or None, vertical=config.frame.vertical,
+                            forward=config.frame.forward)
+        for key, value in static.subject.items():
             if key not in subject:
                 subject[key] = value
             elif isinstance(value, float) and isinstance(subject[key], (int, float)):
@@ -398,5 +510,62 @@ def load_session(path: str | Path) -> Session:
             elif str(value) != str(subject[key]):
                 conflicts.append(f"subject {key}: {SESSION_FILE} says {subject[key]!r}, "
                                  f"{roles['static'].name} says {value!r} ({SESSION_FILE} used)")
+        estimates = estimate_subject(static, subject)
+        for key, e in estimates.items():
+            subject[key] = e["value"]
+            warns.append(e["warning"])
+        warns.extend(stand_in_warnings(static))
     return Session(folder=folder.resolve(), config=config, subject=subject, conflicts=conflicts,
-                   out_dir=(folder / OUTPUT_DIR).resolve(), **roles)
+                   out_dir=(folder / OUTPUT_DIR).resolve(), notes=notes, warnings=warns, estimates=estimates, **roles)
+
+
+def estimate_subject(static, subject: dict) -> dict:
+    """Height and mass the session does not give, estimated from the static trial.
+
+    Height from the static markers (:func:`gaittool.model.stature.estimate_stature`), mass from the
+    plates the subject stands on (:func:`gaittool.dynamics.bodyweight.mass_from_plates`). Returns
+    ``{key: {"value", "method", "warning"}}`` for each value estimated (none where given or not estimable).
+    """
+    out: dict = {}
+    name = Path(static.source).name if static.source else "the static trial"
+    if not subject.get("mass"):
+        from gaittool.dynamics.bodyweight import mass_from_plates
+
+        m = mass_from_plates(static)
+        if m is not None:
+            out["mass"] = {"value": round(m.mass, 2), "method": m.method,
+                           "warning": f"body mass {m.mass:.1f} kg estimated {m.method} in {name}, not measured; "
+                                      f"give [subject] mass in {SESSION_FILE}"}
+    if not subject.get("height"):
+        from gaittool.model.stature import estimate_stature
+
+        h = estimate_stature(static, subject)
+        if h is not None:
+            out["height"] = {"value": round(h.height, 4), "method": h.method,
+                             "warning": f"height {h.height:.3f} m estimated {h.method} in {name}, not measured; "
+                                        f"give [subject] height in {SESSION_FILE}"}
+    return out
+
+
+def with_belt_speed(trial, config: SessionConfig):
+    """The trial with ``[treadmill] belt_speed`` as its belt speed where the file carries none."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    v = config.treadmill.belt_speed
+    if v is None or trial.belt_speeds:
+        return trial
+    return replace(trial, belt_speeds={"belt": np.full(trial.n_frames, float(v))})
+
+
+def stand_in_warnings(trial) -> list[str]:
+    """One sentence per HBM marker taken from a stand-in label (e.g. the OpenSim toe tip for MT2)."""
+    from gaittool.io.labels import stand_in_note
+
+    out = []
+    for name, label in sorted(trial.original_labels.items()):
+        note = stand_in_note(label, name)
+        if note:
+            out.append(note)
+    return out

@@ -23,6 +23,13 @@ markers: :func:`apply_label_map` copies the sacral trajectory into LPSIS and
 RPSIS where the file has no PSIS markers (the pelvis then has three distinct
 markers; the two PSIS coincide at the sacrum, as Plug-in Gait assumes).
 
+``R.Toe.Tip`` / ``L.Toe.Tip`` (the OpenSim tutorial's toe markers, on the tip of the 2nd toe)
+stand in for MT2 where the marker set has no 2nd-metatarsal marker: with the lowest priority
+of any MT2 alias, they give way to ``RMT2``, ``R.MT2``, ``RSMH`` or ``RTOE``. The foot's long
+axis then runs heel -> toe tip instead of heel -> 2nd metatarsal head; both lie in the foot's
+sagittal plane, so the axis direction is close, while the toe length shifts the foot's
+distal end. :func:`stand_in_note` says so in a sentence for the session warnings.
+
 Matching is case-insensitive.
 """
 from __future__ import annotations
@@ -81,6 +88,7 @@ _SIDED_ALIASES: tuple[tuple[str, str, int, str], ...] = (
     ("{S}.MT2", "MT2", 5, "dotted"),
     ("{S}.MT5", "MT5", 5, "dotted"),
     ("{S}.Toe.Lat", "MT5", 4, "OpenSim"),       # gait2392: lateral forefoot, 5th metatarsal head
+    ("{S}.Toe.Tip", "MT2", 2, "OpenSim toe tip"),  # stand-in: only where no MT2 alias is present
     # Qualisys / IOR (Cappozzo 1995) names
     ("{S}_IAS", "ASIS", 5, "Qualisys"),
     ("{S}_IPS", "PSIS", 5, "Qualisys"),
@@ -193,6 +201,20 @@ def map_labels(labels: Iterable[str], user_map: Mapping[str, str] | None = None)
         out[lab] = unique
         taken.add(unique)
     return out
+
+
+#: Marker sets whose alias stands in for a different landmark, and what to tell the user.
+STAND_INS: dict[str, str] = {
+    "OpenSim toe tip": "the toe tip stands in for the 2nd metatarsal head (the marker set has no MT2)",
+}
+
+
+def stand_in_note(label: str, name: str) -> str:
+    """A sentence when ``label`` was mapped onto ``name`` as a stand-in (``""`` otherwise)."""
+    hit = ALIASES.get(strip_prefix(label).upper())
+    if hit is None or hit[0] != name or hit[2] not in STAND_INS:
+        return ""
+    return f"{name} is taken from {strip_prefix(label)}: {STAND_INS[hit[2]]}"
 
 
 def marker_set_of(label: str) -> str:
