@@ -27,7 +27,7 @@ app = typer.Typer(
 
 # Command modules, in the order `gaittool --help` lists them.
 COMMANDS = (
-    "inspect", "calibrate", "solve", "events", "report", "batch", "export",
+    "init", "inspect", "calibrate", "solve", "events", "report", "batch", "export",
     "normative", "browse", "simulate",
 )
 

@@ -140,15 +140,20 @@ def calibrate_session(session: Session | str | Path, *, force: bool = False,
                                                           ("R", session.functional_knee_right)) if p}
         functional = functional_centres(hip_trials, knee_trials, static)
     subject = dict(session.subject)
+    explicit = dict(session.config.segments)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GaitWarning)
-        model = calibrate_static(static, subject, functional=functional,
-                                 extra_segments=dict(session.config.segments) or None)
+        model = calibrate_static(static, subject, functional=functional, extra_segments=explicit or None)
+        assignment = _extra_marker_assignment(session, model, explicit)
+        if any(a["segment"] != a["static_segment"] for a in assignment.values()):
+            segments = {**{m: a["segment"] for m, a in assignment.items()}, **explicit}
+            model = calibrate_static(static, subject, functional=functional, extra_segments=segments)
     model.calibration["inputs"] = inputs
     model.calibration["options"] = options
     model.calibration["functional"] = functional.report if functional else {}
     model.calibration["conflicts"] = list(session.conflicts)
     model.calibration["session_notes"] = list(session.notes)
+    model.calibration["extra_markers"] = assignment
     model.calibration["subject_estimates"] = {k: {"value": e["value"], "method": e["method"]}
                                               for k, e in session.estimates.items()}
     model.calibration.setdefault("warnings", [])
@@ -159,6 +164,24 @@ def calibrate_session(session: Session | str | Path, *, force: bool = False,
     save_model(model, out)
     progress("calibrate", 1.0)
     return model, out, True
+
+
+def _extra_marker_assignment(session: Session, model: Model, explicit: dict) -> dict:
+    """Extra markers' segments checked by rigidity over the functional and first two walking trials."""
+    from gaittool.model.extra_markers import assign_by_rigidity
+    from gaittool.model.markerset import HBM
+
+    if all(n in HBM or n in explicit for n in model.marker_names):
+        return {}
+    paths = [p for p in (session.functional_hip_left, session.functional_hip_right, session.functional_knee_left,
+                         session.functional_knee_right) if p] + list(session.walking[:2])
+    trials = []
+    for p in paths:
+        try:
+            trials.append(_read(session, p))
+        except InputError:
+            continue   # reported when the trial is solved
+    return assign_by_rigidity(model, trials, explicit)
 
 
 # ---------------------------------------------------------------------------------------- solve

@@ -465,13 +465,15 @@ def _roles_by_content(paths: list[Path], config: "SessionConfig | None", notes: 
     return out
 
 
-def load_session(path: str | Path) -> Session:
+def load_session(path: str | Path, *, ignore_toml: bool = False) -> Session:
     """Load a session from its folder (or its session.toml): configuration, trial files, subject.
 
     Parameters
     ----------
     path : str or Path
         The session folder, or its ``session.toml``.
+    ignore_toml : bool
+        Discover everything from the files alone, as if there were no session.toml (``gaittool init``).
 
     Returns
     -------
@@ -487,9 +489,10 @@ def load_session(path: str | Path) -> Session:
         raise InputError(path, "does not exist", "give a session folder or its session.toml")
     folder = path.parent if path.is_file() else path
     toml = path if path.is_file() else folder / SESSION_FILE
-    config = parse_session_toml(toml) if toml.is_file() else SessionConfig()
+    use_toml = toml.is_file() and not ignore_toml
+    config = parse_session_toml(toml) if use_toml else SessionConfig()
     notes: list[str] = []
-    roles = discover_trials(folder, config.trials, source=toml if toml.is_file() else folder, config=config,
+    roles = discover_trials(folder, config.trials, source=toml if use_toml else folder, config=config,
                             notes=notes)
     subject = {k: v for k, v in vars(config.subject).items() if v is not None}
     conflicts: list[str] = []

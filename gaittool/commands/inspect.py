@@ -1,4 +1,9 @@
-"""``gaittool inspect FILE|SESSION``: the pre-flight check of a trial or a session."""
+"""``gaittool inspect FILE|SESSION``: the pre-flight check of a trial or a session.
+
+Besides trials, it explains the two companion files a session may hold: an OpenSim ``.mot`` is
+shown as the force file of its TRC trial (``NAME_grf.mot`` beside ``NAME.trc``, read together),
+and a D-Flow record-module file is read for its belt speeds and events.
+"""
 from __future__ import annotations
 
 import json
@@ -20,7 +25,7 @@ def _longest_run(valid: np.ndarray) -> int:
     return int((ends - starts).max()) if len(starts) else 0
 
 
-def inspect_trial(path: str | Path, *, label_map=None, vertical=None, forward=None) -> dict:
+def inspect_trial(path: str | Path, *, label_map=None, vertical=None, forward=None, grf=None) -> dict:
     """The pre-flight summary of one trial as plain data (what ``inspect --json`` prints).
 
     Keys: file, rate_hz, frames, duration_s, up_axis, forward_axis, rotation, markers
@@ -31,7 +36,7 @@ def inspect_trial(path: str | Path, *, label_map=None, vertical=None, forward=No
     from gaittool.io.frame import axis_name
     from gaittool.io.read import read_trial
 
-    t = read_trial(path, label_map=label_map, vertical=vertical, forward=forward)
+    t = read_trial(path, label_map=label_map, vertical=vertical, forward=forward, grf=grf)
     R = t.rotation
     markers = {}
     for name in HBM_MARKERS:
@@ -57,6 +62,56 @@ def inspect_trial(path: str | Path, *, label_map=None, vertical=None, forward=No
         "subject": t.subject,
         "belts": {k: round(float(np.nanmean(v)), 3) for k, v in t.belt_speeds.items()},
     }
+
+
+def _mot_header(path: Path) -> list[str]:
+    """Column names of an OpenSim .mot/.sto file (the line after ``endheader``)."""
+    try:
+        with open(path, "r", encoding="utf-8", errors="replace") as fh:
+            for line in fh:
+                if line.strip().lower() == "endheader":
+                    return next(fh, "").split()
+    except OSError as exc:
+        raise InputError(path, f"cannot be read ({exc.strerror})", "check the file and its permissions") from None
+    return []
+
+
+def mot_trial(path: str | Path) -> Path:
+    """The TRC trial whose force file an OpenSim ``.mot`` is, or an InputError saying what it is instead."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "does not exist", "check the file name and folder")
+    columns = _mot_header(path)
+    if not any("force" in c.lower() for c in columns):
+        kind = "an OpenSim motion (coordinates) file" if columns else "not an OpenSim .mot file with an endheader line"
+        raise InputError(path, f"is {kind}, not ground reaction forces; gaittool reads .mot files only as "
+                         "the force file of a TRC trial", "inspect the trial's .trc (forces in NAME_grf.mot beside it)")
+    stem = path.stem[:-4] if path.stem.lower().endswith("_grf") else path.stem
+    trc = path.with_name(stem + ".trc")
+    if not trc.is_file() or not path.stem.lower().endswith("_grf"):
+        raise InputError(path, f"is an OpenSim force file whose TRC trial {stem}.trc is not beside it",
+                         f"put the markers in {stem}.trc and name the forces {stem}_grf.mot")
+    return trc
+
+
+def inspect_record(path: str | Path) -> dict:
+    """The summary of a D-Flow record-module file: duration, mean belt speeds and events."""
+    from gaittool.io.dflow import read_dflow_record
+
+    r = read_dflow_record(path)
+    return {"file": str(path), "kind": "D-Flow record module", "duration_s": round(float(r.time[-1] - r.time[0]), 3),
+            "rows": int(len(r.time)), "belts": {k: round(float(np.nanmean(v)), 3) for k, v in r.speeds.items()},
+            "events": [{"label": lab, "time_s": round(t, 4)} for lab, t in r.events]}
+
+
+def _print_record(info: dict) -> None:
+    e = typer.echo
+    e(f"{info['file']}: a D-Flow record-module file (belt speeds and events, no markers); it goes with "
+      "the mocap-module file of the same number (mocap-module-NNN.txt beside record-module-NNN.txt)")
+    e(f"  {info['rows']} rows over {info['duration_s']:g} s")
+    if info["belts"]:
+        e("  belt speed (mean m/s): " + ", ".join(f"{k} {v:.2f}" for k, v in info["belts"].items()))
+    e("  events: " + (", ".join(f"{ev['label']} at {ev['time_s']:g} s" for ev in info["events"]) or "none"))
 
 
 def _print(info: dict) -> None:
@@ -109,8 +164,10 @@ def register(app: typer.Typer) -> None:
                                                 forward=c.frame.forward))
                 except InputError as exc:
                     trials.append({"file": str(p), "error": str(exc)})
+            roles = session_roles(s)
             out = {"session": str(s.folder), "static": str(s.static) if s.static else None,
-                   "walking": [str(p) for p in s.walking], "subject": s.subject, "conflicts": s.conflicts,
+                   "walking": [str(p) for p in s.walking], "roles": roles, "subject": s.subject,
+                   "estimates": s.estimates, "conflicts": s.conflicts, "notes": s.notes, "warnings": s.warnings,
                    "trials": trials}
             failed = [t for t in trials if "error" in t]
             if as_json:
@@ -118,8 +175,14 @@ def register(app: typer.Typer) -> None:
             else:
                 typer.echo(f"session {s.folder}: static {s.static.name if s.static else '(none)'}, "
                            f"{len(s.walking)} walking trial(s)")
+                for name, role in roles.items():
+                    typer.echo(f"  {name}: {role}")
+                for msg in s.notes:
+                    typer.echo(f"note: {msg}")
                 typer.echo("subject: " + (", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
                                                     for k, v in s.subject.items()) or "(none)"))
+                for msg in s.warnings:
+                    typer.echo(f"warning: {msg}")
                 for msg in s.conflicts:
                     typer.echo(f"conflict: {msg}")
                 for info in trials:
@@ -130,8 +193,43 @@ def register(app: typer.Typer) -> None:
             if failed:
                 raise typer.Exit(code=InputError.exit_code)
             return
+        from gaittool.session import is_record_module
+
+        if target.suffix.lower() == ".mot":
+            trc = mot_trial(target)
+            info = inspect_trial(trc, grf=target)
+            info["force_file"] = str(target)
+            if as_json:
+                typer.echo(json.dumps(info, indent=2, default=str))
+            else:
+                typer.echo(f"{target} is the force file of the TRC trial {trc.name} (OpenSim ground reactions, "
+                           "read with it); that trial:")
+                _print(info)
+            return
+        if target.suffix.lower() in (".txt", ".tsv") and target.is_file() and is_record_module(target):
+            info = inspect_record(target)
+            if as_json:
+                typer.echo(json.dumps(info, indent=2, default=str))
+            else:
+                _print_record(info)
+            return
         info = inspect_trial(target)
         if as_json:
             typer.echo(json.dumps(info, indent=2, default=str))
         else:
             _print(info)
+
+
+def session_roles(session) -> dict[str, str]:
+    """File name -> its role in the session (``static``, ``functional hip (left)``, ``walking``)."""
+    roles = {}
+    for key, label in (("static", "static"), ("functional_hip_left", "functional hip (left)"),
+                       ("functional_hip_right", "functional hip (right)"),
+                       ("functional_knee_left", "functional knee (left)"),
+                       ("functional_knee_right", "functional knee (right)")):
+        p = getattr(session, key)
+        if p is not None:
+            roles[Path(p).name] = roles.get(Path(p).name, "") and roles[Path(p).name] + ", " + label or label
+    for p in session.walking:
+        roles[Path(p).name] = "walking"
+    return roles

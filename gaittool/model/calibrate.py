@@ -106,7 +106,8 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
     functional : FunctionalCentres, optional
         Functional hip centres / knee axes, used instead of Harrington / the static knee axis.
     extra_segments : dict marker -> segment name, optional
-        Segment of tracking markers beyond the HBM set (default: assigned automatically).
+        Segment of tracking markers beyond the HBM set (default: assigned automatically); None
+        leaves the marker out.
     use_medial : bool
         Use the medial knee/ankle markers where present (else the widths).
     """
@@ -278,6 +279,8 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
         else:
             if name not in assigned and (UPPER_BODY_LABEL.search(name) or PIG_VIRTUAL_POINT.match(name)):
                 continue
+            if name in assigned and assigned[name] is None:
+                continue   # on no segment (model/extra_markers.py)
             seg = assigned.get(name) or _nearest_segment(pos, centres, m)
             if seg is None or (seg in ("Abdomen", "Thorax") and not has_trunk):
                 continue   # unassigned, or on a trunk that is not tracked (it would pull the pelvis)
