@@ -460,8 +460,9 @@ def _roles_by_content(paths: list[Path], config: "SessionConfig | None", notes: 
         role, side = motion_role(m)
         out[p] = (role, side)
         what = {"static": "the static trial", "walking": "a walking trial", "hip": f"the {side} functional hip trial",
-                "knee": f"the {side} functional knee trial", "": "nothing"}[role]
-        notes.append(f"{p.name} taken as {what} by its content ({m.describe()})")
+                "knee": f"the {side} functional knee trial", "": ""}[role]
+        if role:
+            notes.append(f"{p.name} taken as {what} by its content ({m.describe()})")
     return out
 
 

@@ -38,3 +38,16 @@ def test_sacrum_stands_in_for_absent_psis_only():
     out, _ = apply_label_map({"LPSI": np.full((T, 3), 7.0), "SACR": sacr})
     np.testing.assert_array_equal(out["LPSIS"], 7.0)      # a real PSIS is never overwritten
     np.testing.assert_array_equal(out["RPSIS"], sacr)
+
+
+def test_opensim_toe_tip_stands_in_for_mt2_only_where_there_is_none():
+    from gaittool.io.labels import stand_in_note
+
+    m = map_labels(["R.Toe.Tip", "L.Toe.Tip", "R.Toe.Lat", "R.Heel"])
+    assert (m["R.Toe.Tip"], m["L.Toe.Tip"], m["R.Toe.Lat"]) == ("RMT2", "LMT2", "RMT5")
+    assert stand_in_note("R.Toe.Tip", "RMT2") == ("RMT2 is taken from R.Toe.Tip: the toe tip stands in for the "
+                                                  "2nd metatarsal head (the marker set has no MT2)")
+    assert stand_in_note("R.Toe.Lat", "RMT5") == "" and stand_in_note("RTOE", "RMT2") == ""
+    for mt2 in ("R.MT2", "RTOE", "RSMH"):        # any real MT2 marker wins; the toe tip keeps its name
+        m = map_labels(["R.Toe.Tip", mt2])
+        assert m[mt2] == "RMT2" and m["R.Toe.Tip"] == "R.Toe.Tip"
