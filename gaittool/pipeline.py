@@ -506,7 +506,8 @@ def report_session(session_dir: str | Path, *, out_pdf: str | Path | None = None
                       "medial_markers": model.calibration.get("medial_markers"),
                       "methods": model.calibration.get("methods", {}),
                       "filter": f"{options.cutoff_hz:g} Hz {options.filter_mode} Butterworth (2nd order)",
-                      "warnings": model.calibration.get("warnings", [])},
+                      "warnings": model.calibration.get("warnings", []),
+                      "trial roles": model.calibration.get("session_notes", [])},
             "conflicts": list(session.conflicts)}
     out = Path(out_pdf) if out_pdf else default_report_path(session)
     path = write_report(results, session=info, template=tpl, normative=norm, out_pdf=out)

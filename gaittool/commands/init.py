@@ -123,9 +123,12 @@ def session_toml_text(session, trial_infos: list[dict]) -> tuple[str, list[str]]
     treadmill = any(i.get("treadmill") for i in infos)
     lines.append("")
     lines.append("[treadmill]")
+    estimates = [(Path(i["file"]).name, i["belt_estimate"]) for i in infos if i.get("belt_estimate")]
     if treadmill and not any(i["belts"] for i in infos):
-        lines.append("# belt_speed = 1.0  # m/s: the walking trials look like treadmill walking and carry no belt")
-        lines.append("#                      speed; gaittool estimates it from the feet unless you give it here")
+        v = f"{estimates[0][1]:.2f}" if estimates else "1.0"
+        lines.append(f"# belt_speed = {v}  # m/s: the walking trials look like treadmill walking and carry no belt")
+        lines.append("#   speed; gaittool estimates it from the stance feet of each trial unless you give it here"
+                     + (f" ({estimates[0][0]}: {estimates[0][1]:.3f} m/s)" if estimates else ""))
     else:
         lines.append("# belt_speed = 1.0  # m/s, for treadmill trials whose files carry no belt speed")
     return "\n".join(lines) + "\n", todo
@@ -141,7 +144,9 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Write a commented session.toml from what the session's files hold (trials by role, subject, labels)."""
         from gaittool.commands.inspect import inspect_trial
-        from gaittool.gait.parameters import is_treadmill
+        import numpy as np
+
+        from gaittool.gait.parameters import estimate_belt_speed, is_treadmill
         from gaittool.io.atomic import atomic_write_text
         from gaittool.io.read import read_trial
         from gaittool.session import SESSION_FILE, load_session
@@ -159,6 +164,9 @@ def register(app: typer.Typer) -> None:
                 if p in s.walking:
                     t = read_trial(p)
                     info["treadmill"] = is_treadmill(t.markers, rate_hz=t.rate, belt_speeds=t.belt_speeds)
+                    if info["treadmill"] and not t.belt_speeds and t.events:
+                        v = estimate_belt_speed(t.markers, t.events, rate_hz=t.rate)
+                        info["belt_estimate"] = v if np.isfinite(v) else None
                 infos.append(info)
             except InputError as exc:
                 infos.append({"file": str(p), "error": str(exc)})

@@ -35,6 +35,7 @@ def inspect_trial(path: str | Path, *, label_map=None, vertical=None, forward=No
     from gaittool.dynamics.forceplates import plate_loads
     from gaittool.io.frame import axis_name
     from gaittool.io.read import read_trial
+    from gaittool.session import stand_in_warnings
 
     t = read_trial(path, label_map=label_map, vertical=vertical, forward=forward, grf=grf)
     R = t.rotation
@@ -61,6 +62,7 @@ def inspect_trial(path: str | Path, *, label_map=None, vertical=None, forward=No
         "events": [{"label": e.label, "side": e.side, "time_s": round(e.time, 4)} for e in t.events],
         "subject": t.subject,
         "belts": {k: round(float(np.nanmean(v)), 3) for k, v in t.belt_speeds.items()},
+        "stand_ins": stand_in_warnings(t),
     }
 
 
@@ -122,6 +124,8 @@ def _print(info: dict) -> None:
     e(f"  {'marker':<8}{'file label':<18}{'valid %':>8}{'longest gap':>13}")
     for name, m in info["markers"].items():
         e(f"  {name:<8}{m['label']:<18}{m['valid_pct']:>8.1f}{m['longest_gap_frames']:>13d}")
+    for note in info.get("stand_ins", ()):
+        e(f"  note: {note}")
     if info["missing_markers"]:
         e(f"  missing HBM markers: {' '.join(info['missing_markers'])}")
     if info["other_markers"]:
