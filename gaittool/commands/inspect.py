@@ -233,7 +233,8 @@ def session_roles(session) -> dict[str, str]:
                        ("functional_knee_right", "functional knee (right)")):
         p = getattr(session, key)
         if p is not None:
-            roles[Path(p).name] = roles.get(Path(p).name, "") and roles[Path(p).name] + ", " + label or label
+            name = Path(p).name
+            roles[name] = f"{roles[name]}, {label}" if name in roles else label
     for p in session.walking:
         roles[Path(p).name] = "walking"
     return roles

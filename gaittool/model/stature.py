@@ -27,6 +27,7 @@ import numpy as np
 from gaittool.errors import GaitWarning, InputError
 from gaittool.io.labels import strip_prefix
 from gaittool.io.trial import Trial
+from gaittool.model.calibrate import calibrate_static, static_pose
 
 #: Drillis & Contini (1966) via Winter (2009) Fig. 4.1: hip height 0.530 H less ankle height 0.039 H.
 LOWER_LIMB_FRACTION = 0.530 - 0.039
@@ -54,8 +55,6 @@ def estimate_stature(trial: Trial, subject: dict) -> StatureEstimate | None:
     ``subject`` supplies what static calibration needs besides the height (knee/ankle widths where the
     medial markers are absent, marker diameter); its mass and height are not used.
     """
-    from gaittool.model.calibrate import calibrate_static, static_pose
-
     pos, _ = static_pose(trial)
     radius = 0.5 * float(subject.get("marker_diameter") or 0.014)
     vertex = next((n for n in pos if strip_prefix(n).upper() in VERTEX_LABELS), None)
