@@ -157,7 +157,8 @@ def calibrate_session(session: Session | str | Path, *, force: bool = False,
     model.calibration["subject_estimates"] = {k: {"value": e["value"], "method": e["method"]}
                                               for k, e in session.estimates.items()}
     model.calibration.setdefault("warnings", [])
-    model.calibration["warnings"] = list(session.warnings) + model.calibration["warnings"]
+    model.calibration["warnings"] = list(session.warnings) + model.calibration["warnings"] + [
+        f"extra marker {m}: {a['method']}" for m, a in assignment.items() if a["segment"] != a["static_segment"]]
     for w in caught:
         if str(w.message) not in model.calibration["warnings"]:
             model.calibration["warnings"].append(str(w.message))
