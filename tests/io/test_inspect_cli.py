@@ -108,7 +108,7 @@ def test_inspect_reads_a_dflow_record_module(tmp_path, capsys):
     assert info["belts"] == {"left": 1.0, "right": 1.2} and info["events"] == [{"label": "A", "time_s": 12.0}]
 
 
-def test_inspect_session_prints_roles_notes_and_estimates(tmp_path):
+def test_inspect_session_prints_roles_and_notes(tmp_path):
     _file(tmp_path)
     (tmp_path / "walk02.c3d").symlink_to(tmp_path / "missing.c3d")
     r = CliRunner().invoke(app, ["inspect", str(tmp_path)])
