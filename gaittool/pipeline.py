@@ -76,8 +76,11 @@ def session_options(session: Session, **overrides) -> SolveOptions:
 
 
 def _read(session: Session, path: Path) -> Trial:
+    from gaittool.session import with_belt_speed
+
     f = session.config.frame
-    return read_trial(path, label_map=session.config.labels or None, vertical=f.vertical, forward=f.forward)
+    trial = read_trial(path, label_map=session.config.labels or None, vertical=f.vertical, forward=f.forward)
+    return with_belt_speed(trial, session.config)
 
 
 def _subject_name(session: Session) -> str:
@@ -138,22 +141,52 @@ def calibrate_session(session: Session | str | Path, *, force: bool = False,
                                                           ("R", session.functional_knee_right)) if p}
         functional = functional_centres(hip_trials, knee_trials, static)
     subject = dict(session.subject)
+    explicit = dict(session.config.segments)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GaitWarning)
-        model = calibrate_static(static, subject, functional=functional,
-                                 extra_segments=dict(session.config.segments) or None,
-                                 convention=session.config.options.angle_convention)
+        convention = session.config.options.angle_convention
+        model = calibrate_static(static, subject, functional=functional, extra_segments=explicit or None,
+                                 convention=convention)
+        assignment = _extra_marker_assignment(session, model, explicit)
+        if any(a["segment"] != a["static_segment"] for a in assignment.values()):
+            segments = {**{m: a["segment"] for m, a in assignment.items()}, **explicit}
+            model = calibrate_static(static, subject, functional=functional, extra_segments=segments,
+                                     convention=convention)
     model.calibration["inputs"] = inputs
     model.calibration["options"] = options
     model.calibration["functional"] = functional.report if functional else {}
     model.calibration["conflicts"] = list(session.conflicts)
+    model.calibration["session_notes"] = list(session.notes)
+    model.calibration["extra_markers"] = assignment
+    model.calibration["subject_estimates"] = {k: {"value": e["value"], "method": e["method"]}
+                                              for k, e in session.estimates.items()}
     model.calibration.setdefault("warnings", [])
+    model.calibration["warnings"] = list(session.warnings) + model.calibration["warnings"] + [
+        f"extra marker {m}: {a['method']}" for m, a in assignment.items() if a["segment"] != a["static_segment"]]
     for w in caught:
         if str(w.message) not in model.calibration["warnings"]:
             model.calibration["warnings"].append(str(w.message))
     save_model(model, out)
     progress("calibrate", 1.0)
     return model, out, True
+
+
+def _extra_marker_assignment(session: Session, model: Model, explicit: dict) -> dict:
+    """Extra markers' segments checked by rigidity over the functional and first two walking trials."""
+    from gaittool.model.extra_markers import assign_by_rigidity
+    from gaittool.model.markerset import HBM
+
+    if all(n in HBM or n in explicit for n in model.marker_names):
+        return {}
+    paths = [p for p in (session.functional_hip_left, session.functional_hip_right, session.functional_knee_left,
+                         session.functional_knee_right) if p] + list(session.walking[:2])
+    trials = []
+    for p in paths:
+        try:
+            trials.append(_read(session, p))
+        except InputError:
+            continue   # reported when the trial is solved
+    return assign_by_rigidity(model, trials, explicit)
 
 
 # ---------------------------------------------------------------------------------------- solve
@@ -494,7 +527,8 @@ def report_session(session_dir: str | Path, *, out_pdf: str | Path | None = None
                       "medial_markers": model.calibration.get("medial_markers"),
                       "methods": model.calibration.get("methods", {}),
                       "filter": f"{options.cutoff_hz:g} Hz {options.filter_mode} Butterworth (2nd order)",
-                      "warnings": model.calibration.get("warnings", [])},
+                      "warnings": model.calibration.get("warnings", []),
+                      "trial roles": model.calibration.get("session_notes", [])},
             "conflicts": list(session.conflicts)}
     out = Path(out_pdf) if out_pdf else default_report_path(session)
     path = write_report(results, session=info, template=tpl, normative=norm, out_pdf=out)
