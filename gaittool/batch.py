@@ -5,7 +5,7 @@ A session is a folder with a ``session.toml`` or with trial files including a st
 (``gaittool.session.discover_trials`` decides the roles). The per-session work is a function
 ``stage(session_dir, *, template, normative, force, progress) -> Path`` (default
 :func:`gaittool.pipeline.report_session`) and the up-to-date test a function
-``is_up_to_date(session_dir, *, template) -> bool`` (default
+``is_up_to_date(session_dir, *, template, normative) -> bool`` (default
 :func:`gaittool.pipeline.session_is_up_to_date`); both can be injected (tests, other pipelines) and
 must be picklable (module-level functions) because they run in worker processes.
 """
@@ -176,7 +176,7 @@ def run_batch(root: str | Path, *, jobs: int = 1, force: bool = False, since: _d
     for s in sessions:
         if since is not None and _dt.datetime.fromtimestamp(_newest_input(s)) < since:
             record(SessionOutcome(str(s), "skipped", f"not changed since {since.isoformat(sep=' ')}"))
-        elif not force and check(s, template=template):
+        elif not force and check(s, template=template, normative=normative):
             record(SessionOutcome(str(s), "skipped", "report up to date"))
         else:
             todo.append(s)
@@ -214,13 +214,17 @@ def _run_pool(todo, jobs, stage, template, normative, force, record) -> list[Pat
 
 
 def write_summary(summary: BatchSummary, path: str | Path) -> Path:
-    """The machine-readable summary (JSON): counts, then one entry per session."""
-    data = {"format": "gaittool batch summary", "gaittool_version": __version__, "root": summary.root,
-            "started": summary.started, "finished": summary.finished,
-            "counts": {s: summary.count(s) for s in ("done", "skipped", "failed")},
-            "sessions": [asdict(o) for o in summary.outcomes]}
+    """The machine-readable summary (JSON): :func:`summary_fields` under a format name and the version."""
+    data = {"format": "gaittool batch summary", "gaittool_version": __version__, **summary_fields(summary)}
     atomic_write_text(path, json.dumps(data, indent=1) + "\n")
     return Path(path)
+
+
+def summary_fields(summary: BatchSummary) -> dict:
+    """Root, start and finish times, counts by status, then one entry per session (docs/cli.md)."""
+    return {"root": summary.root, "started": summary.started, "finished": summary.finished,
+            "counts": {s: summary.count(s) for s in ("done", "skipped", "failed")},
+            "sessions": [asdict(o) for o in summary.outcomes]}
 
 
 def parse_since(text: str) -> _dt.datetime:

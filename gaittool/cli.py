@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 import sys
+import warnings
 from typing import Annotated
 
 import typer
@@ -23,6 +24,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # plain help and one-line usage errors, the same in a terminal and a log
 )
 
 # Command modules, in the order `gaittool --help` lists them.
@@ -56,34 +58,38 @@ _register_commands()
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point: run the app, turning a GaitError into one line on stderr and its exit code."""
-    debug = "--debug" in (argv if argv is not None else sys.argv[1:])
+    """Entry point: run the app and return its exit code (docs/cli.md, "Exit codes").
+
+    Usage mistakes are typer's own: the usage, ``Error: ...`` on one line, exit 2 (typer prints
+    them in standalone mode, so gaittool never touches the click typer ships). A
+    :class:`~gaittool.errors.GaitError` is one sentence and its exit code; any other exception is
+    a bug: one sentence with the ``--debug`` hint and exit 70 (EX_SOFTWARE of BSD sysexits.h).
+    """
+    args = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in args
     try:
-        rc = app(args=argv, standalone_mode=False)
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            app(args=args, prog_name="gaittool", standalone_mode=True)
+    except SystemExit as exc:  # typer ends every run, success included, with sys.exit(code)
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     except GaitError as exc:
         if debug:
             raise
         typer.echo(f"error: {exc}", err=True)
         return exc.exit_code
-    except typer.Exit as exc:
-        return exc.exit_code
-    except typer.Abort:
-        typer.echo("aborted", err=True)
-        return 130
-    except KeyboardInterrupt:
-        typer.echo("interrupted", err=True)
-        return 130
     except Exception as exc:  # a bug: say so, traceback only with --debug
-        import click
-        if isinstance(exc, click.ClickException):
-            exc.show()
-            return exc.exit_code
         if debug:
             raise
-        typer.echo(f"internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback, "
-                   "and please report it)", err=True)
+        typer.echo(f"internal error: {type(exc).__name__}: {exc} (run the same command with --debug for the "
+                   "traceback, and please report it)", err=True)
         return 70
-    return rc if isinstance(rc, int) else 0
+    return 0
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line on stderr (``warning: ...``), without Python's source-line echo."""
+    typer.echo(f"warning: {message}", err=True)
 
 
 def run() -> None:  # pragma: no cover - console script shim

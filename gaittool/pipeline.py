@@ -424,8 +424,30 @@ def default_report_path(session: Session) -> Path:
     return session.out_dir / f"{session.folder.name}_report.pdf"
 
 
-def session_is_up_to_date(session_dir: str | Path, *, template: str = "clinical") -> bool:
-    """Whether the session's report exists and every stage behind it is up to date."""
+def _report_stamp(session: Session, template: str, normative: str | Path | None) -> dict:
+    """What a session's default report is made from: template, normative data, results files, version.
+
+    The results files' hashes cover the trials, the model and session.toml (their provenance holds
+    those hashes), so an equal stamp means an unchanged report."""
+    def source(x):
+        p = Path(x) if x is not None else None
+        return {"name": str(x) if x is not None else None,
+                "sha256": file_hash(p) if p is not None and p.is_file() else None}
+
+    from gaittool.results.store import result_paths
+
+    files = [f for m in results_paths(session) for f in result_paths(m)]
+    return {"template": source(template), "normative": source(normative), "gaittool_version": __version__,
+            "results": {f.name: file_hash(f) if f.is_file() else None for f in files}}
+
+
+def _stamp_path(pdf: Path) -> Path:
+    return pdf.with_suffix(".json")
+
+
+def session_is_up_to_date(session_dir: str | Path, *, template: str = "clinical",
+                          normative: str | Path | None = None) -> bool:
+    """Whether the session's default report exists and was made from the current stages, template and normative data."""
     try:
         session = load_session(session_dir)
     except GaitError:
@@ -436,13 +458,15 @@ def session_is_up_to_date(session_dir: str | Path, *, template: str = "clinical"
     options = session_options(session)
     if not all(trial_is_up_to_date(session, p, options) for p in session.walking):
         return False
-    stamp = pdf.with_suffix(".json")
+    return _report_is_current(session, pdf, template, normative)
+
+
+def _report_is_current(session: Session, pdf: Path, template: str, normative) -> bool:
     try:
-        info = json.loads(stamp.read_text())
+        stored = json.loads(_stamp_path(pdf).read_text())
     except (OSError, ValueError):
         return False
-    newest = max(m.stat().st_mtime for m in results_paths(session))
-    return info.get("template") == template and pdf.stat().st_mtime >= newest
+    return pdf.is_file() and stored == _report_stamp(session, template, normative)
 
 
 def report_session(session_dir: str | Path, *, out_pdf: str | Path | None = None, template: str = "clinical",
@@ -479,9 +503,12 @@ def report_session(session_dir: str | Path, *, out_pdf: str | Path | None = None
                       "warnings": model.calibration.get("warnings", [])},
             "conflicts": list(session.conflicts)}
     out = Path(out_pdf) if out_pdf else default_report_path(session)
+    if out_pdf is None and not force and _report_is_current(session, out, template, normative):
+        progress("report up to date", 1.0)  # nothing changed: the PDF is left as it is
+        return out
     path = write_report(results, session=info, template=tpl, normative=norm, out_pdf=out)
     if out_pdf is None:
         from gaittool.io.atomic import atomic_write_text
-        atomic_write_text(out.with_suffix(".json"), json.dumps({"template": template, "gaittool_version": __version__}))
+        atomic_write_text(_stamp_path(out), json.dumps(_report_stamp(session, template, normative), indent=1))
     progress("report", 1.0)
     return path

@@ -6,22 +6,27 @@ from typing import Annotated
 
 import typer
 
+from gaittool.commands._output import Output, Quiet, Verbose
+
 
 def register(app: typer.Typer) -> None:
+    """Add the ``calibrate`` command to the app."""
+
     @app.command("calibrate")
     def calibrate(
-        session: Annotated[Path, typer.Argument(help="Session folder (or its session.toml).")],
+        session: Annotated[Path, typer.Argument(metavar="SESSION", help="Session folder (or its session.toml).")],
         force: Annotated[bool, typer.Option("--force", help="Recalibrate even if the model file is up to date.")] = False,
+        quiet: Quiet = False, verbose: Verbose = False,
     ):
         """Calibrate the HBM-Gait subject model (static + optional functional trials) and print a summary."""
-        from gaittool.commands._progress import progress_bar
         from gaittool.pipeline import calibrate_session
         from gaittool.session import load_session
 
+        out = Output(quiet, verbose)
         s = load_session(session)
-        with progress_bar("calibrate") as progress:
+        with out.progress("calibrate") as progress:
             model, path, ran = calibrate_session(s, force=force, progress=progress)
-        typer.echo(format_model_summary(model, path, ran))
+        out.say(format_model_summary(model, path, ran))
 
 
 def format_model_summary(model, path: Path, ran: bool) -> str:

@@ -6,54 +6,63 @@ from typing import Annotated, Optional
 
 import typer
 
+from gaittool.commands._output import Json, Output, Quiet, Verbose
+
 
 def register(app: typer.Typer) -> None:
     """Add the ``report`` command to the app."""
 
     @app.command("report")
     def report(
-        sessions: Annotated[list[Path], typer.Argument(help="Session folder(s) (or their session.toml).")],
+        sessions: Annotated[list[Path], typer.Argument(metavar="SESSION",
+                                                       help="Session folder(s) (or their session.toml).")],
         out: Annotated[Optional[Path], typer.Option("--out", "-o", help="PDF path (one session only; "
-                                                    "default SESSION/gaittool/report-TEMPLATE.pdf).")] = None,
+                                                    "default SESSION/gaittool/SESSION_report.pdf).")] = None,
         template: Annotated[str, typer.Option("--template", "-t", help="Bundled template name (clinical, summary) "
                                               "or a template .toml file.")] = "clinical",
         normative: Annotated[Optional[Path], typer.Option("--normative", "-n", help="Normative data file "
                                                           "(gaittool JSON, pyCGM2 table, Vicon .gcd ...).")] = None,
         force: Annotated[bool, typer.Option("--force", help="Rerun every stage even if up to date.")] = False,
+        as_json: Json = False, quiet: Quiet = False, verbose: Verbose = False,
     ):
-        """Run every out-of-date stage of each session and write its PDF report."""
-        from rich.console import Console
-        from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
-
+        """Run every out-of-date stage of each session and write its PDF report (left as it is when up to date)."""
+        from gaittool import pipeline
         from gaittool.errors import GaitError, InputError
-        from gaittool.pipeline import report_session
         from gaittool.report.template import load_template
 
+        show = Output(quiet, verbose, as_json)
         if out is not None and len(sessions) > 1:
             raise InputError(out, "was given with several sessions", "drop -o (each report goes to its session) "
                              "or report one session at a time")
         load_template(template)  # a bad template fails before any stage runs
-        console = Console(stderr=True)
-        failed = []
+        done, failed = [], []
         for session in sessions:
-            with Progress(SpinnerColumn(), TextColumn("[bold]{task.fields[session]}[/] {task.description}"),
-                          BarColumn(), TimeElapsedColumn(), console=console, transient=True) as bar:
-                task = bar.add_task("starting", total=None, session=session.name)
-
-                def progress(message, fraction=None):
-                    bar.update(task, description=str(message), completed=None if fraction is None else 100 * fraction,
-                               total=None if fraction is None else 100)
-
-                try:
-                    pdf = report_session(session, out_pdf=out, template=template, normative=normative,
-                                         force=force, progress=progress)
-                except GaitError as exc:
-                    if len(sessions) == 1:
-                        raise
+            entry = {"session": str(session), "status": "", "pdf": None, "error": None}
+            try:
+                if out is None and not force and pipeline.session_is_up_to_date(session, template=template,
+                                                                                  normative=normative):
+                    pdf = pipeline.default_report_path(pipeline.load_session(session))
+                    entry.update(status="up to date", pdf=str(pdf))
+                    show.say(f"up to date: {pdf}")
+                else:
+                    with show.progress(session.name) as progress:
+                        pdf = pipeline.report_session(session, out_pdf=out, template=template, normative=normative,
+                                                      force=force, progress=progress)
+                    entry.update(status="written", pdf=str(pdf))
+                    show.say(f"wrote {pdf}")
+            except GaitError as exc:
+                if len(sessions) == 1 and not as_json:
+                    raise
+                if len(sessions) > 1 and not as_json:
                     typer.echo(f"error: {exc}", err=True)
-                    failed.append(session)
-                    continue
-            typer.echo(f"wrote {pdf}")
+                entry.update(status="failed", error=str(exc))
+                failed.append(exc)
+            done.append(entry)
+        show.emit("report", {"template": template, "normative": str(normative) if normative else None,
+                             "reports": done})
+        if len(failed) == 1 and len(sessions) == 1:
+            raise failed[0]
         if failed:
-            raise GaitError(", ".join(str(s) for s in failed), f"{len(failed)} of {len(sessions)} reports failed",
-                            "see the errors above")
+            raise GaitError(", ".join(e["session"] for e in done if e["status"] == "failed"),
+                            f"{len(failed)} of {len(sessions)} reports failed",
+                            "see each report's error in the JSON" if as_json else "see the errors above")

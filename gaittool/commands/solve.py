@@ -6,31 +6,60 @@ from typing import Annotated, Optional
 
 import typer
 
+from gaittool.commands._output import Json, Output, Quiet, Verbose, json_number
+
 
 def register(app: typer.Typer) -> None:
+    """Add the ``solve`` command to the app."""
+
     @app.command("solve")
     def solve(
-        session: Annotated[Path, typer.Argument(help="Session folder (or its session.toml).")],
+        session: Annotated[Path, typer.Argument(metavar="SESSION", help="Session folder (or its session.toml).")],
         trial: Annotated[Optional[list[Path]], typer.Option("--trial", help="Only these walking trials.")] = None,
         cutoff: Annotated[Optional[float], typer.Option("--cutoff", help="Low-pass cut-off, Hz (default 6, max 20).")] = None,
         no_muscles: Annotated[bool, typer.Option("--no-muscles", help="Skip the muscle force estimation.")] = False,
         force: Annotated[bool, typer.Option("--force", help="Recompute even what is up to date.")] = False,
+        as_json: Json = False, quiet: Quiet = False, verbose: Verbose = False,
     ):
         """Solve every walking trial of a session and write TRIAL.mox + TRIAL.gaittool.json."""
-        from gaittool.commands._progress import progress_bar
+        from gaittool.commands.events import gait_json
         from gaittool.pipeline import session_options, solve_session
         from gaittool.session import load_session
 
+        out = Output(quiet, verbose, as_json)
         s = load_session(session)
         options = session_options(s, cutoff_hz=cutoff, muscles=False if no_muscles else None)
-        with progress_bar("solve") as progress:
+        with out.progress("solve") as progress:
             outs = solve_session(s, force=force, options=options, trials=[t.resolve() for t in trial] if trial else None,
                                  progress=progress)
         for o in outs:
-            typer.echo(format_solve_summary(o))
+            out.say(format_solve_summary(o))
+        out.emit("solve", {"session": str(s.folder), "options": options.as_dict(),
+                           "trials": [{**solve_json(o), **gait_json(o.gait, o.kinematics.rate)} for o in outs]})
+
+
+def solve_json(o) -> dict:
+    """The solve figures of one trial as ``--json`` fields (docs/cli.md), SI units."""
+    import numpy as np
+
+    k = o.kinematics
+    doc = {"trial": o.path.stem, "file": o.trial.source, "results": str(o.path),
+           "frames": int(len(k.time)), "rate_hz": float(k.rate),
+           "marker_rms_m": {"mean": json_number(np.nanmean(k.frame_rms)), "max": json_number(np.nanmax(k.frame_rms))},
+           "dof_frames": {"bridged": int((k.dof_status == 1).sum()), "missing": int((k.dof_status == 2).sum())},
+           "pelvis_residual_force_n": None, "largest_reserve_nm": None,
+           "valid_cycles": {"kinematics": sum(c.valid_kinematics for c in o.gait.cycles),
+                            "kinetics": sum(c.valid_kinetics for c in o.gait.cycles), "total": len(o.gait.cycles)}}
+    if o.dynamics is not None:
+        f = np.linalg.norm(o.dynamics.tau[:, :3], axis=1)
+        doc["pelvis_residual_force_n"] = {"rms": json_number(np.sqrt(np.nanmean(f ** 2))), "peak": json_number(np.nanmax(f))}
+    if o.muscles is not None:
+        doc["largest_reserve_nm"] = json_number(max(float(np.nanmax(np.abs(o.muscles.reserve[s]))) for s in "RL"))
+    return doc
 
 
 def format_solve_summary(o) -> str:
+    """Plain-text summary of one solved trial: frames, marker fit, residuals, reserves, cycles, notes."""
     import numpy as np
 
     k = o.kinematics

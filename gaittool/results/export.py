@@ -1,7 +1,8 @@
 """Exports of a results file for other tools: CSV, OpenSim .mot (coordinates) and .sto (moments).
 
-* CSV: ``time`` + one column per time-series channel at the trial's rate; the first row holds the
-  labels, the second the units; a missing sample is an empty field.
+* CSV: ``time`` + one column per time-series channel at the trial's rate; one header row whose
+  names carry the unit in brackets (``time [s]``, ``Rotation RKneeFlex [deg]``), so that
+  spreadsheets and ``pandas.read_csv`` read numbers; a missing sample is an empty field.
 * ``.mot``: the clinical angles as gait2392 coordinates in degrees (``inDegrees=yes``), the pelvis
   translation in metres, in OpenSim's ground frame (X forward, Y up, Z right; gaittool's lab frame
   is X forward, Y left, Z up). The pelvis orientation is re-decomposed exactly into gait2392's
@@ -80,17 +81,30 @@ def _fmt_column(x: np.ndarray, decimals: int, missing: str) -> list[str]:
 
 
 def export_csv(results: TrialResults, path: str | PathLike) -> Path:
-    """Write every time-series channel at the trial rate as CSV (labels row, units row, data rows)."""
+    """Write every time-series channel at the trial rate as CSV: one ``label [unit]`` header row, then the data."""
     rate, n = _time_base(results)
     chosen = [ch for ch in results.channels.values() if ch.rate == rate and len(ch.data) == n]
     cols = [_fmt_column(np.arange(n) / rate, 4, "")]
     cols += [_fmt_column(ch.data, channel_decimals(ch.label), "") for ch in chosen]
-    head = ",".join(_csv_field(x) for x in ["time"] + [ch.label for ch in chosen])
-    units = ",".join(_csv_field(x) for x in ["s"] + [ch.unit for ch in chosen])
+    head = ",".join(_csv_field(csv_name(label, unit)) for label, unit in
+                    [("time", "s")] + [(ch.label, ch.unit) for ch in chosen])
     body = "\n".join(",".join(row) for row in zip(*cols))
     path = Path(path)
-    atomic_write_text(path, f"{head}\n{units}\n{body}\n")
+    atomic_write_text(path, f"{head}\n{body}\n")
     return path
+
+
+def csv_name(label: str, unit: str) -> str:
+    """The CSV column name of a channel: ``"Rotation RKneeFlex [deg]"``, the bare label when it has no unit."""
+    return f"{label} [{unit}]" if unit else label
+
+
+def split_csv_name(name: str) -> tuple[str, str]:
+    """(label, unit) of a CSV column name (inverse of :func:`csv_name`)."""
+    if name.endswith("]") and " [" in name:
+        label, _, unit = name[:-1].rpartition(" [")
+        return label, unit
+    return name, ""
 
 
 def _csv_field(text: str) -> str:
@@ -103,10 +117,11 @@ def read_csv(path: str | PathLike) -> tuple[list[str], list[str], np.ndarray]:
 
     with open(path, newline="", encoding="utf-8") as fh:
         rows = list(csv.reader(fh))
-    if len(rows) < 2:
-        raise InputError(path, "has fewer than two header rows", "give a CSV written by gaittool export")
-    data = np.array([[float(v) if v != "" else np.nan for v in r] for r in rows[2:]], dtype=float)
-    return rows[0], rows[1], data.reshape(-1, len(rows[0]))
+    if not rows:
+        raise InputError(path, "is empty", "give a CSV written by gaittool export")
+    labels, units = zip(*(split_csv_name(name) for name in rows[0])) if rows[0] else ((), ())
+    data = np.array([[float(v) if v != "" else np.nan for v in r] for r in rows[1:]], dtype=float)
+    return list(labels), list(units), data.reshape(-1, len(rows[0]))
 
 
 def pelvis_to_osim(tilt_deg: np.ndarray, obl_deg: np.ndarray, rot_deg: np.ndarray) -> np.ndarray:

@@ -46,6 +46,25 @@ def test_csv_round_trip(tmp_path, stored):
     assert "Walking.Speed" not in labels and "L.Rotation PelvicTil" not in labels   # no time series
 
 
+def test_csv_has_one_header_row_with_units_in_the_names(tmp_path, stored):
+    """Read with the csv module alone, as a spreadsheet or pandas.read_csv would: row 1 names, then numbers."""
+    import csv
+
+    results = read_results(stored)
+    with open(export_csv(results, tmp_path / "walk01.csv"), newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    head, body = rows[0], rows[1:]
+    assert head[0] == "time [s]"
+    assert "Rotation RKneeFlex [deg]" in head and "Moment RKneeFlex [Nm/kg]" in head
+    assert len(head) == len(set(head)) and len(body) == 300
+    for row in body:                      # every field is a number or empty (a missing sample)
+        assert len(row) == len(head)
+        [float(v) for v in row if v != ""]
+    knee = [float(r[head.index("Rotation RKneeFlex [deg]")]) for r in body]
+    np.testing.assert_allclose(knee, results.channels["Rotation RKneeFlex"].data, atol=5e-4)
+    assert float(body[150][0]) == pytest.approx(1.5)
+
+
 def test_mot_sign_mapping(tmp_path):
     # knee flexion 30 -> knee_angle -30; pronation 5 -> subtalar -5; trunk forward 10 -> lumbar_extension -10;
     # pure anterior pelvic tilt 12 -> pelvis_tilt -12 (gait2392 positive tilt lifts the front)

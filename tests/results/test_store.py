@@ -16,8 +16,9 @@ from gaittool.results.store import (is_stale, make_sidecar, make_trial_results, 
                                     write_results)
 from tests.results.synthetic import MASS, make_stages
 
-xmlschema = pytest.importorskip("xmlschema")
-XSD = Path(__file__).resolve().parents[2] / ".." / "shared" / "spec" / "mox" / "moxie_viewer.xsd"
+# The MoXie schema (VUmc) carries no licence, so it is not shipped: validated where ../shared has it.
+SPEC = Path(__file__).resolve().parents[2] / ".." / "shared" / "spec" / "mox"
+XSD = SPEC / "moxie_viewer.xsd"
 
 INPUTS = {"session/walk01.c3d": "a" * 64, "session/static.c3d": "b" * 64, "session/S01.model.json": "c" * 64}
 OPTIONS = {"cutoff_hz": 6.0, "hjc": "harrington", "filter": "zero-lag"}
@@ -41,12 +42,18 @@ def results():
     return make_results()
 
 
-def test_pair_is_written_and_schema_valid(tmp_path, results):
+def test_pair_is_written(tmp_path, results):
     path = write_results(tmp_path, results)
     assert path == tmp_path / "walk01.mox"
-    assert (tmp_path / "walk01.gaittool.json").is_file()
-    xmlschema.XMLSchema(str(XSD)).validate(str(path))
+    assert json.loads((tmp_path / "walk01.gaittool.json").read_text())["subject"]["mass"] == MASS
     assert sorted(p.name for p in tmp_path.iterdir()) == ["walk01.gaittool.json", "walk01.mox"]
+
+
+def test_written_mox_is_schema_valid(tmp_path, results):
+    xmlschema = pytest.importorskip("xmlschema")
+    if not XSD.exists():
+        pytest.skip(f"{XSD} is absent (the MoXie schema has no licence to ship it)")
+    xmlschema.XMLSchema(str(XSD)).validate(str(write_results(tmp_path, results)))
 
 
 def test_round_trip_restores_values_nan_and_rates(tmp_path, results):
@@ -104,7 +111,7 @@ def test_read_by_any_of_the_three_paths(tmp_path, results):
 
 
 def test_foreign_mox_without_sidecar(tmp_path):
-    mox = Path(__file__).resolve().parents[2] / ".." / "shared" / "spec" / "mox" / "nwalk02.mox"
+    mox = SPEC / "nwalk02.mox"
     if not mox.exists():
         pytest.skip(f"{mox} is absent")
     back = read_results(mox)
