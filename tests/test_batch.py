@@ -22,6 +22,8 @@ def fake_stage(session, *, template, normative, force, progress):
         raise InputError(session / "walk01.c3d", "is not a C3D file (bad header)", "re-export it")
     if (session / "CRASH").exists():
         os._exit(11)  # a worker dying in native code
+    if (session / "NOSTATIC").exists():
+        raise InputError(session, "has no static trial", "name it in session.toml [trials] static")
     out = session / "gaittool" / f"report-{template}.pdf"
     out.parent.mkdir(exist_ok=True)
     out.write_bytes(b"%PDF-1.4 fake")
@@ -29,7 +31,7 @@ def fake_stage(session, *, template, normative, force, progress):
     return out
 
 
-def fake_up_to_date(session, *, template):
+def fake_up_to_date(session, *, template, normative=None):
     """Up to date when the report exists and is newer than every input file of the session."""
     session = Path(session)
     pdf = session / "gaittool" / f"report-{template}.pdf"
@@ -38,10 +40,10 @@ def fake_up_to_date(session, *, template):
     return all(p.stat().st_mtime <= pdf.stat().st_mtime for p in session.iterdir() if p.is_file())
 
 
-def _lab(tmp_path, n=4, corrupt=(2,), crash=()):
+def _lab(tmp_path, n=4, corrupt=(2,), crash=(), visit="2026-12-01"):
     root = tmp_path / "lab"
     for i in range(n):
-        s = root / f"patient{i}" / "2026-12-01"
+        s = root / f"patient{i}" / visit
         s.mkdir(parents=True)
         if i % 2:
             (s / "session.toml").write_text("[subject]\nmass = 70.0\n")
@@ -162,3 +164,36 @@ def test_real_pipeline_batch(tmp_path, shared_data, capsys):
     summary = json.loads((root / SUMMARY_FILE).read_text())
     status = {Path(s["session"]).name: s for s in summary["sessions"]}
     assert status["good"]["status"] == "skipped" and status["bad"]["status"] == "failed"
+
+
+def test_cli_names_each_session_by_its_path_below_root_and_keeps_brackets(tmp_path, monkeypatch, capsys):
+    """Every patient's visit folder is called v1: the lines say patient0/v1 ..., and rich markup eats nothing."""
+    root = _lab(tmp_path, n=3, corrupt=(), visit="v1")
+    (root / "patient1" / "v1" / "NOSTATIC").write_text("")
+    monkeypatch.setattr(batch, "_default_stage", lambda: fake_stage)
+    monkeypatch.setattr(batch, "_default_up_to_date", lambda: fake_up_to_date)
+    assert main(["batch", str(root)]) == 1
+    out = capsys.readouterr().out
+    for i, status in enumerate(("done", "failed", "done")):
+        assert f"{status:>7}  patient{i}/v1" in out
+    assert "name it in session.toml [trials] static" in out          # the progress line
+    assert out.count("[trials]") == 2                               # ... and the table's reason cell
+
+
+def test_cli_json_and_quiet(tmp_path, monkeypatch, capsys):
+    root = _lab(tmp_path, n=2, corrupt=(1,))
+    monkeypatch.setattr(batch, "_default_stage", lambda: fake_stage)
+    monkeypatch.setattr(batch, "_default_up_to_date", lambda: fake_up_to_date)
+    assert main(["batch", str(root), "--json"]) == 1
+    cap = capsys.readouterr()
+    doc = json.loads(cap.out)
+    assert doc["schema_version"] == 1 and doc["command"] == "batch" and doc["root"] == str(root.resolve())
+    assert doc["counts"] == {"done": 1, "skipped": 0, "failed": 1}
+    assert [(Path(s["session"]).parent.name, s["status"]) for s in doc["sessions"]] == [
+        ("patient0", "done"), ("patient1", "failed")]
+    assert "is not a C3D file" in doc["sessions"][1]["reason"]
+    assert doc["summary_file"] == str(root.resolve() / SUMMARY_FILE)
+    assert cap.err.startswith("error: ") and cap.err.count("\n") == 1
+    assert main(["batch", str(root), "--quiet"]) == 1
+    cap = capsys.readouterr()
+    assert cap.out == "" and "1 of 2 sessions failed" in cap.err

@@ -64,3 +64,62 @@ def test_session_without_static_trial_is_one_sentence(tmp_path, capsys):
     (tmp_path / "walk.c3d").write_bytes(b"x")
     assert main(["calibrate", str(tmp_path)]) == 2
     assert "has no static trial" in capsys.readouterr().err
+
+
+def test_events_prints_each_note_once_and_json_matches_the_sidecar(session, capsys):
+    assert main(["solve", str(session), "--no-muscles", "-q"]) == 0
+    assert capsys.readouterr().out == ""
+    assert main(["events", str(session)]) == 0
+    cap = capsys.readouterr()
+    side = json.loads((session / "gaittool" / "walk01.gaittool.json").read_text())
+    notes = side["quality"]["notes"]
+    assert notes and all(cap.out.count(n) == 1 for n in notes) and not any(n in cap.err for n in notes)
+    assert main(["events", str(session), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["schema_version"] == 1 and doc["command"] == "events" and doc["session"] == str(session)
+    (trial,) = doc["trials"]
+    assert trial["trial"] == "walk01" and trial["notes"] == notes and trial["rate_hz"] == 100.0
+    assert [(e["side"], e["label"], e["method"]) for e in trial["events"]] == [
+        (e["side"], e["label"], e["method"]) for e in side["events"]]
+    assert [e["time"] for e in trial["events"]] == pytest.approx([e["time"] for e in side["events"]], abs=1e-9)
+    speed = trial["parameters"]["walking_speed"]
+    assert speed["unit"] == "m/s" and speed["both"]["mean"] == pytest.approx(side["parameters"]["walking_speed"][""][0])
+    assert len(trial["cycles"]) == len(side["cycles"])
+
+
+def test_solve_json_reports_the_fit_in_si_units(session, capsys):
+    assert main(["solve", str(session), "--no-muscles", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["command"] == "solve" and doc["options"]["muscles"] is False
+    (trial,) = doc["trials"]
+    assert trial["frames"] == len(np.load(session / "walk01.truth.npz")["time"])
+    assert 0 < trial["marker_rms_m"]["mean"] <= trial["marker_rms_m"]["max"] < 0.02   # metres: a few mm
+    assert trial["largest_reserve_nm"] is None and trial["valid_cycles"]["total"] == len(trial["cycles"])
+
+
+def test_disagreement_is_a_sentence():
+    from gaittool.commands.events import describe_disagreement
+
+    d = ("L", "Foot Off", 1.8954305022831048, ("plate", "velocity"), -3.78)
+    assert describe_disagreement(d, 100.0) == (
+        "Left foot off at 1.895 s: velocity puts it 3.8 frames (38 ms) earlier than plate.")
+    assert describe_disagreement(("R", "Foot Strike", 0.5, ("file", "zeni"), 2.0), 200.0) == (
+        "Right foot strike at 0.500 s: zeni puts it 2.0 frames (10 ms) later than file.")
+
+
+def test_second_report_leaves_the_pdf_as_it_is(session, capsys):
+    import hashlib
+
+    assert main(["report", str(session), "--template", "summary"]) == 0
+    pdf = session / "gaittool" / f"{session.name}_report.pdf"
+    assert capsys.readouterr().out == f"wrote {pdf}\n"
+    first, stamp = hashlib.sha256(pdf.read_bytes()).hexdigest(), pdf.stat().st_mtime_ns
+    assert main(["report", str(session), "--template", "summary", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["reports"] == [{"session": str(session), "status": "up to date", "pdf": str(pdf), "error": None}]
+    assert hashlib.sha256(pdf.read_bytes()).hexdigest() == first and pdf.stat().st_mtime_ns == stamp
+    from gaittool.pipeline import report_session   # the library call (batch, terminal UI) skips it too
+    assert report_session(session, template="summary") == pdf and pdf.stat().st_mtime_ns == stamp
+    # another template is a change: the report is made again
+    assert main(["report", str(session), "--template", "clinical", "-q"]) == 0
+    assert capsys.readouterr().out == "" and pdf.stat().st_mtime_ns != stamp
