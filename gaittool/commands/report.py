@@ -29,6 +29,7 @@ def register(app: typer.Typer) -> None:
         from gaittool import pipeline
         from gaittool.errors import GaitError, InputError
         from gaittool.report.template import load_template
+        from gaittool.session import load_session
 
         show = Output(quiet, verbose, as_json)
         if out is not None and len(sessions) > 1:
@@ -41,7 +42,7 @@ def register(app: typer.Typer) -> None:
             try:
                 if out is None and not force and pipeline.session_is_up_to_date(session, template=template,
                                                                                   normative=normative):
-                    pdf = pipeline.default_report_path(pipeline.load_session(session))
+                    pdf = pipeline.default_report_path(load_session(session))
                     entry.update(status="up to date", pdf=str(pdf))
                     show.say(f"up to date: {pdf}")
                 else:
