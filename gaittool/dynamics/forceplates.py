@@ -1,4 +1,6 @@
-"""Force plates: analog channels -> ground reaction wrench, centre of pressure, foot assignment.
+"""Force plates: analog channels -> ground reaction wrench, centre of pressure; whole-trial loads.
+
+Foot assignment (which foot stands on a plate) is :mod:`gaittool.dynamics.assignment`.
 
 Array convention: axis 0 is the frame (analog samples Ta, or marker frames T), then the
 plate P, then the components; SI units (N, N·m, m); canonical lab frame (Z up, X forward,
@@ -26,23 +28,14 @@ import warnings
 
 import numpy as np
 
+from gaittool.dynamics.assignment import SIDES, _clean_mask, assign_feet
 from gaittool.errors import GaitWarning, InputError
 from gaittool.io.trial import ForcePlate, Trial
 from gaittool.results.data import GroundReactions
 from gaittool.signal.butterworth import butter_lowpass
 
-SIDES = ("R", "L")
-"""Foot codes in ``GroundReactions.foot_assignment``: 0 right, 1 left (-1 none)."""
-
 MIN_CONTACT_S = 0.02       # contacts and holes shorter than this (raw, analog rate) are noise
 EDGE_KEEP_S = 0.01         # raw samples kept either side of a contact (the rise below threshold)
-COP_MARGIN = 0.08          # m: COP farther than this from the assigned foot's points -> suspicious
-EDGE_MARGIN = 0.02         # m: a foot point this far beyond the plate edge -> off the plate
-PLANTED_HEIGHT = 0.06      # m: a foot whose lowest point is this close to the surface may stand on it
-PLANTED_SPEED = 0.3        # m/s: ... and moves with the stance foot (relative horizontal speed)
-MIN_BAD_FRAMES = 3         # frames a condition must hold to invalidate a contact
-TOE_EXTENSION = 0.35       # toes: forefoot points pushed forward by this fraction of heel -> forefoot
-CORE_FRACTION = 0.2        # checks use the frames loaded above this fraction of the plate's peak
 
 
 # ------------------------------------------------------------------------------ plate geometry
@@ -311,35 +304,29 @@ def ground_reactions(trial: Trial, *, foot_points: dict[str, np.ndarray] | None 
     threshold_n : float, N
     filter_mode : {"zero-lag", "causal"}
     assign_by_belt : bool
-        Treadmill: each plate's contacts go to the side its name says ("left"/"right", "L"/"R"), or,
+        Treadmill: each plate's loads go to the side its name says ("left"/"right", "L"/"R"), or,
         for two plates without such names, the side of the plate's centre (larger Y is left).
-        The two-feet and off-edge checks still run where ``foot_points`` are given.
+        With ``foot_points``, frames in which the other foot also stands on the belt are shared.
 
     Returns
     -------
     GroundReactions
         ``force`` (T, P, 3) N on the body, ``cop`` (T, P, 3) m, ``free_moment`` (T, P, 3) N·m,
-        ``vertical_unfiltered`` (T, P) N: the normal force before filtering, sampled at the marker
-        frames, and ``vertical_analog`` / ``analog_rates``: the same at each plate's analog rate,
-        for event timing,
+        ``vertical_unfiltered`` (T, P) N: the normal force before the low-pass filter, averaged over
+        one marker period (:func:`_bartlett`, the anti-alias step) and sampled at the marker frames,
+        and ``vertical_analog`` / ``analog_rates``: the same at each plate's analog rate, for event
+        timing,
         ``foot_assignment`` (T, P) int8 (0 R, 1 L, -1 none), ``invalid_contacts`` entries
         ``(plate, side, first_frame, last_frame, reason)`` (frames inclusive; side "" = both feet).
 
     Notes
     -----
-    Foot assignment per contact (run of loaded frames of one plate): the foot whose points are
-    nearest to the COP (median horizontal distance to the convex hull of the foot's points and of
-    toe tips estimated 35 % of the heel-to-forefoot distance ahead of the forefoot points). The
-    checks below use the contact's frames loaded above 20 % of the plate's peak normal force (at
-    the edges of a filtered contact the COP is a ratio of small numbers and strays).
-    The contact is invalid for kinetics when (a) "two feet on plate": for >= 3 frames the COP is
-    closer to the other foot, or more than 8 cm from the assigned foot's points, or the other foot
-    stands on the plate (all its points inside the outline, lowest point within 6 cm of the surface,
-    moving with the stance foot: relative horizontal speed < 0.3 m/s) -- both sides are listed;
-    (b) "foot off plate edge": for >= 3 frames a point of the assigned foot lies more than 2 cm beyond
-    the plate's outline; (c) "no foot markers": neither foot has points during the contact.
-    The outline checks (the other foot standing on the plate, off the edge) are skipped for type-0
-    plates, whose corners are not the lab's but the bounding box of the COP path (io/mot.py).
+    Foot assignment frame by frame (:func:`gaittool.dynamics.assignment.assign_feet`): a plate's load
+    goes to the foot that stands on the plate alone and whose outline holds the COP; frames where
+    both feet stand on the plate are given to neither and flagged "two feet on plate" for both; a
+    load while no foot stands on the plate is given to none ("no foot on the plate"); "COP outside
+    the foot" and "foot off plate edge" flag the standing foot. The outline checks are skipped for
+    type-0 plates, whose corners are not the lab's but the bounding box of the COP path (io/mot.py).
     """
     T = trial.n_frames
     rate = float(trial.rate)
@@ -355,8 +342,9 @@ def ground_reactions(trial: Trial, *, foot_points: dict[str, np.ndarray] | None 
         F, M, centre, normal = lab_wrench(plate, point_rate=rate)
         fa = float(plate.analog_rate) if plate.analog_rate else rate
         fn = F @ normal
-        vertical_raw[:, p] = _to_marker_frames(np.nan_to_num(fn)[:, None], fa, rate, T)[:, 0]
-        vertical_analog.append(np.nan_to_num(fn))
+        fn_events = _bartlett(np.nan_to_num(fn), fa / rate)
+        vertical_raw[:, p] = _to_marker_frames(fn_events[:, None], fa, rate, T)[:, 0]
+        vertical_analog.append(fn_events)
         analog_rates.append(fa)
         contact = _clean_mask(fn > threshold_n, int(round(MIN_CONTACT_S * fa)))
         contact = _dilate(contact, int(round(EDGE_KEEP_S * fa)))
@@ -372,23 +360,10 @@ def ground_reactions(trial: Trial, *, foot_points: dict[str, np.ndarray] | None 
         cop[:, p] = c
         free[:, p] = np.where(loaded[:, None], tz, 0.0)
         geometry.append((centre, normal))
-    assignment = np.full((T, P), -1, dtype=np.int8)
-    invalid: list[tuple[int, str, int, int, str]] = []
     belt_side = _belt_sides(plates) if assign_by_belt else None
-    for p, plate in enumerate(plates):
-        loaded = np.isfinite(cop[:, p]).all(axis=1)
-        fn_all = force[:, p] @ geometry[p][1]
-        core_n = max(threshold_n, CORE_FRACTION * float(fn_all.max(initial=0.0)))
-        for a, b in _runs(loaded):
-            core = fn_all[a:b] >= core_n
-            if not core.any():
-                core = fn_all[a:b] >= fn_all[a:b].max()
-            side, problems = _assign_contact(plate, a, b, core, cop[:, p], geometry[p], foot_points, rate,
-                                             None if belt_side is None else belt_side[p])
-            if side is not None:
-                assignment[a:b, p] = SIDES.index(side)
-            for who, reason in problems:
-                invalid.append((p, who, int(a), int(b - 1), reason))
+    normal_force = np.stack([force[:, p] @ geometry[p][1] for p in range(P)], axis=1) if P else np.zeros((T, 0))
+    assignment, invalid = assign_feet(plates, cop, normal_force, geometry, foot_points, rate=rate,
+                                      threshold_n=threshold_n, belt_sides=belt_side)
     return GroundReactions(force=force, cop=cop, free_moment=free, plate_names=tuple(pl.name for pl in plates),
                            foot_assignment=assignment, invalid_contacts=tuple(invalid),
                            vertical_unfiltered=vertical_raw, vertical_analog=tuple(vertical_analog),
@@ -432,26 +407,6 @@ def foot_wrenches(grf: GroundReactions):
 
 
 # ------------------------------------------------------------------------------ helpers
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    m = np.concatenate(([False], np.asarray(mask, bool), [False])).astype(np.int8)
-    d = np.diff(m)
-    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist()))
-
-
-def _clean_mask(mask: np.ndarray, min_len: int) -> np.ndarray:
-    """Close holes shorter than min_len, then drop runs shorter than min_len."""
-    out = np.asarray(mask, bool).copy()
-    if min_len <= 1:
-        return out
-    for a, b in _runs(~out):
-        if a > 0 and b < len(out) and b - a < min_len:
-            out[a:b] = True
-    for a, b in _runs(out):
-        if b - a < min_len:
-            out[a:b] = False
-    return out
-
-
 def _dilate(mask: np.ndarray, k: int) -> np.ndarray:
     if k <= 0 or not mask.any():
         return mask
@@ -473,6 +428,22 @@ def _to_marker_frames(W: np.ndarray, fa: float, rate: float, T: int) -> np.ndarr
     return np.column_stack([np.interp(tm, ta, W[:, j], left=0.0, right=0.0) for j in range(W.shape[1])])
 
 
+def _bartlett(x: np.ndarray, ratio: float) -> np.ndarray:
+    """Centred triangular (Bartlett) average of a (Ta,) signal over one marker period either side.
+
+    y_i = sum_k w_k x_(i+k), w_k ∝ 1 - |k| / r for |k| < r, r = analog samples per marker frame:
+    the anti-alias step before sampling at the marker frames (r = 2: weights 1/4, 1/2, 1/4, which
+    cancels the analog Nyquist component exactly). It has no lag and keeps a straight edge
+    straight, so threshold crossings on a ramp are unchanged. r < 2: x unchanged."""
+    r = int(round(ratio))
+    if r < 2 or len(x) < 2 * r:
+        return np.asarray(x, dtype=float).copy()
+    w = 1.0 - np.abs(np.arange(-r + 1, r)) / r
+    w /= w.sum()
+    pad = np.concatenate([np.full(r - 1, x[0]), x, np.full(r - 1, x[-1])])
+    return np.convolve(pad, w, mode="valid")
+
+
 def _belt_sides(plates) -> list[str | None]:
     sides: list[str | None] = []
     for pl in plates:
@@ -488,141 +459,3 @@ def _belt_sides(plates) -> list[str | None]:
         y = [np.asarray(pl.corners, dtype=float)[:, 1].mean() for pl in plates]
         return ["L", "R"] if y[0] > y[1] else ["R", "L"]
     return sides
-
-
-def _outline(plate: ForcePlate):
-    """(4, 2) horizontal corners ordered counter-clockwise, or None without an outline."""
-    if not has_outline(plate):
-        return None
-    c = np.asarray(plate.corners, dtype=float)[:, :2]
-    centre = c.mean(axis=0)
-    ang = np.arctan2(c[:, 1] - centre[1], c[:, 0] - centre[0])
-    return c[np.argsort(ang)]
-
-
-def _outside_distance(poly: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """Signed distance (> 0 outside) of horizontal points (..., 2) from a convex CCW polygon
-    (the largest outward distance to an edge line: exact inside and along the edges)."""
-    a = poly
-    b = np.roll(poly, -1, axis=0)
-    e = b - a
-    nrm = np.stack([e[:, 1], -e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]   # outward for CCW
-    return np.max(((pts[..., None, :] - a) * nrm).sum(axis=-1), axis=-1)
-
-
-def _hull_distance(q: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """(n,) horizontal distance of points q (n, 2) to the convex hull of pts (n, K, 2) per frame,
-    0 inside; NaN points are ignored; NaN where a frame has no points."""
-    n, K, _ = pts.shape
-    ok = np.isfinite(pts).all(axis=2)
-    d = np.full(n, np.inf)
-    # distance to every segment (and vertex) between pairs of points
-    for i in range(K):
-        for j in range(i, K):
-            a, b = pts[:, i], pts[:, j]
-            ab = b - a
-            L2 = (ab * ab).sum(axis=1)
-            t = np.clip(((q - a) * ab).sum(axis=1) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
-            dist = np.linalg.norm(q - (a + t[:, None] * ab), axis=1)
-            good = ok[:, i] & ok[:, j]
-            d = np.where(good, np.minimum(d, dist), d)
-    # inside any triangle of three points -> inside the hull
-    for i in range(K):
-        for j in range(i + 1, K):
-            for k in range(j + 1, K):
-                a, b, c = pts[:, i], pts[:, j], pts[:, k]
-                good = ok[:, i] & ok[:, j] & ok[:, k]
-                s1 = _cross2(b - a, q - a)
-                s2 = _cross2(c - b, q - b)
-                s3 = _cross2(a - c, q - c)
-                inside = ((s1 >= 0) & (s2 >= 0) & (s3 >= 0)) | ((s1 <= 0) & (s2 <= 0) & (s3 <= 0))
-                d = np.where(good & inside, 0.0, d)
-    return np.where(np.isinf(d), np.nan, d)
-
-
-def _cross2(u, v):
-    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-
-
-def _assign_contact(plate, a, b, core, cop_p, geom, foot_points, rate, belt_side):
-    """(side or None, [(side, reason)]) for the contact frames [a, b) of a plate.
-
-    Only the contact's ``core`` frames (normal force above 20 % of the plate's peak) are examined: at the
-    edges of a filtered contact the COP is the ratio of two small filtered quantities, and the
-    zero-lag filter's negative side lobes can put it far from the foot.
-    """
-    problems: list[tuple[str, str]] = []
-    idx = np.arange(a, b)[core]
-    q = cop_p[idx, :2]
-    pts = {}
-    if foot_points:
-        for s in SIDES:
-            if s in foot_points and foot_points[s] is not None:
-                fp = np.asarray(foot_points[s], dtype=float)
-                if fp.ndim == 2:
-                    fp = fp[:, None, :]
-                pts[s] = fp[idx]
-    dist = {s: _hull_distance(q, _with_toes(v)[:, :, :2]) for s, v in pts.items()}
-    med = {s: float(np.nanmedian(d)) if np.isfinite(d).any() else np.nan for s, d in dist.items()}
-    if belt_side is not None:
-        side = belt_side
-    else:
-        known = {s: m for s, m in med.items() if np.isfinite(m)}
-        if not known:
-            return None, [("", "no foot markers to assign the contact")]
-        side = min(known, key=known.get)
-    if side not in pts:
-        return side, problems
-    other = "L" if side == "R" else "R"
-    d_own = dist[side]
-    bad_cop = np.isfinite(d_own) & (d_own > COP_MARGIN)
-    if other in dist:
-        d_oth = dist[other]
-        bad_cop |= np.isfinite(d_own) & np.isfinite(d_oth) & (d_oth < d_own)
-    two_feet = int(bad_cop.sum()) >= MIN_BAD_FRAMES
-    # type-0 plates (.mot, D-Flow) have no real outline (their corners come from the COP path)
-    poly = _outline(plate) if plate.type != 0 else None
-    if poly is not None and other in pts and not two_feet:
-        two_feet = _other_foot_planted(poly, pts[side], pts[other], geom, rate)
-    if two_feet:
-        problems += [(side, "two feet on plate"), (other, "two feet on plate")]
-    elif poly is not None:
-        own = pts[side][:, :, :2]
-        out = _outside_distance(poly, own)
-        beyond = np.where(np.isfinite(out), out, -np.inf).max(axis=1) > EDGE_MARGIN
-        if int(beyond.sum()) >= MIN_BAD_FRAMES:
-            problems.append((side, "foot off plate edge"))
-    return side, problems
-
-
-def _with_toes(pts: np.ndarray) -> np.ndarray:
-    """(n, K + K-1, 3): the foot's points (heel first) plus estimated toe tips.
-
-    The COP reaches the toes at push-off, ahead of the forefoot markers: each forefoot point m
-    adds m + 0.35 (m - heel) (heel-to-MT-head ~0.18 m, toes ~0.07 m further; foot proportions).
-    """
-    if pts.shape[1] < 2:
-        return pts
-    heel = pts[:, :1]
-    toes = pts[:, 1:] + TOE_EXTENSION * (pts[:, 1:] - heel)
-    return np.concatenate([pts, toes], axis=1)
-
-
-def _other_foot_planted(poly, own, oth, geom, rate) -> bool:
-    """Whether the other foot stands on the plate for >= MIN_BAD_FRAMES frames of the contact."""
-    centre, normal = geom
-    ok = np.isfinite(oth).all(axis=2)
-    if not ok.any():
-        return False
-    inside = np.where(ok, _outside_distance(poly, oth[:, :, :2]) <= 0.0, True).all(axis=1) & ok.any(axis=1)
-    height = np.where(ok, (oth - centre) @ normal, np.inf).min(axis=1)
-    low = height < PLANTED_HEIGHT
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)   # frames without points give NaN
-        c_own = np.nanmean(own, axis=1)[:, :2]
-        c_oth = np.nanmean(oth, axis=1)[:, :2]
-    if len(c_own) < 3:
-        return False
-    rel = np.gradient(c_oth - c_own, 1.0 / rate, axis=0)
-    slow = np.linalg.norm(rel, axis=1) < PLANTED_SPEED
-    return int((inside & low & slow).sum()) >= MIN_BAD_FRAMES

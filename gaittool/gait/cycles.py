@@ -15,11 +15,97 @@ import warnings
 import numpy as np
 
 from gaittool.errors import InputError
-from gaittool.results.data import Cycle
+from gaittool.gait.events import clean_contact_mask
+from gaittool.results.data import Cycle, GroundReactions
 
 FOOT_STRIKE = "Foot Strike"
 FOOT_OFF = "Foot Off"
 SIDES = ("L", "R")
+_NAMES = {"L": "left", "R": "right"}
+SWING_EDGE_S = 0.03        # s: a foot's own filtered load may outlast its toe off / precede its strike by this
+
+
+def kinetics_mask(events, contacts, grf: GroundReactions, *, n_frames: int,
+                  rate_hz: float) -> tuple[dict[str, np.ndarray], dict[str, list]]:
+    """Per side, the frames whose foot load is known, and why the others are not.
+
+    A frame of side S is known when S is in stance on a clean plate contact of S (one frame of
+    slack at the contact's ends), or in swing while no plate load is given to S and no plate holds
+    a load that no foot explains. Stance runs from each "Foot Strike" to the next "Foot Off" of S;
+    swing from that foot off to the next strike, less ``SWING_EDGE_S`` at either end (the foot's
+    own load, spread by the low-pass filter).
+
+    Parameters
+    ----------
+    events : iterable of Event
+    contacts : list of gaittool.gait.events.Contact
+        :func:`gaittool.gait.events.plate_contacts` of ``grf``.
+    grf : GroundReactions
+        ``foot_assignment`` (T, P) and ``invalid_contacts`` (plate, side, first, last, reason).
+    n_frames : int
+    rate_hz : float, Hz
+
+    Returns
+    -------
+    valid : dict side -> (T,) bool
+    reasons : dict side -> list of (first_frame, last_frame, text)
+        Human-readable causes of the invalid frames (frames inclusive), for :func:`gait_cycles`.
+    """
+    T = n_frames
+    frames = np.arange(T)
+    assign = np.asarray(grf.foot_assignment)
+    loaded = np.isfinite(np.asarray(grf.cop)).all(axis=2) if assign.size else np.zeros((T, 0), bool)
+    names = tuple(grf.plate_names)
+    edge = int(np.ceil(SWING_EDGE_S * rate_hz))
+    valid, reasons = {}, {}
+    for s in SIDES:
+        code = 0 if s == "R" else 1
+        hs = sorted(e.time for e in events if e.side == s and e.label == FOOT_STRIKE and np.isfinite(e.time))
+        fo = sorted(e.time for e in events if e.side == s and e.label == FOOT_OFF and np.isfinite(e.time))
+        stance = np.zeros(T, bool)
+        for t0 in hs:
+            later = [t for t in fo if t > t0]
+            t1 = later[0] if later else (T - 1) / rate_hz
+            stance[int(np.ceil(t0 * rate_hz)):int(np.floor(t1 * rate_hz)) + 1] = True
+        swing = np.zeros(T, bool)
+        for t0 in fo:
+            later = [t for t in hs if t > t0]
+            t1 = later[0] if later else (T - 1) / rate_hz
+            swing[int(np.ceil(t0 * rate_hz)) + edge:int(np.floor(t1 * rate_hz)) - edge + 1] = True
+        clean = clean_contact_mask(contacts, side=s, n_frames=T, rate_hz=rate_hz)
+        clean = clean | np.roll(clean, -1) | np.roll(clean, 1)
+        why: list[tuple[int, int, str]] = []
+        bad = stance & ~clean
+        flagged = np.zeros(T, bool)
+        for p, side, f0, f1, text in grf.invalid_contacts:
+            if side in (s, ""):
+                span = (frames >= f0) & (frames <= f1)
+                hit = span & (stance | (swing if side == "" else False))
+                if hit.any():
+                    flagged |= hit
+                    why.append((int(f0), int(f1), f"{text} {names[p] if p < len(names) else p} "
+                                                  f"({f0 / rate_hz:.2f}-{(f1 + 1) / rate_hz:.2f} s)"))
+        for p in range(assign.shape[1]):
+            carried = swing & loaded[:, p] & (assign[:, p] == code)
+            if carried.any():
+                f = np.flatnonzero(carried)
+                why.append((int(f[0]), int(f[-1]), f"{names[p] if p < len(names) else p} load given to the "
+                                                   f"{_NAMES[s]} foot in swing ({f[0] / rate_hz:.2f}-"
+                                                   f"{(f[-1] + 1) / rate_hz:.2f} s)"))
+                flagged |= carried
+        off = bad & ~flagged
+        for f0, f1 in _runs(off):
+            why.append((f0, f1 - 1, f"stance {f0 / rate_hz:.2f}-{f1 / rate_hz:.2f} s not on a force plate"))
+        valid[s] = ~(bad | flagged)
+        reasons[s] = sorted(why)
+    return valid, reasons
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[first, end) of the True runs of a (T,) mask."""
+    m = np.concatenate(([False], np.asarray(mask, bool), [False])).astype(np.int8)
+    d = np.diff(m)
+    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist()))
 
 
 def _side_mask(mask, side: str, n_frames: int) -> np.ndarray | None:
@@ -40,7 +126,8 @@ def _side_mask(mask, side: str, n_frames: int) -> np.ndarray | None:
 
 
 def gait_cycles(events, *, rate_hz: float, n_frames: int, kinematics_valid=None, kinetics_valid=None,
-                max_invalid_fraction: float = 0.0, duration_tolerance: float = 0.3) -> tuple[Cycle, ...]:
+                kinetics_reasons=None, max_invalid_fraction: float = 0.0,
+                duration_tolerance: float = 0.3) -> tuple[Cycle, ...]:
     """Gait cycles of both sides from an event list, with the validity and the reason for every exclusion.
 
     A cycle of side S runs from a heel strike ("Foot Strike") of S to the next one of S; its
@@ -57,7 +144,10 @@ def gait_cycles(events, *, rate_hz: float, n_frames: int, kinematics_valid=None,
         Frames whose kinematics are complete (not NaN, not bridged). None: all frames valid.
     kinetics_valid : dict side -> (T,) bool, (T,) bool, or None
         Frames in which the foot's external load is known (clean plate contact or swing,
-        :attr:`Dynamics.kinetics_valid`). None: no cycle has valid kinetics.
+        :attr:`Dynamics.kinetics_valid`, :func:`kinetics_mask`). None: no cycle has valid kinetics.
+    kinetics_reasons : dict side -> list of (first_frame, last_frame, text), optional
+        Why frames are not in ``kinetics_valid`` (:func:`kinetics_mask`); an invalid cycle's reason
+        names those that overlap its invalid frames.
     max_invalid_fraction : float
         Largest fraction of invalid kinematic frames a valid cycle may contain.
     duration_tolerance : float
@@ -104,8 +194,13 @@ def gait_cycles(events, *, rate_hz: float, n_frames: int, kinematics_valid=None,
             valid_kin = not kin_reasons
             if kinet is None:
                 kinet_reasons.append("no kinetics (no force plate data)")
-            elif not kinet[int(np.ceil(start * rate_hz)):int(np.floor(end * rate_hz)) + 1].all():
-                kinet_reasons.append("no clean plate contact for kinetics")
+            else:
+                k0, k1 = int(np.ceil(start * rate_hz)), int(np.floor(end * rate_hz))
+                bad = np.flatnonzero(~kinet[k0:k1 + 1]) + k0
+                if bad.size:
+                    named = [text for f0, f1, text in (kinetics_reasons or {}).get(side, ())
+                             if np.any((bad >= f0) & (bad <= f1))]
+                    kinet_reasons += list(dict.fromkeys(named)) or ["no clean plate contact for kinetics"]
             if not valid_kin:
                 kinet_reasons = []
             reasons = [f"kinematics: {r}" for r in kin_reasons] + [f"kinetics: {r}" for r in kinet_reasons]

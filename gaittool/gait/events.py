@@ -244,9 +244,12 @@ def plate_contacts(grf: GroundReactions, *, rate_hz: float, threshold_n: float =
 
     Returns
     -------
-    list of Contact, sorted by first frame. ``clean`` is False for contacts that overlap an
-    entry of ``grf.invalid_contacts``, that no foot is assigned to, or that are cut by the
-    trial's start or end (their force rise or fall was not recorded).
+    list of Contact, sorted by first frame. A plate contact whose load passes from one foot to
+    the other (a shared plate: one foot, both, the other) is split where ``grf.foot_assignment``
+    changes; a part that does not begin (end) at the plate's force rise (fall) has ``start``
+    (``end``) NaN. ``clean`` is False for parts that overlap an entry of ``grf.invalid_contacts``
+    of their side, that no foot is assigned to, or that are cut by the trial's start or end
+    (their force rise or fall was not recorded).
     """
     if not 0 <= hysteresis_n < threshold_n:
         raise InputError(None, f"has a hysteresis of {hysteresis_n} N for a {threshold_n} N threshold",
@@ -282,24 +285,42 @@ def plate_contacts(grf: GroundReactions, *, rate_hz: float, threshold_n: float =
                 end = _analog_crossing(analog[p], analog_rates[p], end, threshold_n, rising=False)
             if (k - a + 1) / rate_hz < min_contact_s:
                 continue
-            sides = assign[a:b + 1, p]
-            sides = sides[sides >= 0]
-            side = ""
-            if sides.size:
-                side = "L" if np.count_nonzero(sides == 1) > np.count_nonzero(sides == 0) else "R"
-            reasons = []
-            if not side:
-                reasons.append("not assigned to a foot")
-            for ip, _side, f0, f1, why in grf.invalid_contacts:
-                if ip == p and f0 <= b and f1 >= a:
-                    reasons.append(str(why))
-            if a == 0:
-                reasons.append("already loaded at the start of the trial")
-            if k >= T - 1:
-                reasons.append("still loaded at the end of the trial")
-            contacts.append(Contact(p, side, int(a), int(b), float(start), float(end),
-                                    not reasons, "; ".join(dict.fromkeys(reasons))))
+            cover = {w: np.zeros(b - a + 1, bool) for w in ("R", "L", "")}
+            for ip, who, g0, g1, _why in grf.invalid_contacts:
+                if ip == p and who in cover:
+                    cover[who][max(g0 - a, 0):max(g1 - a + 1, 0)] = True
+            flagged = (cover["R"] & cover["L"]) | cover[""]          # shared, or explained by no foot
+            for f0, f1, code in _foot_segments(assign[a:b + 1, p], flagged, a):
+                side = {0: "R", 1: "L"}.get(code, "")
+                reasons = [str(why) for ip, who, g0, g1, why in grf.invalid_contacts
+                           if ip == p and g0 <= f1 and g1 >= f0 and (who in ("", side) or not side)]
+                if not side and not reasons:
+                    reasons.append("not assigned to a foot")
+                if f0 == 0:
+                    reasons.append("already loaded at the start of the trial")
+                if k >= T - 1 and f1 == b:
+                    reasons.append("still loaded at the end of the trial")
+                contacts.append(Contact(p, side, int(f0), int(f1), float(start) if f0 == a else np.nan,
+                                        float(end) if f1 == b else np.nan, not reasons,
+                                        "; ".join(dict.fromkeys(reasons))))
     return sorted(contacts, key=lambda c: (c.first, c.plate))
+
+
+def _foot_segments(codes: np.ndarray, flagged: np.ndarray, offset: int) -> list[tuple[int, int, int]]:
+    """(first, last, code) runs of one plate contact's foot codes (frames inclusive, shifted by
+    ``offset``). Unassigned frames that are not ``flagged`` (shared or unexplained loads) -- frames of
+    the raw contact that the filtered load does not reach -- take the next kept frame's code (the
+    last one's after the last)."""
+    codes = np.asarray(codes)
+    keep = (codes >= 0) | flagged
+    idx = np.flatnonzero(keep)
+    filled = codes
+    if idx.size:
+        n = np.arange(len(codes))
+        filled = np.where(keep, codes, codes[idx[np.clip(np.searchsorted(idx, n), 0, idx.size - 1)]])
+    cut = np.flatnonzero(np.diff(filled)) + 1
+    starts, ends = np.concatenate(([0], cut)), np.concatenate((cut, [len(codes)])) - 1
+    return [(int(a + offset), int(b + offset), int(filled[a])) for a, b in zip(starts, ends)]
 
 
 def plate_events(grf: GroundReactions, *, rate_hz: float, threshold_n: float = 20.0,
@@ -309,14 +330,16 @@ def plate_events(grf: GroundReactions, *, rate_hz: float, threshold_n: float = 2
     See :func:`plate_contacts` for the trigger; only contacts with ``clean`` True give
     events (a contact listed in ``grf.invalid_contacts``, e.g. two feet on one plate or a foot
     over the plate's edge, gives none). The side is the one ``grf.foot_assignment`` gives the
-    contact. Returns events with ``method="plate"`` sorted by time.
+    contact; a part of a shared plate's contact gives only the edges that are its own (its
+    strike if the plate's force rise is its, its toe off if the fall is). Returns events with
+    ``method="plate"`` sorted by time.
     """
     out = []
     for c in plate_contacts(grf, rate_hz=rate_hz, threshold_n=threshold_n,
                             hysteresis_n=hysteresis_n, min_contact_s=min_contact_s):
         if c.clean:
-            out.append(Event(FOOT_STRIKE, c.side, c.start, "plate"))
-            out.append(Event(FOOT_OFF, c.side, c.end, "plate"))
+            out += [Event(label, c.side, t, "plate") for label, t in ((FOOT_STRIKE, c.start), (FOOT_OFF, c.end))
+                    if np.isfinite(t)]
     return sorted(out, key=lambda e: e.time)
 
 

@@ -31,9 +31,9 @@ from __future__ import annotations
 import numpy as np
 
 from gaittool.errors import InputError
-from gaittool.gait.cycles import FOOT_OFF, FOOT_STRIKE, SIDES, gait_cycles, mean_sd
+from gaittool.gait.cycles import FOOT_OFF, FOOT_STRIKE, SIDES, gait_cycles, kinetics_mask, mean_sd
 from gaittool.gait.events import (
-    clean_contact_mask, compare_events, fuse_events, normalise_event_labels, pelvis_centre,
+    compare_events, fuse_events, normalise_event_labels, pelvis_centre,
     plate_contacts, plate_events, toe_marker, velocity_events, zeni_events,
 )
 from gaittool.io.trial import Event, Trial
@@ -294,24 +294,6 @@ def _kinematics_mask(trial: Trial, kinematics: Kinematics | None) -> dict[str, n
     return out
 
 
-def _kinetics_mask(events, contacts, *, n_frames: int, rate_hz: float) -> dict[str, np.ndarray]:
-    """Per side (T,) bool: the foot's load is known (in swing, or in stance on a clean plate contact)."""
-    out = {}
-    for s in SIDES:
-        stance = np.zeros(n_frames, bool)
-        hs = sorted(e.time for e in events if e.side == s and e.label == FOOT_STRIKE)
-        fo = sorted(e.time for e in events if e.side == s and e.label == FOOT_OFF)
-        for t0 in hs:
-            later = [t for t in fo if t > t0]
-            t1 = later[0] if later else (n_frames - 1) / rate_hz
-            stance[int(np.ceil(t0 * rate_hz)):int(np.floor(t1 * rate_hz)) + 1] = True
-        clean = clean_contact_mask(contacts, side=s, n_frames=n_frames, rate_hz=rate_hz)
-        # a contact's threshold frames may start a frame after the kinematic strike: allow one frame of slack
-        clean = clean | np.roll(clean, -1) | np.roll(clean, 1)
-        out[s] = ~stance | clean
-    return out
-
-
 def analyse_gait(trial: Trial, *, grf: GroundReactions | None = None, kinematics: Kinematics | None = None,
                  use_file_events: bool = False, kinematics_valid=None, kinetics_valid=None,
                  threshold_n: float = 20.0, tolerance_frames: float = 3) -> GaitAnalysis:
@@ -399,10 +381,11 @@ def analyse_gait(trial: Trial, *, grf: GroundReactions | None = None, kinematics
 
     if kinematics_valid is None:
         kinematics_valid = _kinematics_mask(trial, kinematics)
+    kinetics_reasons = None
     if kinetics_valid is None and contacts:
-        kinetics_valid = _kinetics_mask(events, contacts, n_frames=T, rate_hz=rate)
+        kinetics_valid, kinetics_reasons = kinetics_mask(events, contacts, grf, n_frames=T, rate_hz=rate)
     cycles = gait_cycles(events, rate_hz=rate, n_frames=T, kinematics_valid=kinematics_valid,
-                         kinetics_valid=kinetics_valid)
+                         kinetics_valid=kinetics_valid, kinetics_reasons=kinetics_reasons)
 
     per = spatiotemporal_per_cycle(markers, events, cycles, rate_hz=rate, belt_speeds=belt_speeds) if len(missing) < 2 else \
         {k: {"L": [], "R": []} for k in list(PARAMETERS) + ["cycle_start"]}

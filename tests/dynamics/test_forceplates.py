@@ -233,7 +233,7 @@ def test_two_clean_contacts_are_assigned_and_filtered_like_the_kinematics():
     assert valid["R"].all() and valid["L"].all()
 
 
-def test_two_feet_on_one_plate_is_invalid_for_both_feet():
+def test_a_shared_plate_is_given_to_neither_foot_while_both_stand_on_it():
     fr, fl = np.arange(20, 90), np.arange(70, 140)
     Fr, cr = _contact(20, 90, (0.05, -0.08))
     Fl, cl = _contact(70, 140, (0.3, 0.08))                  # the left foot lands on the same plate
@@ -245,9 +245,16 @@ def test_two_feet_on_one_plate_is_invalid_for_both_feet():
     g = ground_reactions(tr, foot_points=_feet_points(tr))
     reasons = {(side, reason) for _, side, _, _, reason in g.invalid_contacts}
     assert reasons == {("R", "two feet on plate"), ("L", "two feet on plate")}
-    _, valid = foot_wrenches(g)
-    assert not valid["R"][40:120].any() and not valid["L"][40:120].any()
-    assert valid["R"][:10].all()
+    # frame by frame: the right foot alone (20-69), both (70-89: the feet's own contacts), the left alone
+    shared = [(a, b) for _, _, a, b, _ in g.invalid_contacts]
+    assert all(abs(a - 70) <= 2 and abs(b - 89) <= 2 for a, b in shared)
+    assert (g.foot_assignment[22:68, 0] == 0).all() and (g.foot_assignment[92:138, 0] == 1).all()
+    assert (g.foot_assignment[72:88, 0] == -1).all()
+    loads, valid = foot_wrenches(g)
+    assert not valid["R"][72:88].any() and not valid["L"][72:88].any()
+    assert valid["R"][:68].all() and valid["L"][92:].all()
+    assert (loads["R"][72:88] == 0).all() and (loads["L"][72:88] == 0).all()
+    np.testing.assert_allclose(loads["R"][30:60, :3], g.force[30:60, 0])
 
 
 def test_foot_beyond_the_plate_edge_is_invalid_for_that_foot():
