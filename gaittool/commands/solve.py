@@ -30,6 +30,25 @@ def register(app: typer.Typer) -> None:
             typer.echo(format_solve_summary(o))
 
 
+def _residual_line(o) -> str:
+    """The pelvis residual force over the frames whose every load was measured (the headline), then
+    over all frames, labelled: beside the plates a foot's load is unknown and appears as residual."""
+    import numpy as np
+
+    from gaittool.pipeline import measured_frames
+
+    f = np.linalg.norm(o.dynamics.tau[:, :3], axis=1)
+    weight = o.dynamics.mass * 9.81
+    measured = measured_frames(o.kinematics.time, o.gait.cycles)
+    every = (f"  pelvis residual force over all frames (a foot beside the plates is not measured): "
+             f"RMS {np.sqrt(np.nanmean(f ** 2)):.1f} N, peak {np.nanmax(f):.1f} N")
+    if not measured.any():
+        return "  pelvis residual force: no frame has every load measured (both feet on plates or in swing)\n" + every
+    rms = float(np.sqrt(np.nanmean(f[measured] ** 2)))
+    return (f"  pelvis residual force RMS {rms:.1f} N ({100 * rms / weight:.1f} % BW), peak {np.nanmax(f[measured]):.1f} N "
+            f"over the {int(measured.sum())} frames with every load measured\n" + every)
+
+
 def format_solve_summary(o) -> str:
     import numpy as np
 
@@ -38,8 +57,7 @@ def format_solve_summary(o) -> str:
              f"{1000 * np.nanmean(k.frame_rms):.1f} mm, max {1000 * np.nanmax(k.frame_rms):.1f} mm; "
              f"bridged DOF-frames {int((k.dof_status == 1).sum())}, missing {int((k.dof_status == 2).sum())}"]
     if o.dynamics is not None:
-        f = np.linalg.norm(o.dynamics.tau[:, :3], axis=1)
-        lines.append(f"  pelvis residual force RMS {np.sqrt(np.nanmean(f ** 2)):.1f} N, peak {np.nanmax(f):.1f} N")
+        lines.append(_residual_line(o))
     else:
         lines.append("  no force plates: kinematics only")
     if o.muscles is not None:
