@@ -34,6 +34,7 @@ COP_MARGIN = 0.08          # m: COP farther than this from the foot's outline ->
 EDGE_MARGIN = 0.02         # m: a marker this far inside a plate's outline stands on it; this far beyond -> off the edge
 PLANTED_HEIGHT = 0.06      # m: a foot whose lowest point is this close to the surface may stand on it
 PLANTED_SPEED = 1.0        # m/s: ... and whose slowest point moves slower than this over the ground
+TILTED_HEIGHT = 0.10       # m: lowest point of a foot landing or pushing off (inclined) at most this high
 MIN_FRAMES = 3             # frames a condition must hold (a foot on a plate, a COP outside, a foot off the edge)
 TOE_EXTENSION = 0.35       # toes: forefoot points pushed forward by this fraction of heel -> forefoot
 CORE_FRACTION = 0.2        # COP checks use the frames loaded above this fraction of the plate's peak
@@ -98,6 +99,8 @@ def assign_feet(plates, cop: np.ndarray, normal_force: np.ndarray, geometry, foo
                 invalid.append((p, "", a, b - 1, "no foot markers to assign the contact"))
                 continue
             label = _frame_labels(a, b, on, belt)
+            if label[0] == _NOBODY:      # e.g. a foot still landing when the trial ends: the low foot holding the COP
+                label[:] = _low_foot_holding_cop(a, b, pts, dist, centre, normal, label[0])
             for lab, f0, f1 in _label_runs(label, a):
                 if lab == _SHARED:
                     invalid += [(p, s, f0, f1, "two feet on plate") for s in SIDES]
@@ -146,6 +149,22 @@ def _frame_labels(a: int, b: int, on: dict, belt: str | None) -> np.ndarray:
     before = seen[np.clip(np.searchsorted(seen, np.arange(n)) - 1, 0, seen.size - 1)]
     pick = np.where(np.abs(before - np.arange(n)) <= np.abs(nearest - np.arange(n)), before, nearest)
     return label[pick]
+
+
+def _low_foot_holding_cop(a, b, pts, dist, centre, normal, default):
+    """The code of the only foot that is low (lowest point within TILTED_HEIGHT of the surface: a
+    contact too short or too close to the trial's ends to see the foot planted is a landing or a
+    push-off) and whose outline holds the COP (median distance <= COP_MARGIN) over frames [a, b),
+    else ``default``."""
+    found = []
+    for s, v in pts.items():
+        seg = v[a:b]
+        ok = np.isfinite(seg).all(axis=2)
+        height = np.where(ok, (seg - centre) @ normal, np.inf).min(axis=1)
+        d = dist[s][a:b]
+        if np.any(height < TILTED_HEIGHT) and np.isfinite(d).any() and np.nanmedian(d) <= COP_MARGIN:
+            found.append(SIDES.index(s))
+    return found[0] if len(found) == 1 else default
 
 
 def _label_runs(label: np.ndarray, offset: int) -> list[tuple[int, int, int]]:

@@ -4,9 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gaittool.dynamics.forceplates import (
-    _hull_distance, _outline, _outside_distance, centre_of_pressure, foot_wrenches, ground_reactions, lab_wrench,
-)
+from gaittool.dynamics.assignment import _hull_distance, _outline, _outside_distance
+from gaittool.dynamics.forceplates import centre_of_pressure, foot_wrenches, ground_reactions, lab_wrench
 from tests.conftest import shared_file
 
 ezc3d = pytest.importorskip("ezc3d")
@@ -131,3 +130,63 @@ def test_dflow_treadmill_plate_is_the_right_foot():
     assert set(np.unique(g.foot_assignment[:, 0])) == {-1, 0}
     assert g.invalid_contacts == ()
     assert 650.0 < g.force[:, 0, 2].max() < 760.0            # 67.2 kg subject: ~1.05 body weight
+
+
+# trials with plates: (folder, file); the treadmill is assigned by belt, as the pipeline does
+SWING_CASES = [("qualisys-cgm2", "ClinicalGaitExample__Gait_CGM2_1.c3d"),
+               ("qualisys-cgm2", "ClinicalGaitExample__Gait_CGM2_2.c3d"),
+               ("qualisys-cgm2", "GaitWithFunctionalKnee__Gait_FB_CGM2_2.c3d"),
+               ("qualisys-cgm2", "WithForceData__processed__Gait_CGM2_1.c3d"),
+               ("cadop-pyCGM", "Movement_trial.c3d"),
+               ("fukuchi-wbds", "WBDS01walkT01.c3d")]
+
+
+def _swing_frames(trial, side):
+    """(T,) bool: the foot is in swing by its own events -- the file's, 3 frames inside each foot off
+    and next strike; else the foot-velocity method's with its default thresholds (no plates involved),
+    80 ms inside (at a toe-first landing on stairs the heel-speed strike is up to 9 frames late) --
+    and by its height above the floor: its lowest marker more than 2 cm above its standing height
+    (5th percentile) over the surface under it (the highest plate whose outline, widened by 10 cm for
+    toes over a step's nosing, holds the marker; the floor elsewhere)."""
+    from gaittool.gait.events import FOOT_OFF, FOOT_STRIKE, normalise_event_labels, velocity_events
+
+    events = [e for e in normalise_event_labels(trial.events) if e.side == side]
+    margin = 3
+    if not any(e.label == FOOT_OFF for e in events) or not any(e.label == FOOT_STRIKE for e in events):
+        events = [e for e in velocity_events(trial.markers, rate_hz=trial.rate) if e.side == side]
+        margin = int(np.ceil(0.08 * trial.rate))
+    hs = sorted(e.time for e in events if e.label == FOOT_STRIKE)
+    by_events = np.zeros(trial.n_frames, bool)
+    for t0 in sorted(e.time for e in events if e.label == FOOT_OFF):
+        later = [t for t in hs if t > t0]
+        if later:
+            by_events[int(np.ceil(t0 * trial.rate)) + margin:int(np.floor(later[0] * trial.rate)) - margin + 1] = True
+    pts = trial.marker_array([m for m in FOOT[side] if m in trial.markers])
+    z = np.where(np.isfinite(pts[:, :, 2]), pts[:, :, 2], np.inf)
+    lowest = pts[np.arange(len(pts)), np.argmin(z, axis=1)]
+    floor = np.zeros(len(pts))
+    for plate in trial.force_plates:
+        poly = _outline(plate)
+        if poly is not None:
+            over = _outside_distance(poly, np.nan_to_num(lowest[:, :2], nan=1e9)) < 0.10
+            floor = np.where(over, np.maximum(floor, np.mean(np.asarray(plate.corners)[:, 2])), floor)
+    height = lowest[:, 2] - floor
+    lifted = height > np.nanpercentile(height, 5) + 0.02
+    return by_events & lifted
+
+
+@pytest.mark.parametrize("parts", SWING_CASES, ids=[p[1].split("__")[-1].removesuffix(".c3d") for p in SWING_CASES])
+def test_no_foot_in_swing_carries_ground_reaction(parts):
+    from gaittool.gait.parameters import is_treadmill
+    from gaittool.pipeline import _foot_points
+
+    trial = read_trial(shared_file(*parts))
+    treadmill = is_treadmill(trial.markers, rate_hz=trial.rate, belt_speeds=trial.belt_speeds)
+    g = ground_reactions(trial, foot_points=None if treadmill else _foot_points(trial), assign_by_belt=treadmill)
+    loads, _ = foot_wrenches(g)
+    loaded = np.isfinite(g.cop).all(axis=2).any(axis=1)
+    for s in "RL":
+        swing = _swing_frames(trial, s)
+        assert (swing & loaded).sum() >= 10                  # plates loaded (by the other foot) during this swing
+        carried = np.linalg.norm(loads[s][swing, :3], axis=1)
+        assert carried.max(initial=0.0) == 0.0, f"{s} foot carries up to {carried.max():.0f} N in swing"
