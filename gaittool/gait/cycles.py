@@ -195,7 +195,8 @@ def gait_cycles(events, *, rate_hz: float, n_frames: int, kinematics_valid=None,
             if kinet is None:
                 kinet_reasons.append("no kinetics (no force plate data)")
             else:
-                k0, k1 = int(np.ceil(start * rate_hz)), int(np.floor(end * rate_hz))
+                # frames from the strike up to, not including, the next strike (the next cycle's first frame)
+                k0, k1 = int(np.ceil(start * rate_hz)), int(np.ceil(end * rate_hz - 1e-9)) - 1
                 bad = np.flatnonzero(~kinet[k0:k1 + 1]) + k0
                 if bad.size:
                     named = [text for f0, f1, text in (kinetics_reasons or {}).get(side, ())

@@ -4,10 +4,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gaittool.gait.cycles import curves_mean_sd, gait_cycles, mean_sd, normalise, normalise_cycles
-from gaittool.gait.events import FOOT_OFF, FOOT_STRIKE
+from gaittool.gait.cycles import curves_mean_sd, gait_cycles, kinetics_mask, mean_sd, normalise, normalise_cycles
+from gaittool.gait.events import FOOT_OFF, FOOT_STRIKE, plate_contacts
 from gaittool.io.trial import Event
-from gaittool.results.data import Cycle
+from gaittool.results.data import Cycle, GroundReactions
 
 RATE = 100.0
 
@@ -64,3 +64,65 @@ def test_mean_sd_and_curves():
     mean, sd = curves_mean_sd(curves)
     np.testing.assert_allclose(mean, [2.0, 2.0])
     assert sd[0] == pytest.approx(np.sqrt(2.0)) and np.isnan(sd[1])
+
+
+def _plates_grf(assign, invalid=()):
+    """GroundReactions of len(assign) frames from per-plate foot codes (-1 none, 0 R, 1 L): 600 N on
+    the plate wherever a code or an invalid entry says it is loaded."""
+    assign = np.asarray(assign, dtype=np.int8)
+    T, P = assign.shape
+    loaded = assign >= 0
+    for p, _, a, b, _ in invalid:
+        loaded[a:b + 1, p] = True
+    force = np.zeros((T, P, 3))
+    force[..., 2] = np.where(loaded, 600.0, 0.0)
+    cop = np.where(loaded[..., None], 0.0, np.nan) * np.ones((T, P, 3))
+    return GroundReactions(force=force, cop=cop, free_moment=np.zeros((T, P, 3)),
+                           plate_names=tuple(f"FP{p + 1}" for p in range(P)), foot_assignment=assign,
+                           invalid_contacts=tuple(invalid))
+
+
+def _walk():
+    """Left foot: strikes 0.5, 1.6, 2.7 s, offs 1.15, 2.25 s; right: strikes 1.05, 2.15 s, off 1.7 s."""
+    return _events("L", [0.5, 1.6, 2.7], [1.15, 2.25]) + _events("R", [1.05, 2.15], [1.7])
+
+
+def _gate(grf, events):
+    contacts = plate_contacts(grf, rate_hz=RATE)
+    valid, reasons = kinetics_mask(events, contacts, grf, n_frames=len(grf.foot_assignment), rate_hz=RATE)
+    return gait_cycles(events, rate_hz=RATE, n_frames=len(grf.foot_assignment), kinetics_valid=valid,
+                       kinetics_reasons=reasons)
+
+
+def test_a_clean_single_foot_stance_and_an_unloaded_swing_give_valid_kinetics():
+    assign = np.full((300, 2), -1)
+    assign[50:116, 0] = 1                                   # left stance 0.50-1.15 s on FP1
+    assign[160:226, 1] = 1                                  # next left stance 1.60-2.25 s on FP2
+    cycles = _gate(_plates_grf(assign), _walk())
+    left = [c for c in cycles if c.side == "L"]
+    assert [c.valid_kinetics for c in left] == [True, True] and left[0].reason == ""
+    right = [c for c in cycles if c.side == "R"]             # right stance 1.05-1.70 s beside the plates
+    assert not right[0].valid_kinetics and right[0].reason == "kinetics: stance 1.05-1.71 s not on a force plate"
+
+
+def test_a_plate_load_on_a_swing_foot_or_a_shared_plate_invalidates_the_cycle():
+    assign = np.full((300, 2), -1)
+    assign[50:116, 0] = 1                                   # left stance on FP1
+    assign[105:200, 1] = 1                                  # FP2: the right foot's load, wrongly given to the left
+    cycles = _gate(_plates_grf(assign), _walk())
+    first = [c for c in cycles if c.side == "L"][0]
+    assert not first.valid_kinetics and "FP2 load given to the left foot in swing (1.18-1.58 s)" in first.reason
+    # FP2 shared while both feet stand on it: 1.60-1.70 s given to neither and flagged for both
+    assign = np.full((300, 2), -1)
+    assign[50:116, 0] = 1
+    assign[105:160, 1] = 0                                  # right alone on FP2
+    assign[171:226, 1] = 1                                  # left alone on FP2 after the right foot off
+    shared = [(1, s, 160, 170, "two feet on plate") for s in "RL"]
+    cycles = _gate(_plates_grf(assign, shared), _walk())
+    by = {(c.side, c.start): c for c in cycles}
+    assert by["L", 0.5].valid_kinetics                      # its swing ends as the left foot lands on FP2
+    for key in (("R", 1.05), ("L", 1.6)):
+        assert not by[key].valid_kinetics and "two feet on plate FP2 (1.60-1.71 s)" in by[key].reason
+    contacts = [c for c in plate_contacts(_plates_grf(assign, shared), rate_hz=RATE) if c.plate == 1]
+    assert [(c.side, c.clean, np.isfinite(c.start), np.isfinite(c.end)) for c in contacts] == \
+        [("R", True, True, False), ("", False, False, False), ("L", True, False, True)]

@@ -135,6 +135,24 @@ def test_fukuchi_plates_against_stored_events(fukuchi):
     assert abs(np.median(d_hs)) <= 3.0 and abs(np.median(d_to)) <= 3.0
 
 
+def test_fukuchi_own_plate_events_against_stored_on_off(fukuchi):
+    # gaittool's own plate processing (type-4 CAL_MATRIX, assignment by belt), not ezc3d's forces:
+    # the left belt's force carries an alternating +-20 N component at the analog Nyquist rate
+    # (150 Hz), which sampling every 2nd sample aliased into a 2-3 frames early LOFF (53 % within
+    # 2 frames) until the force was averaged over a marker period before event timing
+    from gaittool.dynamics.forceplates import ground_reactions
+
+    trial, _ = fukuchi
+    grf = ground_reactions(trial, assign_by_belt=True)
+    plate = plate_events(grf, rate_hz=trial.rate)
+    for name in ("LON", "LOFF", "RON", "ROFF"):
+        ref = [Event(FOOT_STRIKE if name.endswith("ON") else FOOT_OFF, name[0], e.time, "file")
+               for e in trial.events if e.label == name]
+        d, n = _offsets(ref, plate, trial.rate, ref[0].label)
+        within = _summary(f"Fukuchi gaittool plate events vs stored {name}", d, n)
+        assert within >= 90.0 and np.all(np.abs(d) <= 2.0)
+
+
 def test_fukuchi_walking_speed_matches_the_belt(fukuchi):
     trial, _ = fukuchi
     gait = analyse_gait(trial)
