@@ -465,7 +465,7 @@ def _set_param(c, group: str, name: str, value) -> None:
 
 def _type2_from_lab(plate: ForcePlate) -> np.ndarray:
     """Type-2 channels (Ta, 6) [N, N·m] about the surface centre of a type-0 plate, in plate axes."""
-    from gaittool.dynamics.forceplates import lab_wrench, plate_axes
+    from gaittool.io.plates import lab_wrench, plate_axes
     force, moment, _, _ = lab_wrench(plate)
     A = plate_axes(plate.corners)
     return np.concatenate([force @ A, moment @ A], axis=1)
