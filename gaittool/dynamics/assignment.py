@@ -7,14 +7,15 @@ are (T, K, 3) per side, the heel first, then forefoot points (HEE, MT2, MT5), Na
 A plate's load belongs to the foot that stands on it, alone, and whose outline holds the COP:
 
 * a foot *stands on* plate p in frame t when it is planted -- its lowest point within 6 cm of
-  the plate surface and its slowest point moving at less than 1 m/s horizontally over the ground
-  (a swing foot moves at 2-5 m/s; a stance foot's heel or toe pivot is still) -- and a marker of it
+  the plate surface and its slowest point moving at less than 0.5 m/s horizontally over the ground
+  (a swing foot moves at 1-5 m/s, 2x the walking speed in mid-swing; a stance foot's heel or toe
+  pivot is still, < 0.15 m/s in the Qualisys walks) -- and a marker of it
   lies more than 2 cm inside the plate's outline (on a treadmill belt: all its markers inside);
 * its *outline* is the convex hull of its markers and of toe tips estimated 35 % of the
   heel-to-forefoot distance ahead of the forefoot markers;
-* frames where both feet stand on the plate are *shared*: the load is given to neither foot and
-  both are flagged "two feet on plate"; a plate load while no foot stands on it is given to none
-  and flagged for both feet.
+* frames where both feet stand on the plate, widened by 20 ms either side (the 6 Hz filter spreads
+  each foot's load), are *shared*: the load is given to neither foot and both are flagged "two feet
+  on plate"; a plate load while no foot stands on it is given to none and flagged for both feet.
 
 NaN policy: missing foot points count as "not there" (a foot without points in a frame does not
 stand anywhere); a contact whose feet have no points at all is unassigned and flagged.
@@ -33,11 +34,12 @@ SIDES = ("R", "L")
 COP_MARGIN = 0.08          # m: COP farther than this from the foot's outline -> not explained by the foot
 EDGE_MARGIN = 0.02         # m: a marker this far inside a plate's outline stands on it; this far beyond -> off the edge
 PLANTED_HEIGHT = 0.06      # m: a foot whose lowest point is this close to the surface may stand on it
-PLANTED_SPEED = 1.0        # m/s: ... and whose slowest point moves slower than this over the ground
+PLANTED_SPEED = 0.5        # m/s: ... and whose slowest point moves slower than this over the ground
 TILTED_HEIGHT = 0.10       # m: lowest point of a foot landing or pushing off (inclined) at most this high
 MIN_FRAMES = 3             # frames a condition must hold (a foot on a plate, a COP outside, a foot off the edge)
 TOE_EXTENSION = 0.35       # toes: forefoot points pushed forward by this fraction of heel -> forefoot
 CORE_FRACTION = 0.2        # COP checks use the frames loaded above this fraction of the plate's peak
+SHARED_PAD_S = 0.02        # s: shared frames widened by this either side (the filter spreads each foot's load)
 
 _SHARED, _NOBODY = 2, 3    # frame labels besides the side codes 0 (R) and 1 (L)
 
@@ -99,6 +101,7 @@ def assign_feet(plates, cop: np.ndarray, normal_force: np.ndarray, geometry, foo
                 invalid.append((p, "", a, b - 1, "no foot markers to assign the contact"))
                 continue
             label = _frame_labels(a, b, on, belt)
+            label = _pad_shared(label, int(np.ceil(SHARED_PAD_S * rate)))
             if label[0] == _NOBODY:      # e.g. a foot still landing when the trial ends: the low foot holding the COP
                 label[:] = _low_foot_holding_cop(a, b, pts, dist, centre, normal, label[0])
             for lab, f0, f1 in _label_runs(label, a):
@@ -165,6 +168,15 @@ def _low_foot_holding_cop(a, b, pts, dist, centre, normal, default):
         if np.any(height < TILTED_HEIGHT) and np.isfinite(d).any() and np.nanmedian(d) <= COP_MARGIN:
             found.append(SIDES.index(s))
     return found[0] if len(found) == 1 else default
+
+
+def _pad_shared(label: np.ndarray, k: int) -> np.ndarray:
+    """Widen every run of _SHARED frames by k frames either side (within the contact)."""
+    shared = label == _SHARED
+    if k <= 0 or not shared.any():
+        return label
+    wide = np.convolve(shared.astype(float), np.ones(2 * k + 1), mode="same") > 0.5
+    return np.where(wide & (label != _NOBODY), _SHARED, label).astype(np.int8)
 
 
 def _label_runs(label: np.ndarray, offset: int) -> list[tuple[int, int, int]]:
