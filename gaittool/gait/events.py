@@ -49,7 +49,8 @@ class Contact:
         First and last frame of the contact (Schmitt-trigger "on" run), inclusive.
     start, end : float, s
         Interpolated threshold crossings (rising, falling); NaN where the contact is cut by
-        the start or the end of the trial.
+        the start or the end of the trial, or where this part of a shared plate's contact does not
+        hold the plate's force rise (fall): the other foot's.
     clean : bool
         The contact may be used for events and kinetics.
     reason : str
