@@ -77,7 +77,7 @@ def assign_feet(plates, cop: np.ndarray, normal_force: np.ndarray, geometry, foo
     pts = {s: _as_points(foot_points.get(s), T) for s in SIDES} if foot_points else {}
     pts = {s: v for s, v in pts.items() if v is not None and np.isfinite(v).any()}
     outline_pts = {s: _with_toes(v)[:, :, :2] for s, v in pts.items()}
-    slow = {s: _slowest_point_speed(v, rate) < PLANTED_SPEED for s, v in pts.items()}
+    slow = {s: slowest_point_speed(v, rate) < PLANTED_SPEED for s, v in pts.items()}
     assignment = np.full((T, P), -1, dtype=np.int8)
     invalid: list[tuple[int, str, int, int, str]] = []
     for p, plate in enumerate(plates):
@@ -203,7 +203,7 @@ def _stands_on(pts: np.ndarray, slow: np.ndarray, poly, centre, normal, *, all_i
     return _clean_mask(on, MIN_FRAMES)
 
 
-def _slowest_point_speed(pts: np.ndarray, rate: float) -> np.ndarray:
+def slowest_point_speed(pts: np.ndarray, rate: float) -> np.ndarray:
     """(T,) m/s: the smallest horizontal speed over the foot's points, relative to the ground under it.
 
     The ground velocity is the median horizontal velocity of the lowest point in the foot's lowest

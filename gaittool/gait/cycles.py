@@ -14,6 +14,7 @@ import warnings
 
 import numpy as np
 
+from gaittool.dynamics.assignment import PLANTED_SPEED, slowest_point_speed
 from gaittool.errors import InputError
 from gaittool.gait.events import clean_contact_mask
 from gaittool.results.data import Cycle, GroundReactions
@@ -25,15 +26,19 @@ _NAMES = {"L": "left", "R": "right"}
 SWING_EDGE_S = 0.03        # s: a foot's own filtered load may outlast its toe off / precede its strike by this
 
 
-def kinetics_mask(events, contacts, grf: GroundReactions, *, n_frames: int,
-                  rate_hz: float) -> tuple[dict[str, np.ndarray], dict[str, list]]:
+def kinetics_mask(events, contacts, grf: GroundReactions, *, n_frames: int, rate_hz: float,
+                  foot_points: dict | None = None) -> tuple[dict[str, np.ndarray], dict[str, list]]:
     """Per side, the frames whose foot load is known, and why the others are not.
 
     A frame of side S is known when S is in stance on a clean plate contact of S (one frame of
-    slack at the contact's ends), or in swing while no plate load is given to S and no plate holds
-    a load that no foot explains. Stance runs from each "Foot Strike" to the next "Foot Off" of S;
-    swing from that foot off to the next strike, less ``SWING_EDGE_S`` at either end (the foot's
-    own load, spread by the low-pass filter).
+    slack at the contact's ends), or in swing while no plate load is given to S, no plate holds
+    a load that no foot explains, and (overground, with ``foot_points``) the foot does not stand
+    still beside the plates in the second half of the swing -- its slowest point slower than
+    0.5 m/s for 3 frames or more
+    (:func:`gaittool.dynamics.assignment.slowest_point_speed`): a strike detected late, e.g. the
+    foot-velocity strike of a foot stepping down from raised plates. Stance runs from each
+    "Foot Strike" to the next "Foot Off" of S; swing from that foot off to the next strike, less
+    ``SWING_EDGE_S`` at either end (the foot's own load, spread by the low-pass filter).
 
     Parameters
     ----------
@@ -44,6 +49,9 @@ def kinetics_mask(events, contacts, grf: GroundReactions, *, n_frames: int,
         ``foot_assignment`` (T, P) and ``invalid_contacts`` (plate, side, first, last, reason).
     n_frames : int
     rate_hz : float, Hz
+    foot_points : dict side -> (T, K, 3) float64, m, optional
+        Each foot's markers (heel, forefoot), canonical frame, NaN allowed; not on a treadmill, where
+        the belts are the floor.
 
     Returns
     -------
@@ -68,10 +76,12 @@ def kinetics_mask(events, contacts, grf: GroundReactions, *, n_frames: int,
             t1 = later[0] if later else (T - 1) / rate_hz
             stance[int(np.ceil(t0 * rate_hz)):int(np.floor(t1 * rate_hz)) + 1] = True
         swing = np.zeros(T, bool)
+        late_swing = np.zeros(T, bool)        # its second half: where a late-detected strike shows
         for t0 in fo:
             later = [t for t in hs if t > t0]
             t1 = later[0] if later else (T - 1) / rate_hz
             swing[int(np.ceil(t0 * rate_hz)) + edge:int(np.floor(t1 * rate_hz)) - edge + 1] = True
+            late_swing[int(np.ceil(0.5 * (t0 + t1) * rate_hz)):int(np.floor(t1 * rate_hz)) - edge + 1] = True
         clean = clean_contact_mask(contacts, side=s, n_frames=T, rate_hz=rate_hz)
         clean = clean | np.roll(clean, -1) | np.roll(clean, 1)
         why: list[tuple[int, int, str]] = []
@@ -93,6 +103,17 @@ def kinetics_mask(events, contacts, grf: GroundReactions, *, n_frames: int,
                                                    f"{_NAMES[s]} foot in swing ({f[0] / rate_hz:.2f}-"
                                                    f"{(f[-1] + 1) / rate_hz:.2f} s)"))
                 flagged |= carried
+        if foot_points is not None and foot_points.get(s) is not None:
+            still = late_swing & (slowest_point_speed(np.asarray(foot_points[s], dtype=float), rate_hz) < PLANTED_SPEED)
+            if assign.size:
+                still &= ~(loaded & (assign == code)).any(axis=1)
+            for f0, f1 in _runs(still):
+                if f1 - f0 >= 3:
+                    later = [t for t in hs if t * rate_hz > f0]
+                    strike = f", before its detected strike at {later[0]:.2f} s" if later else ""
+                    why.append((f0, f1 - 1, f"the {_NAMES[s]} foot stands beside the plates from "
+                                            f"{f0 / rate_hz:.2f} s{strike}"))
+                    flagged[f0:f1] = True
         off = bad & ~flagged
         for f0, f1 in _runs(off):
             why.append((f0, f1 - 1, f"stance {f0 / rate_hz:.2f}-{f1 / rate_hz:.2f} s not on a force plate"))

@@ -383,7 +383,11 @@ def analyse_gait(trial: Trial, *, grf: GroundReactions | None = None, kinematics
         kinematics_valid = _kinematics_mask(trial, kinematics)
     kinetics_reasons = None
     if kinetics_valid is None and contacts:
-        kinetics_valid, kinetics_reasons = kinetics_mask(events, contacts, grf, n_frames=T, rate_hz=rate)
+        feet = None if treadmill else {
+            s: np.stack([markers.get(f"{s}{n}", np.full((T, 3), np.nan)) for n in ("HEE", "MT2", "MT5")], axis=1)
+            for s in SIDES}
+        kinetics_valid, kinetics_reasons = kinetics_mask(events, contacts, grf, n_frames=T, rate_hz=rate,
+                                                         foot_points=feet)
     cycles = gait_cycles(events, rate_hz=rate, n_frames=T, kinematics_valid=kinematics_valid,
                          kinetics_valid=kinetics_valid, kinetics_reasons=kinetics_reasons)
 

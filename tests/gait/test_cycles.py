@@ -126,3 +126,28 @@ def test_a_plate_load_on_a_swing_foot_or_a_shared_plate_invalidates_the_cycle():
     contacts = [c for c in plate_contacts(_plates_grf(assign, shared), rate_hz=RATE) if c.plate == 1]
     assert [(c.side, c.clean, np.isfinite(c.start), np.isfinite(c.end)) for c in contacts] == \
         [("R", True, True, False), ("", False, False, False), ("L", True, False, True)]
+
+
+def test_a_foot_standing_beside_the_plates_before_its_detected_strike_is_not_swing():
+    assign = np.full((300, 2), -1)
+    assign[50:116, 0] = 1                                   # left stance 0.50-1.15 s on FP1, then swing to 1.60 s
+    grf = _plates_grf(assign)
+    events = _walk()
+    t = np.arange(300) / RATE
+    heel = np.column_stack([3.0 * t, np.full(300, 0.1), np.full(300, 0.10)])    # swinging at 3 m/s, 10 cm up
+    heel[50:116] = [1.5, 0.1, 0.05]                         # standing on FP1, then beside the plates
+    heel[160:226] = [4.8, 0.1, 0.05]
+    heel[270:] = [8.1, 0.1, 0.05]
+    feet = {"L": np.stack([heel, heel + [0.18, 0.0, -0.02]], axis=1), "R": None}
+    contacts = plate_contacts(grf, rate_hz=RATE)
+    valid, reasons = kinetics_mask(events, contacts, grf, n_frames=300, rate_hz=RATE, foot_points=feet)
+    cycles = gait_cycles(events, rate_hz=RATE, n_frames=300, kinetics_valid=valid, kinetics_reasons=reasons)
+    assert [c for c in cycles if c.side == "L"][0].valid_kinetics
+    heel[150:226] = [4.5, 0.1, 0.05]                        # lands beside the plates at 1.50 s (still from 1.51 s)
+    feet = {"L": np.stack([heel, heel + [0.18, 0.0, -0.02]], axis=1), "R": None}
+    valid, reasons = kinetics_mask(events, contacts, grf, n_frames=300, rate_hz=RATE, foot_points=feet)
+    first = [c for c in gait_cycles(events, rate_hz=RATE, n_frames=300, kinetics_valid=valid,
+                                    kinetics_reasons=reasons) if c.side == "L"][0]
+    assert not first.valid_kinetics
+    assert first.reason == ("kinetics: the left foot stands beside the plates from 1.51 s, before its detected "
+                            "strike at 1.60 s")
