@@ -148,14 +148,16 @@ def test_real_pipeline_batch(tmp_path, shared_data, capsys):
     # the report prints every spatio-temporal value of the real results (gait/parameters.py display units)
     from pypdf import PdfReader
 
-    from gaittool.gait.parameters import PARAMETERS
+    from gaittool.gait.parameters import SPATIOTEMPORAL
     from gaittool.results.store import read_results
 
     text = PdfReader(status["good"]["pdf"]).pages[0].extract_text()
     results = read_results(next((good / "gaittool").glob("*.mox")))
     assert results.sidecar["parameters"]
     for name, per_side in results.sidecar["parameters"].items():
-        _, _, unit, factor = PARAMETERS[name]
+        if name not in SPATIOTEMPORAL:
+            continue
+        _, _, unit, factor = SPATIOTEMPORAL[name]
         dec = {"m/s": 2, "m": 3, "s": 3, "%": 1, "deg": 1, "steps/min": 1}[unit]
         for side, (m, sd, n) in per_side.items():
             if m is not None and sd is not None:

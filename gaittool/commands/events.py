@@ -27,11 +27,10 @@ def describe_disagreement(d, rate_hz: float) -> str:
 def gait_json(gait, rate_hz: float) -> dict:
     """Events, cycles, parameters, disagreements and notes of one trial as the ``--json`` fields (docs/cli.md)."""
     from gaittool.gait.parameters import PARAMETERS
-    from gaittool.gait.stability import STABILITY_PARAMETERS
 
     params = {}
     for name, per_side in gait.parameters.items():
-        unit = {**PARAMETERS, **STABILITY_PARAMETERS}.get(name, ("", ""))[1]
+        unit = PARAMETERS[name][1] if name in PARAMETERS else ""
         params[name] = {"unit": unit, **{(side or "both"): {"mean": json_number(m), "sd": json_number(sd), "n": int(n)}
                                          for side, (m, sd, n) in per_side.items()}}
     return {

@@ -36,11 +36,12 @@ from gaittool.gait.events import (
     compare_events, fuse_events, normalise_event_labels, pelvis_centre,
     plate_contacts, plate_events, toe_marker, velocity_events, zeni_events,
 )
+from gaittool.gait.stability import STABILITY_PARAMETERS
 from gaittool.io.trial import Event, Trial
 from gaittool.results.data import GaitAnalysis, GroundReactions, Kinematics
 
 # name -> (label, SI unit, clinical unit, factor SI -> clinical)
-PARAMETERS: dict[str, tuple[str, str, str, float]] = {
+SPATIOTEMPORAL: dict[str, tuple[str, str, str, float]] = {
     "walking_speed": ("Walking speed", "m/s", "m/s", 1.0),
     "cadence": ("Cadence", "steps/min", "steps/min", 1.0),
     "stride_time": ("Stride time", "s", "s", 1.0),
@@ -58,6 +59,8 @@ PARAMETERS: dict[str, tuple[str, str, str, float]] = {
     "double_support_pct": ("Double support", "%", "%", 1.0),
     "foot_progression": ("Foot progression angle", "rad", "deg", 180.0 / np.pi),
 }
+#: Every per-trial parameter: the spatio-temporal ones above, then the stability measures (gait/stability.py).
+PARAMETERS: dict[str, tuple[str, str, str, float]] = {**SPATIOTEMPORAL, **STABILITY_PARAMETERS}
 MID_STANCE = (0.15, 0.50)   # fraction of stance over which the foot progression angle is averaged
 OTHER = {"L": "R", "R": "L"}
 
@@ -202,7 +205,7 @@ def spatiotemporal_per_cycle(markers: dict[str, np.ndarray], events, cycles, *, 
     treadmill = bool(belt_speeds)
     pc = pelvis_centre(markers)
     fpa = foot_progression(markers)
-    names = list(PARAMETERS) + ["cycle_start"]
+    names = list(SPATIOTEMPORAL) + ["cycle_start"]
     out: dict[str, dict[str, list]] = {k: {"L": [], "R": []} for k in names}
 
     def first_in(arr, a, b):
@@ -265,7 +268,7 @@ def spatiotemporal(markers: dict[str, np.ndarray], events, cycles, *, rate_hz: f
 
 def _aggregate(per: dict) -> dict:
     out = {}
-    for name in PARAMETERS:
+    for name in SPATIOTEMPORAL:
         vals = per[name]
         out[name] = {"L": mean_sd(vals["L"]), "R": mean_sd(vals["R"]), "": mean_sd(vals["L"] + vals["R"])}
     return out
@@ -392,7 +395,7 @@ def analyse_gait(trial: Trial, *, grf: GroundReactions | None = None, kinematics
                          kinetics_valid=kinetics_valid, kinetics_reasons=kinetics_reasons)
 
     per = spatiotemporal_per_cycle(markers, events, cycles, rate_hz=rate, belt_speeds=belt_speeds) if len(missing) < 2 else \
-        {k: {"L": [], "R": []} for k in list(PARAMETERS) + ["cycle_start"]}
+        {k: {"L": [], "R": []} for k in list(SPATIOTEMPORAL) + ["cycle_start"]}
     params = _aggregate(per)
     if params["walking_speed"][""][2] == 0 and len(missing) < 2:
         v = trial_walking_speed(markers, rate_hz=rate, belt_speeds=belt_speeds)
@@ -441,7 +444,7 @@ def format_gait_table(gait: GaitAnalysis) -> str:
         stats = gait.parameters.get(name)
         if stats is None:
             continue
-        digits = {"m/s": 2, "m": 3, "s": 3, "%": 1, "deg": 1, "steps/min": 1}.get(unit, 2)
+        digits = {"m/s": 2, "m": 3, "s": 3, "%": 1, "deg": 1, "steps/min": 1, "mm": 1}.get(unit, 2)
         L, R = stats.get("L", (np.nan, np.nan, 0)), stats.get("R", (np.nan, np.nan, 0))
         rows.append((label, unit, fmt(*L, k, digits), fmt(*R, k, digits), f"{L[2]}/{R[2]}"))
     widths = [max(len(r[i]) for r in rows) for i in range(5)]
