@@ -67,12 +67,19 @@ def _sidecar_cycles(tr, side: str) -> list[dict]:
     return [c for c in tr.sidecar.get("cycles", ()) if c.get("side") == side]
 
 
+#: Ground reaction base name -> axis of the foot's GRF channel (lab frame: X progression, Y left, Z up).
+GRF_AXES = {"Vertical": "Z", "AnteriorPosterior": "X", "MedioLateral": "Y"}
+
+
 def channel_label(kind: str, base: str, side: str) -> str:
     """Results label of a template channel (``results/labels.py``): ``("angle", "KneeFlex", "L")`` ->
     ``"Rotation LKneeFlex"``; a side-less DOF gets its per-side cycle copy (``"L.Rotation PelvicTil"``);
-    ``FootProgress`` -> ``"LProgression"``; muscles -> ``"Activation soleus_l"``."""
+    ``FootProgress`` -> ``"LProgression"``; muscles -> ``"Activation soleus_l"``; ground reactions
+    ``("grf", "Vertical", "L")`` -> ``"L.GRF.Z"``."""
     if kind == "angle" and base == "FootProgress":
         return L.progression_label(side)
+    if kind == "grf":
+        return L.foot_grf_label(side, GRF_AXES[base])
     if kind in ("activation", "force"):
         return L.muscle_label(kind.capitalize(), base, side)
     make = {"angle": L.angle_label, "moment": L.moment_label, "power": L.power_label}[kind]
@@ -95,7 +102,7 @@ def side_curves(results: list, kind: str, base: str, side: str) -> SideCurves | 
     Left cycles of pelvic obliquity/rotation and trunk lean/rotation are mirrored (:func:`side_sign`).
     """
     blocks, unit, excluded = [], "", 0
-    flag = "valid_kinetics" if kind in ("moment", "power", "force", "activation") else "valid_kinematics"
+    flag = "valid_kinetics" if kind in ("moment", "power", "force", "activation", "grf") else "valid_kinematics"
     for tr in results:
         ch = find_channel(tr, kind, base, side)
         if ch is None or ch.cycles is None or len(ch.cycles) == 0:
@@ -110,6 +117,12 @@ def side_curves(results: list, kind: str, base: str, side: str) -> SideCurves | 
     if len(cyc) == 0:
         return None
     return SideCurves(cycles=cyc, unit=unit, n_excluded=excluded)
+
+
+def is_constant(sc: SideCurves) -> bool:
+    """Whether every cycle holds one and the same value: a DOF the solver left fixed (not tracked)."""
+    values = sc.cycles[np.isfinite(sc.cycles)]
+    return len(values) > 0 and float(values.max() - values.min()) == 0.0
 
 
 def foot_off_percent(results: list, side: str) -> float:
@@ -270,6 +283,27 @@ def _nonzero(d: dict) -> str:
     return f"{sum(v for _, v in items)} in total: " + ", ".join(f"{k} {v}" for k, v in items)
 
 
+#: A marker is flagged when its largest residual exceeds this (mm) or its mean exceeds MEAN_RESIDUAL_FLAG_MM:
+#: the upper ends of OpenSim's IK guidance ("maximum marker error generally less than 2-4 cm, RMS under
+#: 2 cm"; OpenSim documentation, Simulation with OpenSim - Best Practices).
+MAX_RESIDUAL_FLAG_MM = 40.0
+MEAN_RESIDUAL_FLAG_MM = 20.0
+
+
+def flagged_markers(results: list) -> list[tuple[str, float, float]]:
+    """(marker, largest max mm, largest mean mm) of every marker over the limits, in any trial, by name."""
+    worst: dict[str, list[float]] = {}
+    for tr in results:
+        for m, r in ((tr.sidecar.get("quality") or {}).get("marker_residuals_mm") or {}).items():
+            if not isinstance(r, dict):
+                continue
+            vals = [float(r[k]) if r.get(k) is not None else float("nan") for k in ("max", "mean")]
+            old = worst.setdefault(m, [float("nan"), float("nan")])
+            worst[m] = [float(np.fmax(o, v)) for o, v in zip(old, vals)]
+    return [(m, mx, mean) for m, (mx, mean) in sorted(worst.items())
+            if mx > MAX_RESIDUAL_FLAG_MM or mean > MEAN_RESIDUAL_FLAG_MM]
+
+
 def _q_marker_residuals(v):
     means = {m: r.get("mean") for m, r in v.items() if isinstance(r, dict) and r.get("mean") is not None}
     maxes = {m: r.get("max") for m, r in v.items() if isinstance(r, dict) and r.get("max") is not None}
@@ -282,7 +316,15 @@ def _q_marker_residuals(v):
     if maxes:
         worst = max(maxes, key=maxes.get)
         rows.append(("marker residual, max (mm)", f"{maxes[worst]:.1f} ({worst})"))
-    rows.append(("marker gaps (missing frames)", _nonzero(missing)))
+    big = [(m, maxes.get(m, float("nan")), means.get(m, float("nan"))) for m in sorted(set(maxes) | set(means))
+           if (maxes.get(m) or 0.0) > MAX_RESIDUAL_FLAG_MM or (means.get(m) or 0.0) > MEAN_RESIDUAL_FLAG_MM]
+    if big:
+        rows.append((f"markers over {MAX_RESIDUAL_FLAG_MM:.0f} mm max or {MEAN_RESIDUAL_FLAG_MM:.0f} mm mean residual",
+                     "CHECK: " + "; ".join(f"{m} max {mx:.1f} mm, mean {mn:.1f} mm" for m, mx, mn in big), True))
+    untracked = sorted(m for m, r in v.items() if isinstance(r, dict) and r.get("mean") is None)
+    if untracked:
+        rows.append(("markers never seen", ", ".join(untracked)))
+    rows.append(("marker gaps (missing frames)", _nonzero({m: n for m, n in missing.items() if m not in untracked})))
     return rows
 
 
@@ -299,6 +341,31 @@ def _q_reserves(v):
                          f"largest |moment| {peaks[worst]:.2f} ({worst}); RMS " +
                          ", ".join(f"{d} {r:.2f}" for d, r in rms.items())))
     return rows
+
+
+def _q_pelvis(v, frames: str):
+    if not v:
+        return [(f"pelvis residuals ({frames})", "not computed")]
+    return [(f"pelvis residual force ({frames})", f"RMS {_scalar_text(v.get('force_rms_N'))} N "
+             f"({_scalar_text(v.get('force_rms_percent_bw'))} % BW), max {_scalar_text(v.get('force_max_N'))} N"),
+            (f"pelvis residual moment ({frames})", f"RMS {_scalar_text(v.get('moment_rms_Nm'))} N\u00b7m, "
+             f"max {_scalar_text(v.get('moment_max_Nm'))} N\u00b7m")]
+
+
+#: Unit suffixes of sidecar keys -> printed unit.
+_KEY_UNITS = {"_percent_bw": "% BW", "_mm": "mm", "_Nm": "N\u00b7m", "_N": "N", "_deg": "deg", "_hz": "Hz",
+              "_s": "s", "_m": "m", "_pct": "%"}
+
+
+def human_key(key: str) -> str:
+    """A sidecar key as a label with its unit: ``"force_rms_N"`` -> ``"force RMS (N)"``."""
+    key, unit = str(key), ""
+    for suffix, text in _KEY_UNITS.items():
+        if key.endswith(suffix) and len(key) > len(suffix):
+            key, unit = key[: -len(suffix)], text
+            break
+    words = [{"rms": "RMS", "max": "max", "bw": "BW", "ik": "IK", "grf": "GRF"}.get(w, w) for w in key.split("_") if w]
+    return " ".join(words) + (f" ({unit})" if unit else "")
 
 
 def _q_disagreements(v):
@@ -318,10 +385,9 @@ _QUALITY = {
         f"{o[0]} frames {o[1]}-{o[2]}" for o in v[:4]) if v else "") + (" ..." if len(v) > 4 else ""))],
     "ik_iterations": lambda v: [("IK iterations", f"mean {_scalar_text(v.get('mean'))}, max {_scalar_text(v.get('max'))}")],
     "filter": lambda v: [("filter", f"{_scalar_text(v.get('cutoff_hz'))} Hz, {v.get('mode', '')}")],
-    "pelvis_residuals": lambda v: [("pelvis residual force", f"RMS {_scalar_text(v.get('force_rms_N'))} N "
-                                    f"({_scalar_text(v.get('force_rms_percent_bw'))} % BW), max {_scalar_text(v.get('force_max_N'))} N"),
-                                   ("pelvis residual moment", f"RMS {_scalar_text(v.get('moment_rms_Nm'))} N\u00b7m, "
-                                    f"max {_scalar_text(v.get('moment_max_Nm'))} N\u00b7m")],
+    "pelvis_residuals": lambda v: _q_pelvis(v, "all frames"),
+    "pelvis_residuals_measured_frames": lambda v: _q_pelvis(v, "frames with measured loads"),
+    "calibration_warnings": lambda v: [("calibration warning", str(w)) for w in v] or [("calibration warnings", "none")],
     "kinetics_valid_frames": lambda v: [("frames with valid kinetics", ", ".join(f"{k} {x}" for k, x in v.items()))],
     "reserves_Nm": _q_reserves,
     "event_disagreements": _q_disagreements,
@@ -329,24 +395,27 @@ _QUALITY = {
 }
 
 
-def quality_rows(results: list) -> list[tuple[str, str, str]]:
-    """(trial, item, value) rows summarising each trial's sidecar ``quality`` section.
+def quality_rows(results: list) -> list[tuple[str, str, str, bool]]:
+    """(trial, item, value, flagged) rows summarising each trial's sidecar ``quality`` section.
 
-    The sections written by ``results/store.py`` (marker residuals, gaps, bridged frames, outliers,
-    pelvis residuals, reserve actuators, event disagreements, notes) get a dedicated summary;
-    any other entry is printed as it is (dicts one row per key, long lists as a count).
+    The sections written by ``results/store.py`` and the pipeline (marker residuals, gaps, bridged
+    frames, outliers, pelvis residuals, reserve actuators, event disagreements, calibration warnings,
+    notes) get a dedicated summary; any other entry is printed with :func:`human_key` labels (dicts one
+    row per key, long lists as a count). ``flagged`` marks a value that needs checking (markers over
+    the residual limits).
     """
     rows = []
     for tr in results:
         for key, val in (tr.sidecar.get("quality") or {}).items():
             if key in _QUALITY and isinstance(val, (dict, list, tuple)):
-                rows.extend((tr.name, item, text) for item, text in _QUALITY[key](val))
+                found = _QUALITY[key](val)
             elif isinstance(val, dict):
-                rows.extend((tr.name, f"{key.replace('_', ' ')}: {k}", _short(v)) for k, v in val.items())
+                found = [(f"{human_key(key)}: {human_key(k)}", _short(v)) for k, v in val.items()]
             elif isinstance(val, (list, tuple)):
-                rows.append((tr.name, key.replace("_", " "), _short(val)))
+                found = [(human_key(key), _short(val))]
             else:
-                rows.append((tr.name, key.replace("_", " "), _scalar_text(val)))
+                found = [(human_key(key), _scalar_text(val))]
+            rows.extend((tr.name, r[0], r[1], bool(r[2]) if len(r) > 2 else False) for r in found)
     return rows
 
 

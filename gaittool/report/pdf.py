@@ -13,7 +13,6 @@ from pathlib import Path
 
 import matplotlib
 from pypdf import PdfReader, PdfWriter
-from pypdf.generic import ArrayObject, DecodedStreamObject, DictionaryObject, FloatObject, NameObject
 from reportlab.lib import colors
 from reportlab.lib.pagesizes import A4
 from reportlab.lib.styles import ParagraphStyle
@@ -75,17 +74,20 @@ def _esc(text) -> str:
 # --------------------------------------------------------------------------- flowables
 
 class _FigureSlot(Flowable):
-    """Reserved space for a matplotlib figure; records where it was drawn for the merge step."""
+    """Reserved space for a plot; records the page and place it was laid out at, for the drawing step.
 
-    def __init__(self, fig, width: float, height: float, placements: list):
+    ``draw(container)`` draws the plot into a matplotlib SubFigure of the slot's size (``plots.py``).
+    """
+
+    def __init__(self, draw, width: float, height: float, placements: list):
         super().__init__()
-        self.fig, self.width, self.height, self._placements = fig, width, height, placements
+        self.draw_plot, self.width, self.height, self._placements = draw, width, height, placements
 
     def wrap(self, aw, ah):
         return self.width, self.height
 
     def drawOn(self, canvas, x, y, _sW=0):
-        self._placements.append((canvas.getPageNumber(), x, y, self.fig))
+        self._placements.append((canvas.getPageNumber(), x, y, self.width, self.height, self.draw_plot))
         super().drawOn(canvas, x, y, _sW)
 
     def draw(self):
@@ -104,8 +106,7 @@ class _SectionMark(Flowable):
 
     def draw(self):
         self._state["title"] = self.title
-        self.canv.bookmarkPage(f"p{self.canv.getPageNumber()}")
-        self.canv.addOutlineEntry(self.title, f"p{self.canv.getPageNumber()}", level=0)
+        self._state["outline"].append((self.title, self.canv.getPageNumber() - 1))
 
 
 def _numbered_canvas(footer_left: str):
@@ -219,7 +220,7 @@ class _Builder:
         self.results, self.session, self.template, self.norm = results, session, template, normative
         self.st = _styles()
         self.placements: list = []
-        self.state = {"title": ""}
+        self.state = {"title": "", "outline": []}
         self._indices = None
 
     # ----- content helpers
@@ -323,20 +324,27 @@ class _Builder:
         return out
 
     def table_quality(self):
-        """Quality items: one column per trial (up to 3 trials), else one row per trial and item."""
+        """Quality items: one column per trial (up to 3 trials), else one row per trial and item.
+        Values that need checking are bold and red."""
         found = content.quality_rows(self.results)
         out = [self._heading("Data quality")]
         if not found:
             return out + [Paragraph("The results hold no quality figures.", self.st["body"])]
-        trials = list(dict.fromkeys(t for t, _, _ in found))
+
+        def cell(value, flagged):
+            return _Raw(f'<font color="#CC0000"><b>{_esc(value)}</b></font>') if flagged else value
+
+        trials = list(dict.fromkeys(t for t, *_ in found))
         if len(trials) > 3:
-            rows = [["Trial", "Item", "Value"]] + [list(r) for r in found]
+            rows = [["Trial", "Item", "Value"]] + [[t, item, cell(v, f)] for t, item, v, f in found]
             return out + [_table(rows, [30 * mm, 60 * mm, FRAME_W - 90 * mm], self.st)]
         items: dict = {}
-        for trial, item, value in found:
-            cell = items.setdefault(item, {})
-            cell[trial] = value if trial not in cell else f"{cell[trial]}; {value}"
-        rows = [["Item"] + trials] + [[item] + [vals.get(t, "") for t in trials] for item, vals in items.items()]
+        for trial, item, value, flagged in found:
+            entry = items.setdefault(item, {})
+            old_value, old_flag = entry.get(trial, (None, False))
+            entry[trial] = (value if old_value is None else f"{old_value}; {value}", flagged or old_flag)
+        rows = [["Item"] + trials] + [[item] + [cell(*vals[t]) if t in vals else "" for t in trials]
+                                      for item, vals in items.items()]
         w = (FRAME_W - 52 * mm) / len(trials)
         return out + [_table(rows, [52 * mm] + [w] * len(trials), self.st)]
 
@@ -361,48 +369,70 @@ class _Builder:
         return out + [_table(rows, [30 * mm, 12 * mm, 30 * mm, 30 * mm, 20 * mm], self.st)]
 
     # ----- panels
+    def _untracked(self) -> set[str]:
+        """Base names of the DOFs the calibration did not solve (no trunk markers: the trunk)."""
+        methods = (self.session.get("model") or {}).get("methods") or {}
+        trunk = str(methods.get("trunk", ""))
+        return {"TrunkTilt", "TrunkFlex", "TrunkRot"} if trunk.startswith("not tracked") else set()
+
     def curve_panel(self, p: Panel) -> plots.CurvePanel:
-        sides, unit, excluded = {}, p.units, 0
+        """A template curve panel's data: the sides with valid cycles, the normative band and the
+        message shown when there is nothing to draw ("not tracked" for a DOF that was not solved:
+        named so by the calibration, or constant over every cycle of both sides)."""
+        found, unit = {}, p.units
         for side in p.sides:
             sc = content.side_curves(self.results, p.kind, p.channel, side)
-            if sc is None:
-                continue
-            sides[side] = (sc.mean, sc.sd, sc.cycles, len(sc.cycles))
-            unit = unit if unit is not None else sc.unit
-            excluded += sc.n_excluded
+            if sc is not None:
+                found[side] = sc
+                unit = unit if unit is not None else sc.unit
+        untracked = p.kind == "angle" and (p.channel in self._untracked() or
+                                           (found and all(content.is_constant(sc) for sc in found.values())))
+        sides = {} if untracked else {s: (sc.mean, sc.sd, sc.cycles, len(sc.cycles)) for s, sc in found.items()}
         norm = None
         if p.normative and self.norm is not None:
             c = self.norm.curve(p.kind, p.channel)
             if c is not None:
                 norm = (c.mean, c.sd)
         foot_off = {s: content.foot_off_percent(self.results, s) for s in sides}
-        title = p.title + (" (n " + "/".join(str(sides[s][3]) for s in sides) + ")" if sides else "")
-        msg = "no valid kinetics cycles" if p.kind in ("moment", "power") else f"no {p.kind} data"
+        counts = ", ".join(f"{s} {sides[s][3]}" for s in sides)
+        title = p.title + (f" (n {counts})" if sides else "")
+        if untracked:
+            msg = "not tracked (no markers for this segment)"
+        elif p.kind in ("moment", "power", "grf", "force", "activation"):
+            msg = "no cycles with valid kinetics"
+        else:
+            msg = f"no {p.kind} data"
         return plots.CurvePanel(title=title, ylabel=p.ylabel, unit=KIND_UNITS[p.kind] if unit is None else unit,
-                                sides=sides, norm=norm, foot_off=foot_off, ylim=p.ylim, statistic=p.statistic,
-                                message=msg)
+                                sides=sides, norm=norm if sides else None, foot_off=foot_off, ylim=p.ylim,
+                                statistic=p.statistic, message=msg)
 
-    def special_panel(self, p: Panel, width: float, height: float):
+    def special_panel(self, p: Panel, width: float):
+        """A drawing function for a special panel, or None when it cannot be drawn (MAP without normative data)."""
         if p.type == "map":
             ind = self.indices()
             if ind is None:
                 return None
-            return plots.map_chart(ind.profile.gvs, ind.profile.gps, width_pt=width, height_pt=height,
-                                   variables=GPS_VARIABLES, labels=GPS_LABELS)
+            return lambda c: plots.map_chart(c, ind.profile.gvs, ind.profile.gps, variables=GPS_VARIABLES,
+                                             labels=GPS_LABELS)
         if p.type == "events_timeline":
-            return plots.events_timeline(content.events(self.results), width_pt=width, height_pt=height)
-        return plots.residual_bars(content.marker_residuals(self.results), width_pt=width, height_pt=height)
+            ev = content.events(self.results)
+            return lambda c: plots.events_timeline(c, ev, width_pt=width)
+        res = content.marker_residuals(self.results)
+        flagged = frozenset(m for m, _, _ in content.flagged_markers(self.results))
+        return lambda c: plots.residual_bars(c, res, flagged=flagged)
 
     def _curve_notes(self, data, curves) -> list:
         if self.norm is None:
             if any(p.normative for p in curves):
-                return [Paragraph("No normative data were given: no normative bands are drawn.", self.st["note"])]
+                return [Paragraph("No normative data (--normative none): no normative bands are drawn.",
+                                  self.st["note"])]
             return []
         lacking = [d.title.split(" (n")[0] for d, p in zip(data, curves)
-                   if p.normative and d.norm is None and p.kind not in ("activation", "force")]
+                   if p.normative and d.sides and self.norm.curve(p.kind, p.channel) is None
+                   and p.kind not in ("activation", "force")]
         if not lacking:
             return []
-        return [Paragraph(_esc(f"No normative curve for: {', '.join(lacking)}."), self.st["note"])]
+        return [Paragraph(_esc(f"No normative curve in {self.norm.name} for: {', '.join(lacking)}."), self.st["note"])]
 
     @staticmethod
     def _height(flowables) -> float:
@@ -439,46 +469,48 @@ class _Builder:
             norm_label = None
             if any(d.norm is not None for d in data):
                 norm_label = f"normal \u00b1 1 SD ({self.norm.name})"
-            fig = plots.curve_grid(data, columns=page.columns, width_pt=FRAME_W, height_pt=height,
-                                   norm_label=norm_label)
-            story += notes + [_FigureSlot(fig, FRAME_W, height, self.placements)]
+            columns = page.columns
+
+            def draw(c, data=data, columns=columns, height=height, norm_label=norm_label):
+                plots.curve_grid(c, data, columns=columns, height_pt=height, norm_label=norm_label)
+
+            story += notes + [_FigureSlot(draw, FRAME_W, height, self.placements)]
         for p in specials:
             h = page.panel_height_mm * mm if page.panel_height_mm else 55 * mm
-            fig = self.special_panel(p, FRAME_W, h)
-            if fig is None:
+            draw = self.special_panel(p, FRAME_W)
+            if draw is None:
                 story += [self._heading(p.title),
                           Paragraph("Not shown: the Movement Analysis Profile needs normative data.", self.st["body"])]
             else:
-                story.append(KeepTogether([self._heading(p.title), _FigureSlot(fig, FRAME_W, h, self.placements)]))
+                story.append(KeepTogether([self._heading(p.title), _FigureSlot(draw, FRAME_W, h, self.placements)]))
         return story
 
 
-def _stream(writer: PdfWriter, data: bytes):
-    st = DecodedStreamObject()
-    st.set_data(data)
-    return writer._add_object(st)
-
-
-def _place_form(writer: PdfWriter, page, fig_page, name: str, x: float, y: float) -> None:
-    """Draw ``fig_page`` on ``page`` with its lower-left corner at (x, y) pt, as a Form XObject.
-
-    The figure keeps its own resources (no renaming, no parsing of its content stream), and the
-    page's content is wrapped in q/Q so that its graphics state cannot leak into the figure.
-    """
-    form = DecodedStreamObject()
-    form.set_data(fig_page.get_contents().get_data())
-    form.update({NameObject("/Type"): NameObject("/XObject"), NameObject("/Subtype"): NameObject("/Form"),
-                 NameObject("/BBox"): ArrayObject([FloatObject(v) for v in fig_page.mediabox]),
-                 NameObject("/Resources"): fig_page["/Resources"].clone(writer)})
-    ref = writer._add_object(form)
-    resources = page["/Resources"].get_object()
-    if "/XObject" not in resources:
-        resources[NameObject("/XObject")] = DictionaryObject()
-    resources["/XObject"].get_object()[NameObject(name)] = ref
-    old = page["/Contents"]
-    old = list(old) if isinstance(old.get_object(), ArrayObject) else [old]
-    page[NameObject("/Contents")] = ArrayObject(
-        [_stream(writer, b"q\n"), *old, _stream(writer, f"\nQ\nq 1 0 0 1 {x:.3f} {y:.3f} cm {name} Do Q\n".encode())])
+def _assemble(text: PdfReader, placements: list) -> PdfWriter:
+    """The report pages: a page with plots is an A4 matplotlib page holding them at their laid-out places,
+    with the text page merged in (pypdf ``merge_page``, which parses only the small text stream; the
+    figure is transparent, so the text goes first and extraction reads it first);
+    a page without plots is the text page as it is."""
+    by_page: dict[int, list] = {}
+    for page_no, *place in placements:
+        by_page.setdefault(page_no, []).append(place)
+    figures = []
+    for page_no in sorted(by_page):
+        fig = plots.page_figure(PAGE_W, PAGE_H)
+        for x, y, w, h, draw in by_page[page_no]:
+            draw(plots.slot(fig, x, y, w, h))
+        figures.append(fig)
+    art = PdfReader(io.BytesIO(plots.pages_pdf(figures))) if figures else None
+    index = {page_no: i for i, page_no in enumerate(sorted(by_page))}
+    writer = PdfWriter()
+    for page_no, page in enumerate(text.pages, start=1):
+        if page_no in index:
+            merged = writer.add_page(art.pages[index[page_no]])
+            merged.merge_page(page, over=False)  # text first in the content: extraction reads it first
+            merged.compress_content_streams()
+        else:
+            writer.add_page(page)
+    return writer
 
 
 def _resolve_normative(normative) -> Normative | None:
@@ -546,10 +578,9 @@ def write_report(results: list, *, session: dict | None = None, template: str | 
     footer = f"gaittool {__version__} \u00b7 {_dt.date.today().isoformat()} \u00b7 {', '.join(tr.name for tr in b.results)}"
     doc.build(story, canvasmaker=_numbered_canvas(footer[:110]))
 
-    writer = PdfWriter(clone_from=PdfReader(io.BytesIO(buf.getvalue())))
-    figures = PdfReader(io.BytesIO(plots.figures_pdf([fig for *_, fig in b.placements])))
-    for k, ((page_no, x, y, _), fig_page) in enumerate(zip(b.placements, figures.pages)):
-        _place_form(writer, writer.pages[page_no - 1], fig_page, f"/GtFig{k}", x, y)
+    writer = _assemble(PdfReader(io.BytesIO(buf.getvalue())), b.placements)
+    for title, page_index in b.state["outline"]:
+        writer.add_outline_item(title=title, page_number=page_index)
     writer.add_metadata({"/Title": tmpl.title, "/Author": "gaittool", "/Creator": f"gaittool {__version__}"})
     out_pdf = Path(out_pdf)
     with atomic_path(out_pdf, suffix=".pdf") as tmp:

@@ -52,9 +52,10 @@ CHANNELS: dict[str, tuple[str, ...]] = {
     "power": _JOINTS,
     "activation": GAIT2392_MUSCLES,
     "force": GAIT2392_MUSCLES,
+    "grf": ("Vertical", "AnteriorPosterior", "MedioLateral"),
 }
 #: Default plot unit per kind (channels carry their own unit; this is used when a channel is absent).
-KIND_UNITS = {"angle": "deg", "moment": "Nm/kg", "power": "W/kg", "activation": "", "force": "N"}
+KIND_UNITS = {"angle": "deg", "moment": "Nm/kg", "power": "W/kg", "activation": "", "force": "N", "grf": "%BW"}
 
 TABLES = ("patient", "session", "model", "normative", "spatiotemporal", "indices", "quality",
           "excluded_cycles", "events")

@@ -172,4 +172,4 @@ def test_missing_channels_say_no_data(tmp_path):
     t = TrialResults(trial.name, trial.header, keep, trial.sidecar)
     text = _pages(write_report([t], template="summary", out_pdf=tmp_path / "r.pdf"))[1]
     assert "no angle data" in text
-    assert "Hip flexion (n 5/5)" in text
+    assert "Hip flexion (n L 5, R 5)" in text
