@@ -466,10 +466,8 @@ def report_session(session_dir: str | Path, *, out_pdf: str | Path | None = None
         raise InputError(session.folder, "has no walking trial", "add one or name it in session.toml [trials] walking")
     progress("report", 0.0)
     tpl = load_template(template)
-    norm = None
-    if normative is not None:
-        from gaittool.gait.normative import load_normative
-        norm = load_normative(normative)
+    from gaittool.gait.normative import resolve_normative
+    norm = resolve_normative(normative)  # None: the shipped default set; "none": no normative data
     info = {"folder": str(session.folder), "name": session.folder.name,
             "subject": {k: v for k, v in session.subject.items()},
             "model": {"hip_method": model.calibration.get("methods", {}).get("hip"),

@@ -1,4 +1,4 @@
-"""``gaittool report SESSION... [-o PDF] [--template NAME|PATH] [--normative FILE] [--force]``."""
+"""``gaittool report SESSION... [-o PDF] [--template NAME|PATH] [--normative FILE|none] [--force]``."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -14,11 +14,13 @@ def register(app: typer.Typer) -> None:
     def report(
         sessions: Annotated[list[Path], typer.Argument(help="Session folder(s) (or their session.toml).")],
         out: Annotated[Optional[Path], typer.Option("--out", "-o", help="PDF path (one session only; "
-                                                    "default SESSION/gaittool/report-TEMPLATE.pdf).")] = None,
+                                                    "default SESSION/gaittool/SESSIONFOLDER_report.pdf).")] = None,
         template: Annotated[str, typer.Option("--template", "-t", help="Bundled template name (clinical, summary) "
                                               "or a template .toml file.")] = "clinical",
-        normative: Annotated[Optional[Path], typer.Option("--normative", "-n", help="Normative data file "
-                                                          "(gaittool JSON, pyCGM2 table, Vicon .gcd ...).")] = None,
+        normative: Annotated[Optional[str], typer.Option("--normative", "-n", help="Normative data file "
+                                                         "(gaittool JSON, pyCGM2 table, Vicon .gcd ...) replacing "
+                                                         "the default set (Schwartz 2008, children, free speed; "
+                                                         "CC BY-SA 4.0), or 'none' for no normative bands.")] = None,
         force: Annotated[bool, typer.Option("--force", help="Rerun every stage even if up to date.")] = False,
     ):
         """Run every out-of-date stage of each session and write its PDF report."""
@@ -32,7 +34,9 @@ def register(app: typer.Typer) -> None:
         if out is not None and len(sessions) > 1:
             raise InputError(out, "was given with several sessions", "drop -o (each report goes to its session) "
                              "or report one session at a time")
-        load_template(template)  # a bad template fails before any stage runs
+        load_template(template)  # a bad template or normative file fails before any stage runs
+        from gaittool.gait.normative import resolve_normative
+        resolve_normative(normative)
         console = Console(stderr=True)
         failed = []
         for session in sessions:

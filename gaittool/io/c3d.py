@@ -298,10 +298,22 @@ def _read_events(params, first_time: float) -> tuple[Event, ...]:
 
 
 # ----------------------------------------------------------------------------------------- subject
+#: Words of marker-set / model names that some systems write into SUBJECTS:NAMES instead of the subject
+#: (Cortex/Visual3D: "IORlower_ISB" in the Fukuchi 2018 treadmill data; Vicon keeps them in MARKER_SETS).
+_MARKER_SET_WORDS = re.compile(r"(^|[\s_\-.])(ISB|IOR\w*|PiG|PlugInGait\w*|Plug-in|CGM\w*|HelenHayes|"
+                               r"markerset|MarkerSet|lowerbody|upperbody|fullbody)($|[\s_\-.])", re.IGNORECASE)
+
+
+def _is_marker_set_name(name: str, marker_sets: set) -> bool:
+    """Whether a SUBJECTS:NAMES entry is the name of a marker set or model rather than of a person."""
+    return name.lower() in marker_sets or bool(_MARKER_SET_WORDS.search(name))
+
+
 def _read_subject(params) -> dict:
     subject: dict = {}
     names = _strings(params, "SUBJECTS", "NAMES")
-    if names and names[0].strip():
+    marker_sets = {m.strip().lower() for m in _strings(params, "SUBJECTS", "MARKER_SETS")}
+    if names and names[0].strip() and not _is_marker_set_name(names[0].strip(), marker_sets):
         subject["name"] = names[0].strip()
     if "PROCESSING" not in params:
         return subject

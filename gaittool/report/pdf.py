@@ -27,7 +27,7 @@ from reportlab.lib.utils import simpleSplit
 from gaittool._version import __version__
 from gaittool.errors import InputError
 from gaittool.gait.indices import GPS_VARIABLES
-from gaittool.gait.normative import Normative, import_normative
+from gaittool.gait.normative import G, Normative, resolve_normative
 from gaittool.io.atomic import atomic_path
 from gaittool.report import content, plots
 from gaittool.report.template import KIND_UNITS, Page, Panel, Template, load_template
@@ -40,6 +40,8 @@ FOOTER_H = 9 * mm
 FRAME_W = PAGE_W - 2 * MARGIN
 FRAME_H = PAGE_H - 2 * MARGIN - HEADER_H - FOOTER_H
 GREY_HEAD = colors.HexColor("#E6E6E6")
+#: Smallest height a special panel (MAP, events, residuals) is shrunk to so that it fits on a page.
+MIN_SPECIAL_H = 24 * mm
 GPS_LABELS = {"PelvicTilt": "Pel tilt", "PelvicObl": "Pel obl", "PelvicRot": "Pel rot", "HipFlex": "Hip flex",
               "HipAbAd": "Hip add", "HipRot": "Hip rot", "KneeFlex": "Knee flex", "AnkleFlex": "Ank dors",
               "FootProgress": "Foot prog", "GPS": "GPS"}
@@ -163,7 +165,10 @@ class _Raw:
 FIELD_LABELS = {"hjc_method": "Hip joint centre method", "hip_method": "Hip joint centre method",
                 "folder": "Session folder", "name": "Name", "medial_markers": "Medial markers",
                 "filter": "Filter", "cutoff_hz": "Filter cut-off (Hz)", "filter_mode": "Filter mode",
-                "birth_date": "Birth date", "id": "ID", "mass": "Body mass", "height": "Height"}
+                "birth_date": "Birth date", "id": "ID", "mass": "Body mass", "height": "Height",
+                "threshold_n": "Force plate threshold (N)", "use_file_events": "Events from the file",
+                "assign_plates_by_belt": "Treadmill plates assigned by belt", "muscles": "Muscle forces",
+                "methods": "Calibration methods", "warnings": "Calibration warnings"}
 
 
 def _field_label(key) -> str:
@@ -196,9 +201,16 @@ def _patient_fields(results: list, session: dict) -> dict:
     for tr in results:
         subject.update(tr.sidecar.get("subject") or {})
     subject.update(session.get("subject") or {})
-    for key, unit in (("mass", "kg"), ("height", "m"), ("sex", "")):
-        if key in subject and key not in fields and subject[key] not in (None, ""):
-            fields[key] = f"{subject[key]} {unit}".strip()
+    for key, unit, decimals in (("mass", "kg", 1), ("height", "m", 2), ("sex", "", None)):
+        value = subject.get(key)
+        if key in fields or value in (None, ""):
+            continue
+        if decimals is not None:
+            try:
+                value = content.format_value(float(value), decimals)
+            except (TypeError, ValueError):
+                pass
+        fields[key] = f"{value} {unit}".strip()
     return fields
 
 
@@ -258,11 +270,16 @@ class _Builder:
     def table_normative(self):
         if self.norm is None:
             return [self._heading("Normative data"),
-                    Paragraph("No normative data were given (--normative FILE): the plots show no normative "
-                              "bands, the spatio-temporal table no normal ranges, and the gait indices "
-                              "(GPS, MAP, GDI) are not computed.", self.st["body"])]
+                    Paragraph("None (--normative none): the plots show no normative bands, the spatio-temporal "
+                              "table no normal ranges, and the gait indices (GPS, MAP, GDI) are not computed.",
+                              self.st["body"])]
+        gdi = ("computed: the set holds individual normal cycles" if self.norm.has_cycles("angle", "KneeFlex") else
+               "not computed: it needs a normative set with individual normal cycles "
+               "(gaittool normative build); GPS and MAP are computed")
         rows = [["Name", self.norm.name], ["Source", self.norm.source or "not stated"],
-                ["Curves", str(len(self.norm.curves))], ["Parameters", str(len(self.norm.parameters))]]
+                ["Licence", self.norm.licence or "not stated"],
+                ["Contents", f"{len(self.norm.curves)} curves, {len(self.norm.parameters)} parameter ranges"],
+                ["Gait Deviation Index", gdi]]
         if self.norm.notes:
             rows.append(["Notes", "; ".join(self.norm.notes)])
         return [self._heading("Normative data"), _table(rows, [45 * mm, FRAME_W - 45 * mm], self.st, header=False)]
@@ -304,7 +321,7 @@ class _Builder:
         out = [self._heading("Gait indices")]
         ind = self.indices()
         if ind is None:
-            return out + [Paragraph("Not computed: GPS, MAP and GDI need normative data (--normative FILE).",
+            return out + [Paragraph("Not computed: GPS, MAP and GDI need normative data (--normative none was given).",
                                     self.st["body"])]
         gps = ind.profile.gps
         rows = [["Index", "Left", "Right", "Overall"],
@@ -392,7 +409,8 @@ class _Builder:
         if p.normative and self.norm is not None:
             c = self.norm.curve(p.kind, p.channel)
             if c is not None:
-                norm = (c.mean, c.sd)
+                scale = 100.0 / G if p.kind == "grf" and c.unit == "N/kg" else 1.0  # older files: N/kg -> % BW
+                norm = (c.mean * scale, c.sd * scale)
         foot_off = {s: content.foot_off_percent(self.results, s) for s in sides}
         counts = ", ".join(f"{s} {sides[s][3]}" for s in sides)
         title = p.title + (f" (n {counts})" if sides else "")
@@ -406,7 +424,7 @@ class _Builder:
                                 sides=sides, norm=norm if sides else None, foot_off=foot_off, ylim=p.ylim,
                                 statistic=p.statistic, message=msg)
 
-    def special_panel(self, p: Panel, width: float):
+    def special_panel(self, p: Panel, width: float, height: float):
         """A drawing function for a special panel, or None when it cannot be drawn (MAP without normative data)."""
         if p.type == "map":
             ind = self.indices()
@@ -416,10 +434,10 @@ class _Builder:
                                              labels=GPS_LABELS)
         if p.type == "events_timeline":
             ev = content.events(self.results)
-            return lambda c: plots.events_timeline(c, ev, width_pt=width)
+            return lambda c: plots.events_timeline(c, ev, width_pt=width, height_pt=height)
         res = content.marker_residuals(self.results)
         flagged = frozenset(m for m, _, _ in content.flagged_markers(self.results))
-        return lambda c: plots.residual_bars(c, res, flagged=flagged)
+        return lambda c: plots.residual_bars(c, res, height_pt=height, flagged=flagged)
 
     def _curve_notes(self, data, curves) -> list:
         if self.norm is None:
@@ -443,6 +461,21 @@ class _Builder:
                 continue
             total += f.wrap(FRAME_W, FRAME_H)[1] + f.getSpaceBefore() + f.getSpaceAfter()
         return total
+
+    def _special_height(self, page: Page, specials: list, above: list) -> float:
+        """Height of each special panel: the page's ``panel_height_mm`` (default 55 mm), shrunk (to no less
+        than MIN_SPECIAL_H) so that the panels fit in the room left below ``above`` on its last page,
+        rather than leaving one panel alone on an otherwise empty page."""
+        h = page.panel_height_mm * mm if page.panel_height_mm else 55 * mm
+        if not specials:
+            return h
+        heading = self._height([self._heading("X")])
+        used = self._height(above) % FRAME_H  # approximate: split tables repeat their header row
+        free = FRAME_H - used - 12.0
+        n = len(specials)
+        if n * (h + heading) > free and (free - n * heading) / n >= MIN_SPECIAL_H:
+            h = (free - n * heading) / n
+        return h
 
     def page(self, page: Page, first: bool) -> list:
         head = [_SectionMark(page.title, self.state), Paragraph(_esc(page.title), self.st["h1"])]
@@ -475,9 +508,9 @@ class _Builder:
                 plots.curve_grid(c, data, columns=columns, height_pt=height, norm_label=norm_label)
 
             story += notes + [_FigureSlot(draw, FRAME_W, height, self.placements)]
+        h = self._special_height(page, specials, story)
         for p in specials:
-            h = page.panel_height_mm * mm if page.panel_height_mm else 55 * mm
-            draw = self.special_panel(p, FRAME_W)
+            draw = self.special_panel(p, FRAME_W, h)
             if draw is None:
                 story += [self._heading(p.title),
                           Paragraph("Not shown: the Movement Analysis Profile needs normative data.", self.st["body"])]
@@ -513,12 +546,6 @@ def _assemble(text: PdfReader, placements: list) -> PdfWriter:
     return writer
 
 
-def _resolve_normative(normative) -> Normative | None:
-    if normative is None or isinstance(normative, Normative):
-        return normative
-    return import_normative(normative)
-
-
 def write_report(results: list, *, session: dict | None = None, template: str | Path | Template = "clinical",
                  normative: Normative | str | Path | None = None, out_pdf: str | Path) -> Path:
     """Write the PDF report of a session's trials, laid out by ``template``; returns the PDF path.
@@ -532,9 +559,11 @@ def write_report(results: list, *, session: dict | None = None, template: str | 
         fields override the results' header; model options add to the results' provenance options).
     template : name, path or Template
         ``"clinical"`` (default), ``"summary"``, or a TOML file (docs/report.md).
-    normative : Normative, path or None
-        Normative data (gaittool JSON or any form :func:`gaittool.gait.normative.import_normative`
-        reads). Without it the report says so and draws no bands.
+    normative : Normative, path, "none" or None
+        Normative data: None (default) the set shipped with gaittool
+        (:func:`gaittool.gait.normative.load_default`), a Normative, a file (gaittool JSON or any form
+        :func:`gaittool.gait.normative.import_normative` reads), or ``"none"``: no normative data (the
+        report says so and draws no bands).
     out_pdf : path
         Written atomically.
     """
@@ -542,7 +571,7 @@ def write_report(results: list, *, session: dict | None = None, template: str | 
         raise InputError(out_pdf, "has no trial results to report", "solve the session's walking trials first")
     session = session or {}
     tmpl = load_template(template)
-    norm = _resolve_normative(normative)
+    norm = resolve_normative(normative)
     _register_fonts()
     b = _Builder(list(results), session, tmpl, norm)
     story = []

@@ -128,8 +128,11 @@ def _draw_curve(ax, p: CurvePanel) -> None:
     lim = y_limits(p)
     if lim is not None:
         ax.set_ylim(*lim)
-    ax.yaxis.set_major_locator(MaxNLocator(nbins=5))
-    ax.axhline(0.0, color="#000000", lw=0.3, zorder=1.5)
+    if p.sides:
+        ax.yaxis.set_major_locator(MaxNLocator(nbins=5))
+        ax.axhline(0.0, color="#000000", lw=0.3, zorder=1.5)
+    else:  # nothing drawn: no scale and no zero line that would read as a flat zero curve
+        ax.set_yticks([])
     ax.set_xticks([0, 20, 40, 60, 80, 100])
     ax.set_title(p.title, y=1.0)  # a fixed y: matplotlib skips its costly automatic title placement
     label = " ".join(t for t in (p.ylabel, f"({p.unit})" if p.unit else "") if t)
@@ -195,13 +198,14 @@ def map_chart(container, gvs: dict, gps: dict, *, variables: tuple, labels: dict
 METHOD_MARKERS = {"plate": "s", "zeni": "o", "velocity": "^", "file": "D"}
 
 
-def events_timeline(container, events: list, *, width_pt: float) -> None:
+def events_timeline(container, events: list, *, width_pt: float, height_pt: float) -> None:
     """Events over time: one row per trial and side; filled symbols foot strike, open foot off; shape = method."""
     with matplotlib.rc_context(_RC):
         rows = list(dict.fromkeys((trial, side) for trial, side, *_ in events))
         longest = max((len(f"{t} {s}") for t, s in rows), default=4)
         left = min(0.4, (0.62 * _RC["ytick.labelsize"] * longest + 10.0) / width_pt)  # room for the row labels
-        ax = container.add_axes((left, 0.28, 0.98 - left, 0.62))
+        bottom, top = 34.0 / height_pt, 1.0 - 6.0 / height_pt  # room for the time axis and the legend
+        ax = container.add_axes((left, bottom, 0.98 - left, top - bottom))
         ypos = {r: i for i, r in enumerate(rows)}
         methods_seen = []
         groups: dict = {}
@@ -231,10 +235,12 @@ def events_timeline(container, events: list, *, width_pt: float) -> None:
 FLAG_COLOUR = "#CC0000"
 
 
-def residual_bars(container, residuals: dict, *, flagged: frozenset = frozenset()) -> None:
+def residual_bars(container, residuals: dict, *, height_pt: float, flagged: frozenset = frozenset()) -> None:
     """Mean marker residual per marker (mm), sorted by name; the bars and names of ``flagged`` markers in red."""
     with matplotlib.rc_context(_RC):
-        ax = container.add_axes((0.07, 0.3, 0.91, 0.62))
+        longest = max((len(n) for n in residuals), default=0)
+        bottom = (0.62 * _RC["xtick.labelsize"] * longest + 6.0) / height_pt  # room for the vertical names
+        ax = container.add_axes((0.07, bottom, 0.91, 1.0 - 6.0 / height_pt - bottom))
         names = sorted(residuals)
         if names:
             ax.bar(np.arange(len(names)), [residuals[n] for n in names], width=0.7,
