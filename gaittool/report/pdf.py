@@ -414,12 +414,15 @@ class _Builder:
         foot_off = {s: content.foot_off_percent(self.results, s) for s in sides}
         counts = ", ".join(f"{s} {sides[s][3]}" for s in sides)
         title = p.title + (f" (n {counts})" if sides else "")
+        present = any(content.find_channel(tr, p.kind, p.channel, s) is not None for tr in self.results for s in p.sides)
         if untracked:
             msg = "not tracked (no markers for this segment)"
+        elif not present:
+            msg = "not computed" if p.kind in ("activation", "force") else f"no {p.kind} data in the results"
         elif p.kind in ("moment", "power", "grf", "force", "activation"):
             msg = "no cycles with valid kinetics"
         else:
-            msg = f"no {p.kind} data"
+            msg = f"no valid {p.kind} cycles"
         return plots.CurvePanel(title=title, ylabel=p.ylabel, unit=KIND_UNITS[p.kind] if unit is None else unit,
                                 sides=sides, norm=norm if sides else None, foot_off=foot_off, ylim=p.ylim,
                                 statistic=p.statistic, message=msg)
@@ -519,11 +522,11 @@ class _Builder:
         return story
 
 
-def _assemble(text: PdfReader, placements: list) -> PdfWriter:
+def _assemble(text: PdfReader, placements: list, layout: list | None) -> PdfWriter:
     """The report pages: a page with plots is an A4 matplotlib page holding them at their laid-out places,
     with the text page merged in (pypdf ``merge_page``, which parses only the small text stream; the
     figure is transparent, so the text goes first and extraction reads it first);
-    a page without plots is the text page as it is."""
+    a page without plots is the text page as it is. Appends every plot's axes to ``layout`` (if given)."""
     by_page: dict[int, list] = {}
     for page_no, *place in placements:
         by_page.setdefault(page_no, []).append(place)
@@ -531,7 +534,12 @@ def _assemble(text: PdfReader, placements: list) -> PdfWriter:
     for page_no in sorted(by_page):
         fig = plots.page_figure(PAGE_W, PAGE_H)
         for x, y, w, h, draw in by_page[page_no]:
-            draw(plots.slot(fig, x, y, w, h))
+            sub = plots.slot(fig, x, y, w, h)
+            draw(sub)
+            if layout is not None:
+                to_pt = plots.PT_PER_IN / fig.dpi
+                layout.extend((page_no - 1, ax.get_title(), tuple(float(v) * to_pt for v in ax.bbox.extents))
+                              for ax in sub.axes)
         figures.append(fig)
     art = PdfReader(io.BytesIO(plots.pages_pdf(figures))) if figures else None
     index = {page_no: i for i, page_no in enumerate(sorted(by_page))}
@@ -547,7 +555,8 @@ def _assemble(text: PdfReader, placements: list) -> PdfWriter:
 
 
 def write_report(results: list, *, session: dict | None = None, template: str | Path | Template = "clinical",
-                 normative: Normative | str | Path | None = None, out_pdf: str | Path) -> Path:
+                 normative: Normative | str | Path | None = None, out_pdf: str | Path,
+                 layout: list | None = None) -> Path:
     """Write the PDF report of a session's trials, laid out by ``template``; returns the PDF path.
 
     Parameters
@@ -566,6 +575,9 @@ def write_report(results: list, *, session: dict | None = None, template: str | 
         report says so and draws no bands).
     out_pdf : path
         Written atomically.
+    layout : list, optional
+        Receives one ``(page index, axes title, (x0, y0, x1, y1))`` per plot axes, in points from the
+        page's lower-left corner (where each plot was drawn; the rendering tests check these areas).
     """
     if not results:
         raise InputError(out_pdf, "has no trial results to report", "solve the session's walking trials first")
@@ -607,7 +619,7 @@ def write_report(results: list, *, session: dict | None = None, template: str | 
     footer = f"gaittool {__version__} \u00b7 {_dt.date.today().isoformat()} \u00b7 {', '.join(tr.name for tr in b.results)}"
     doc.build(story, canvasmaker=_numbered_canvas(footer[:110]))
 
-    writer = _assemble(PdfReader(io.BytesIO(buf.getvalue())), b.placements)
+    writer = _assemble(PdfReader(io.BytesIO(buf.getvalue())), b.placements, layout)
     for title, page_index in b.state["outline"]:
         writer.add_outline_item(title=title, page_number=page_index)
     writer.add_metadata({"/Title": tmpl.title, "/Author": "gaittool", "/Creator": f"gaittool {__version__}"})
