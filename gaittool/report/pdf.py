@@ -32,7 +32,7 @@ from gaittool.io.atomic import atomic_path
 from gaittool.report import content, plots
 from gaittool.report.template import KIND_UNITS, Page, Panel, Template, load_template
 
-FONT, FONT_BOLD = "DejaVuSans", "DejaVuSans-Bold"
+FONT, FONT_BOLD = plots.TEXT_FONT, "DejaVuSans-Bold"
 PAGE_W, PAGE_H = A4
 MARGIN = 15 * mm
 HEADER_H = 12 * mm
@@ -75,21 +75,90 @@ def _esc(text) -> str:
 
 # --------------------------------------------------------------------------- flowables
 
+class _PagePlots:
+    """The A4 matplotlib figures that carry the plots of the report pages, by page number, and the
+    rectangle of every plot axes (``layout``: page index, title, (x0, y0, x1, y1) pt)."""
+
+    def __init__(self):
+        self.figures: dict[int, object] = {}
+        self.layout: list = []
+
+    def draw(self, canvas, draw, x: float, y: float, width: float, height: float) -> None:
+        """Draw a plot into its page's figure at (x, y) and its texts on the reportlab ``canvas``."""
+        page_no = canvas.getPageNumber()
+        fig = self.figures.get(page_no)
+        if fig is None:
+            fig = self.figures[page_no] = plots.page_figure(PAGE_W, PAGE_H)
+        sub = plots.slot(fig, x, y, width, height)
+        _draw_overlay(canvas, draw(sub) or ())
+        self.layout.extend((page_no - 1, ax.get_label(), tuple(float(v) for v in ax.bbox.extents))
+                           for ax in sub.axes)
+
+
+def _draw_overlay(canv, items) -> None:
+    """Draw a plot's texts, tick marks and legend samples (``plots.Text``, ``Segment``, ``Swatch``; page
+    points) with reportlab."""
+    canv.saveState()
+    for it in items:
+        if isinstance(it, plots.Segment):
+            canv.setStrokeColor(colors.black)
+            canv.setLineWidth(it.lw)
+            canv.setDash([])
+            canv.line(it.x0, it.y0, it.x1, it.y1)
+            continue
+        if isinstance(it, plots.Text):
+            canv.saveState()
+            canv.translate(it.x, it.y)
+            if it.angle:
+                canv.rotate(it.angle)
+            canv.setFont(FONT, it.size)
+            canv.setFillColor(colors.HexColor(it.colour))
+            dy = {"bottom": 0.2, "center": -0.35, "top": -0.8}[it.valign] * it.size
+            {"start": canv.drawString, "middle": canv.drawCentredString, "end": canv.drawRightString}[it.align](0, dy, it.text)
+            canv.restoreState()
+            continue
+        colour = colors.HexColor(it.colour)
+        canv.setStrokeColor(colour)
+        canv.setFillColor(colour)
+        canv.setLineWidth(it.lw if it.kind == "line" else 0.6)
+        canv.setDash([3.7, 1.6] if it.dashed else [])
+        if it.kind == "line":
+            canv.line(it.x, it.y, it.x + it.width, it.y)
+        elif it.kind == "patch":
+            canv.rect(it.x, it.y - 3.0, it.width, 6.0, stroke=0 if it.filled else 1, fill=1 if it.filled else 0)
+        else:
+            r, cx = 1.8, it.x + 0.5 * it.width
+            fill = 1 if it.filled else 0
+            if it.marker == "o":
+                canv.circle(cx, it.y, r, stroke=1, fill=fill)
+            elif it.marker == "s":
+                canv.rect(cx - r, it.y - r, 2 * r, 2 * r, stroke=1, fill=fill)
+            else:
+                pts = ([(cx, it.y + r), (cx + r, it.y - r), (cx - r, it.y - r)] if it.marker == "^" else
+                       [(cx, it.y + r), (cx + r, it.y), (cx, it.y - r), (cx - r, it.y)])
+                path = canv.beginPath()
+                path.moveTo(*pts[0])
+                for pt in pts[1:]:
+                    path.lineTo(*pt)
+                path.close()
+                canv.drawPath(path, stroke=1, fill=fill)
+    canv.restoreState()
+
+
 class _FigureSlot(Flowable):
-    """Reserved space for a plot; records the page and place it was laid out at, for the drawing step.
+    """Reserved space for a plot. Where it is laid out, ``draw(container)`` draws the plot into a matplotlib
+    SubFigure of the slot's size on the page's figure (``plots.py``) and returns the plot's texts, which are
+    drawn here on the page with reportlab."""
 
-    ``draw(container)`` draws the plot into a matplotlib SubFigure of the slot's size (``plots.py``).
-    """
-
-    def __init__(self, draw, width: float, height: float, placements: list):
+    def __init__(self, draw, width: float, height: float, page_plots: _PagePlots):
         super().__init__()
-        self.draw_plot, self.width, self.height, self._placements = draw, width, height, placements
+        self.draw_plot, self.width, self.height, self._plots = draw, width, height, page_plots
 
     def wrap(self, aw, ah):
         return self.width, self.height
 
     def drawOn(self, canvas, x, y, _sW=0):
-        self._placements.append((canvas.getPageNumber(), x, y, self.width, self.height, self.draw_plot))
+        self._plots.draw(canvas, self.draw_plot, x, y, self.width, self.height)
         super().drawOn(canvas, x, y, _sW)
 
     def draw(self):
@@ -231,7 +300,7 @@ class _Builder:
     def __init__(self, results, session, template: Template, normative: Normative | None):
         self.results, self.session, self.template, self.norm = results, session, template, normative
         self.st = _styles()
-        self.placements: list = []
+        self.plots = _PagePlots()
         self.state = {"title": "", "outline": []}
         self._indices = None
 
@@ -508,9 +577,9 @@ class _Builder:
             columns = page.columns
 
             def draw(c, data=data, columns=columns, height=height, norm_label=norm_label):
-                plots.curve_grid(c, data, columns=columns, height_pt=height, norm_label=norm_label)
+                return plots.curve_grid(c, data, columns=columns, height_pt=height, norm_label=norm_label)
 
-            story += notes + [_FigureSlot(draw, FRAME_W, height, self.placements)]
+            story += notes + [_FigureSlot(draw, FRAME_W, height, self.plots)]
         h = self._special_height(page, specials, story)
         for p in specials:
             draw = self.special_panel(p, FRAME_W, h)
@@ -518,31 +587,18 @@ class _Builder:
                 story += [self._heading(p.title),
                           Paragraph("Not shown: the Movement Analysis Profile needs normative data.", self.st["body"])]
             else:
-                story.append(KeepTogether([self._heading(p.title), _FigureSlot(draw, FRAME_W, h, self.placements)]))
+                story.append(KeepTogether([self._heading(p.title), _FigureSlot(draw, FRAME_W, h, self.plots)]))
         return story
 
 
-def _assemble(text: PdfReader, placements: list, layout: list | None) -> PdfWriter:
-    """The report pages: a page with plots is an A4 matplotlib page holding them at their laid-out places,
-    with the text page merged in (pypdf ``merge_page``, which parses only the small text stream; the
-    figure is transparent, so the text goes first and extraction reads it first);
-    a page without plots is the text page as it is. Appends every plot's axes to ``layout`` (if given)."""
-    by_page: dict[int, list] = {}
-    for page_no, *place in placements:
-        by_page.setdefault(page_no, []).append(place)
-    figures = []
-    for page_no in sorted(by_page):
-        fig = plots.page_figure(PAGE_W, PAGE_H)
-        for x, y, w, h, draw in by_page[page_no]:
-            sub = plots.slot(fig, x, y, w, h)
-            draw(sub)
-            if layout is not None:
-                to_pt = plots.PT_PER_IN / fig.dpi
-                layout.extend((page_no - 1, ax.get_title(), tuple(float(v) * to_pt for v in ax.bbox.extents))
-                              for ax in sub.axes)
-        figures.append(fig)
-    art = PdfReader(io.BytesIO(plots.pages_pdf(figures))) if figures else None
-    index = {page_no: i for i, page_no in enumerate(sorted(by_page))}
+def _assemble(text: PdfReader, figures: dict) -> PdfWriter:
+    """The report pages: a page with plots is its A4 matplotlib page (``figures[page number]``), with the
+    text page merged in (pypdf ``merge_page``, which parses only the small text stream; the figure is
+    transparent, so the text goes first and extraction reads it first); a page without plots is the
+    text page as it is."""
+    order = sorted(figures)
+    art = PdfReader(io.BytesIO(plots.pages_pdf([figures[k] for k in order]))) if order else None
+    index = {page_no: i for i, page_no in enumerate(order)}
     writer = PdfWriter()
     for page_no, page in enumerate(text.pages, start=1):
         if page_no in index:
@@ -619,7 +675,9 @@ def write_report(results: list, *, session: dict | None = None, template: str | 
     footer = f"gaittool {__version__} \u00b7 {_dt.date.today().isoformat()} \u00b7 {', '.join(tr.name for tr in b.results)}"
     doc.build(story, canvasmaker=_numbered_canvas(footer[:110]))
 
-    writer = _assemble(PdfReader(io.BytesIO(buf.getvalue())), b.placements, layout)
+    writer = _assemble(PdfReader(io.BytesIO(buf.getvalue())), b.plots.figures)
+    if layout is not None:
+        layout.extend(b.plots.layout)
     for title, page_index in b.state["outline"]:
         writer.add_outline_item(title=title, page_number=page_index)
     writer.add_metadata({"/Title": tmpl.title, "/Author": "gaittool", "/Creator": f"gaittool {__version__}"})

@@ -1,13 +1,15 @@
-"""Matplotlib drawings of the report, as vector PDF pages (TrueType fonts embedded) that carry the plots of
-the report pages.
+"""Matplotlib drawings of the report, as vector PDF pages that carry the plots of the report pages.
 
-Each drawing function draws into a *container*: a matplotlib ``SubFigure`` of exactly ``width_pt`` x
-``height_pt`` points that :func:`page_figure` and :func:`slot` cut out of an A4 figure at the place the
-page layout reserved for it. :func:`pages_pdf` renders the A4 figures into one multi-page PDF (fonts
-subset once); the page builder lays the text pages over them (``pdf.py``). Left and right have the
-same colour and line style everywhere (``SIDE_STYLE``): Okabe-Ito vermillion, solid for left and blue,
-dashed for right (distinguishable with colour-vision deficiency and in grey print); the normative band
-is light grey behind them.
+Each drawing function draws into a *container*: a matplotlib ``SubFigure`` of exactly the size of
+the slot that the page layout reserved for it, cut out of an A4 figure (:func:`page_figure`,
+:func:`slot`; 1 figure unit = 1 pt). Matplotlib draws the lines, bands, bars, symbols and ticks
+only; every text of a plot (titles, tick labels, axis labels, legends, messages) is returned as
+:class:`Text` and :class:`Swatch` items in page points, which the page builder draws with reportlab
+in the report's embedded font (``pdf.py``). Matplotlib's text layout and font embedding were two
+thirds of the report's drawing time. :func:`pages_pdf` renders the A4 figures into one multi-page
+PDF. Left and right have the same colour and line style everywhere (``SIDE_STYLE``): Okabe-Ito
+vermillion, solid for left and blue, dashed for right (distinguishable with colour-vision deficiency
+and in grey print); the normative band is light grey behind them.
 """
 from __future__ import annotations
 
@@ -17,20 +19,65 @@ from dataclasses import dataclass, field
 import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.lines import Line2D
-from matplotlib.patches import Patch
-from matplotlib.ticker import MaxNLocator
+from matplotlib.ticker import MaxNLocator, NullLocator
+from reportlab.pdfbase.pdfmetrics import stringWidth
 
 PERCENT = np.linspace(0.0, 100.0, 101)
 #: side -> (colour, line style, label). The same everywhere in the report.
 SIDE_STYLE = {"L": ("#D55E00", "-", "Left"), "R": ("#0072B2", "--", "Right"), "": ("#333333", "-", "Both")}
 NORM_COLOUR = "#C8C8C8"
-_RC = {"pdf.fonttype": 42, "font.family": "DejaVu Sans", "font.size": 6.5, "axes.titlesize": 7,
-       "axes.labelsize": 6, "xtick.labelsize": 5.5, "ytick.labelsize": 5.5, "axes.linewidth": 0.5,
-       "xtick.major.width": 0.4, "ytick.major.width": 0.4, "xtick.major.size": 2, "ytick.major.size": 2,
-       "legend.fontsize": 6, "svg.fonttype": "none", "axes.spines.top": False, "axes.spines.right": False,
-       "xtick.major.pad": 1, "ytick.major.pad": 1, "axes.titlepad": 2, "axes.labelpad": 1}
+_RC = {"pdf.fonttype": 42, "axes.linewidth": 0.5, "xtick.major.width": 0.4, "ytick.major.width": 0.4,
+       "xtick.major.size": 2, "ytick.major.size": 2, "axes.spines.top": False, "axes.spines.right": False,
+       "xtick.labelbottom": False, "ytick.labelleft": False, "axes.facecolor": "none"}
 PT_PER_IN = 72.0
+#: Text sizes (pt) of titles, axis labels, tick labels and legends.
+TITLE_PT, LABEL_PT, TICK_PT, LEGEND_PT = 7.0, 6.0, 5.5, 6.0
+#: The font the page builder draws the texts in (registered with reportlab by ``pdf.py``), for text widths;
+#: CHAR_EM (em per character) estimates them where it is not registered.
+TEXT_FONT = "DejaVuSans"
+CHAR_EM = 0.6
+
+
+@dataclass(frozen=True)
+class Text:
+    """A text of a plot at (x, y) pt on the page: ``align`` start/middle/end, ``valign`` bottom/center/top,
+    rotated by ``angle`` degrees about its anchor."""
+
+    x: float
+    y: float
+    text: str
+    size: float = TICK_PT
+    align: str = "middle"
+    valign: str = "center"
+    angle: float = 0.0
+    colour: str = "#000000"
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A straight line (tick mark) from (x0, y0) to (x1, y1) pt on the page."""
+
+    x0: float
+    y0: float
+    x1: float
+    y1: float
+    lw: float = 0.4
+
+
+@dataclass(frozen=True)
+class Swatch:
+    """A legend sample at (x, y) pt (left end, vertical centre): a ``line`` (dashed or not), a ``patch``
+    (filled, or outlined when not ``filled``) or a ``marker`` (s, o, ^, D; filled or open)."""
+
+    x: float
+    y: float
+    kind: str
+    colour: str
+    width: float = 18.0
+    dashed: bool = False
+    marker: str = ""
+    filled: bool = True
+    lw: float = 1.0
 #: Fraction of the data span added above and below when data leave a panel's default limits.
 Y_PAD = 0.05
 
@@ -56,15 +103,15 @@ class CurvePanel:
 
 
 def page_figure(width_pt: float, height_pt: float) -> Figure:
-    """A transparent figure of one report page (``width_pt`` x ``height_pt`` points)."""
+    """A transparent figure of one report page (``width_pt`` x ``height_pt`` points, 1 unit = 1 pt)."""
     with matplotlib.rc_context(_RC):
-        return Figure(figsize=(width_pt / PT_PER_IN, height_pt / PT_PER_IN), facecolor="none")
+        return Figure(figsize=(width_pt / PT_PER_IN, height_pt / PT_PER_IN), dpi=PT_PER_IN, facecolor="none")
 
 
 def slot(fig: Figure, x: float, y: float, width: float, height: float):
     """The part of a page figure whose lower-left corner is (x, y) pt and size width x height pt, as a
     transparent SubFigure whose coordinates run 0..1 over that rectangle."""
-    page_w, page_h = fig.bbox.width * PT_PER_IN / fig.dpi, fig.bbox.height * PT_PER_IN / fig.dpi
+    page_w, page_h = fig.bbox.width, fig.bbox.height
     cuts_x = [max(x, 1e-3), width, max(page_w - x - width, 1e-3)]
     cuts_y = [max(page_h - y - height, 1e-3), height, max(y, 1e-3)]
     gs = fig.add_gridspec(3, 3, left=0, right=1, bottom=0, top=1, wspace=0, hspace=0,
@@ -73,7 +120,7 @@ def slot(fig: Figure, x: float, y: float, width: float, height: float):
 
 
 def pages_pdf(figures: list[Figure]) -> bytes:
-    """All figures as one PDF, one page each (TrueType fonts embedded once, as subsets)."""
+    """All figures as one PDF, one page each."""
     from matplotlib.backends.backend_pdf import PdfPages
 
     buf = io.BytesIO()
@@ -110,6 +157,90 @@ def y_limits(p: CurvePanel) -> tuple[float, float] | None:
     return low, high
 
 
+def _width(text: str, size: float) -> float:
+    """Advance width (pt) of ``text`` in TEXT_FONT at ``size``."""
+    try:
+        return stringWidth(text, TEXT_FONT, size)
+    except KeyError:
+        return CHAR_EM * size * len(text)
+
+
+def _tick_labels(values) -> list[str]:
+    """Tick labels with the fewest decimals that tell the values apart (minus sign U+2212)."""
+    values = np.asarray(values, dtype=float)
+    text: list[str] = []
+    tol = 1e-9 + 1e-6 * (float(np.ptp(values)) if len(values) else 0.0)
+    for decimals in range(4):
+        text = [f"{v:.{decimals}f}" for v in values]
+        if np.allclose([float(t) for t in text], values, rtol=0, atol=tol):
+            break
+    return [t.replace("-", "\u2212") if t.lstrip("-0.") else t.lstrip("-") for t in text]
+
+
+def nice_ticks(low: float, high: float, nbins: int = 5) -> np.ndarray:
+    """At most ``nbins`` + 1 round tick values inside [low, high] (matplotlib's MaxNLocator)."""
+    ticks = MaxNLocator(nbins=nbins).tick_values(low, high)
+    span = high - low
+    return ticks[(ticks >= low - 1e-9 * span) & (ticks <= high + 1e-9 * span)]
+
+
+def axes_texts(ax, *, title: str = "", ylabel: str = "", xlabel: str = "", message: str = "",
+               xticks=(), xlabels=None, xangle: float = 0.0, yticks=(), ylabels=None) -> list:
+    """The texts and ticks of one axes in page points: title above, tick marks and labels below and left,
+    axis labels, and ``message`` in the middle. ``xlabels``/``ylabels`` replace the numeric tick labels.
+    Matplotlib draws no ticks (creating its Tick artists was a third of the drawing time).
+    The title also becomes the axes' label (``ax.get_label()``, for the report's layout)."""
+    x0, y0, x1, y1 = ax.bbox.extents
+    ax.set_label(title)
+    out = []
+    if title:
+        out.append(Text(0.5 * (x0 + x1), y1 + 2.0, title, TITLE_PT, "middle", "bottom"))
+    xticks = np.asarray(xticks, dtype=float)
+    xt = _tick_labels(xticks) if xlabels is None else list(xlabels)
+    xs = ax.transData.transform(np.column_stack([xticks, np.zeros(len(xticks))]))[:, 0] if len(xticks) else xticks
+    below = y0 - 3.5
+    for x, lab in zip(xs, xt):
+        out.append(Segment(float(x), y0, float(x), y0 - 2.0))
+        if xangle:
+            out.append(Text(float(x), below, lab, TICK_PT, "end", "center", xangle))
+        else:
+            out.append(Text(float(x), below, lab, TICK_PT, "middle", "top"))
+    if xlabel:
+        out.append(Text(0.5 * (x0 + x1), below - TICK_PT - 1.5, xlabel, LABEL_PT, "middle", "top"))
+    yticks = np.asarray(yticks, dtype=float)
+    yt = _tick_labels(yticks) if ylabels is None else list(ylabels)
+    ys = ax.transData.transform(np.column_stack([np.zeros(len(yticks)), yticks]))[:, 1] if len(yticks) else yticks
+    for y, lab in zip(ys, yt):
+        out += [Segment(x0, float(y), x0 - 2.0, float(y)), Text(x0 - 3.5, float(y), lab, TICK_PT, "end", "center")]
+    if ylabel:
+        room = max((_width(t, TICK_PT) for t in yt), default=0.0)
+        out.append(Text(x0 - 5.0 - room, 0.5 * (y0 + y1), ylabel, LABEL_PT, "middle", "bottom", 90.0))
+    if message:
+        out.append(Text(0.5 * (x0 + x1), 0.5 * (y0 + y1), message, LABEL_PT, "middle", "center", 0.0, "#555555"))
+    return out
+
+
+def _no_ticks(ax) -> None:
+    ax.xaxis.set_major_locator(NullLocator())
+    ax.yaxis.set_major_locator(NullLocator())
+
+
+def legend(container, entries: list, *, y: float | None = None) -> list:
+    """A one-line legend centred at the bottom of ``container``: ``entries`` are (Swatch keyword
+    arguments without x and y, label). Returns its Swatch and Text items."""
+    bx0, by0, bx1, _ = container.bbox.extents
+    y = by0 + 6.0 if y is None else y
+    widths = [e[0].get("width", 18.0) + 3.0 + _width(lab, LEGEND_PT) for e in entries for lab in [e[1]]]
+    gap = 12.0
+    x = 0.5 * (bx0 + bx1) - 0.5 * (sum(widths) + gap * (len(entries) - 1))
+    out = []
+    for (kw, lab), w in zip(entries, widths):
+        sw = Swatch(x=x, y=y, **kw)
+        out += [sw, Text(x + sw.width + 3.0, y, lab, LEGEND_PT, "start", "center")]
+        x += w + gap
+    return out
+
+
 def _draw_curve(ax, p: CurvePanel) -> None:
     if p.norm is not None:
         m, s = p.norm
@@ -128,29 +259,21 @@ def _draw_curve(ax, p: CurvePanel) -> None:
     lim = y_limits(p)
     if lim is not None:
         ax.set_ylim(*lim)
+    _no_ticks(ax)
     if p.sides:
-        ax.yaxis.set_major_locator(MaxNLocator(nbins=5))
         ax.axhline(0.0, color="#000000", lw=0.3, zorder=1.5)
-    else:  # nothing drawn: no scale and no zero line that would read as a flat zero curve
-        ax.set_yticks([])
-    ax.set_xticks([0, 20, 40, 60, 80, 100])
-    ax.set_title(p.title, y=1.0)  # a fixed y: matplotlib skips its costly automatic title placement
-    label = " ".join(t for t in (p.ylabel, f"({p.unit})" if p.unit else "") if t)
-    if label:
-        ax.set_ylabel(label)
-    if not p.sides:
-        ax.text(0.5, 0.5, p.message or "no data", transform=ax.transAxes, ha="center", va="center",
-                fontsize=6, color="#555555")
 
 
 def curve_grid(container, panels: list[CurvePanel], *, columns: int, height_pt: float,
-               norm_label: str | None = None) -> None:
-    """A grid of curve panels (x: % gait cycle) with one legend below, drawn into ``container``.
+               norm_label: str | None = None) -> list:
+    """A grid of curve panels (x: % gait cycle) with one legend below, drawn into ``container``;
+    returns the texts and legend items.
 
     The legend lists the sides that some panel draws, the foot-off line when one is drawn and the
     normative band when ``norm_label`` is given.
     """
     rows = max(1, -(-len(panels) // columns))
+    out = []
     with matplotlib.rc_context(_RC):
         legend_h = 14.0
         gs = container.add_gridspec(rows, columns, left=0.07, right=0.99, top=0.97,
@@ -158,23 +281,27 @@ def curve_grid(container, panels: list[CurvePanel], *, columns: int, height_pt: 
         for i, p in enumerate(panels):
             ax = container.add_subplot(gs[i // columns, i % columns])
             _draw_curve(ax, p)
-            if i // columns == rows - 1 or i + columns >= len(panels):
-                ax.set_xlabel("% gait cycle")
-        shown = [s for s in ("L", "R", "") if any(s in p.sides for p in panels)]
-        handles = [Line2D([], [], color=SIDE_STYLE[s][0], ls=SIDE_STYLE[s][1], lw=1.0,
-                          label=f"{SIDE_STYLE[s][2]} mean \u00b1 1 SD") for s in shown]
-        if any(np.isfinite(p.foot_off.get(s, np.nan)) for p in panels for s in p.sides):
-            handles.append(Line2D([], [], color="#555555", lw=0.6, label="foot off (vertical line)"))
-        if norm_label:
-            handles.append(Patch(color=NORM_COLOUR, label=norm_label))
-        if handles:
-            container.legend(handles=handles, loc="lower center", ncol=len(handles), frameon=False,
-                             bbox_to_anchor=(0.5, 0.0), handlelength=2.4)
+            last_row = i // columns == rows - 1 or i + columns >= len(panels)
+            label = " ".join(t for t in (p.ylabel, f"({p.unit})" if p.unit else "") if t)
+            # nothing drawn: no scale, and no zero line that would read as a flat zero curve
+            yticks = nice_ticks(*ax.get_ylim()) if p.sides else ()
+            out += axes_texts(ax, title=p.title, ylabel=label, xlabel="% gait cycle" if last_row else "",
+                              message="" if p.sides else (p.message or "no data"),
+                              xticks=(0, 20, 40, 60, 80, 100), yticks=yticks)
+    shown = [s for s in ("L", "R", "") if any(s in p.sides for p in panels)]
+    entries = [({"kind": "line", "colour": SIDE_STYLE[s][0], "dashed": SIDE_STYLE[s][1] == "--"},
+                f"{SIDE_STYLE[s][2]} mean \u00b1 1 SD") for s in shown]
+    if any(np.isfinite(p.foot_off.get(s, np.nan)) for p in panels for s in p.sides):
+        entries.append(({"kind": "line", "colour": "#555555", "lw": 0.6}, "foot off (vertical line)"))
+    if norm_label:
+        entries.append(({"kind": "patch", "colour": NORM_COLOUR, "width": 12.0}, norm_label))
+    return out + legend(container, entries)
 
 
 def map_chart(container, gvs: dict, gps: dict, *, variables: tuple, labels: dict,
-              norm_gps: float | None = None) -> None:
-    """Movement Analysis Profile: GVS bars per variable, left and right side by side, plus the GPS."""
+              norm_gps: float | None = None) -> list:
+    """Movement Analysis Profile: GVS bars per variable, left and right side by side, plus the GPS;
+    returns the texts and legend items."""
     names = list(variables) + ["GPS"]
     with matplotlib.rc_context(_RC):
         ax = container.add_axes((0.07, 0.3, 0.91, 0.6))
@@ -184,26 +311,34 @@ def map_chart(container, gvs: dict, gps: dict, *, variables: tuple, labels: dict
             vals = [gvs.get(side, {}).get(v, np.nan) for v in variables] + [gps.get(side, np.nan)]
             ax.bar(x + (k - 0.5) * 0.38, np.nan_to_num(vals), width=0.36, color=colour,
                    hatch=None if side == "L" else "////", edgecolor="white" if side == "L" else colour,
-                   fill=side == "L", lw=0.6, label=lab)
+                   fill=side == "L", lw=0.6)
         if norm_gps is not None and np.isfinite(norm_gps):
             ax.axhline(norm_gps, color="#777777", lw=0.6, ls=":")
-        ax.set_xticks(x, [labels.get(n, n) for n in names], rotation=30, ha="right")
-        ax.set_ylabel("deg")
-        overall = gps.get("overall", np.nan)
-        ax.set_title(f"GPS overall {overall:.1f} deg" if np.isfinite(overall) else "GPS not available", y=1.0)
-        ax.legend(frameon=False, loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=2)
+        ax.set_xlim(-0.6, len(names) - 0.4)
+        _no_ticks(ax)
+    overall = gps.get("overall", np.nan)
+    out = axes_texts(ax, title=f"GPS overall {overall:.1f} deg" if np.isfinite(overall) else "GPS not available",
+                     ylabel="deg", xticks=x, xlabels=[labels.get(n, n) for n in names], xangle=30.0,
+                     yticks=nice_ticks(*ax.get_ylim(), nbins=6))
+    _, _, bx1, by1 = ax.bbox.extents
+    entries = [({"kind": "patch", "colour": SIDE_STYLE["L"][0], "width": 10.0}, "Left"),
+               ({"kind": "patch", "colour": SIDE_STYLE["R"][0], "width": 10.0, "filled": False}, "Right")]
+    items = legend(container, entries, y=by1 + 6.0)
+    shift = bx1 - max(i.x + _width(i.text, LEGEND_PT) for i in items if isinstance(i, Text))
+    return out + [type(i)(**{**i.__dict__, "x": i.x + shift}) for i in items]  # right-aligned above the axes
 
 
 #: marker per event method (shape differs, so methods are told apart without colour).
 METHOD_MARKERS = {"plate": "s", "zeni": "o", "velocity": "^", "file": "D"}
 
 
-def events_timeline(container, events: list, *, width_pt: float, height_pt: float) -> None:
-    """Events over time: one row per trial and side; filled symbols foot strike, open foot off; shape = method."""
+def events_timeline(container, events: list, *, width_pt: float, height_pt: float) -> list:
+    """Events over time: one row per trial and side; filled symbols foot strike, open foot off; shape = method.
+    Returns the texts and legend items."""
     with matplotlib.rc_context(_RC):
         rows = list(dict.fromkeys((trial, side) for trial, side, *_ in events))
         longest = max((len(f"{t} {s}") for t, s in rows), default=4)
-        left = min(0.4, (0.62 * _RC["ytick.labelsize"] * longest + 10.0) / width_pt)  # room for the row labels
+        left = min(0.4, (_width("x" * longest, TICK_PT) + 10.0) / width_pt)  # room for the row labels
         bottom, top = 34.0 / height_pt, 1.0 - 6.0 / height_pt  # room for the time axis and the legend
         ax = container.add_axes((left, bottom, 0.98 - left, top - bottom))
         ypos = {r: i for i, r in enumerate(rows)}
@@ -218,39 +353,37 @@ def events_timeline(container, events: list, *, width_pt: float, height_pt: floa
             t, y = np.array(pts).T
             ax.plot(t, y, ls="none", marker=METHOD_MARKERS.get(method, "x"), ms=3.2, mec=colour,
                     mfc=colour if strike else "white", mew=0.6)
-        ax.set_yticks(range(len(rows)), [f"{t} {s}" for t, s in rows])
         ax.set_ylim(-0.6, len(rows) - 0.4)
-        ax.set_xlabel("time (s)")
-        if not events:
-            ax.text(0.5, 0.5, "no events", transform=ax.transAxes, ha="center", va="center")
-        handles = [Line2D([], [], ls="none", marker=METHOD_MARKERS.get(m, "x"), color="#333333", ms=3.5,
-                          label=m or "unknown") for m in methods_seen]
-        handles += [Line2D([], [], ls="none", marker="o", color="#333333", mfc="#333333", ms=3.5, label="foot strike"),
-                    Line2D([], [], ls="none", marker="o", color="#333333", mfc="white", ms=3.5, label="foot off")]
-        container.legend(handles=handles, loc="lower center", ncol=len(handles), frameon=False,
-                         bbox_to_anchor=(0.5, 0.0))
+        _no_ticks(ax)
+    out = axes_texts(ax, xlabel="time (s)", xticks=nice_ticks(*ax.get_xlim(), nbins=10) if events else (),
+                     yticks=range(len(rows)), ylabels=[f"{t} {s}" for t, s in rows],
+                     message="" if events else "no events")
+    entries = [({"kind": "marker", "colour": "#333333", "marker": METHOD_MARKERS.get(m, "x"), "width": 5.0},
+                m or "unknown") for m in methods_seen]
+    entries += [({"kind": "marker", "colour": "#333333", "marker": "o", "width": 5.0}, "foot strike"),
+                ({"kind": "marker", "colour": "#333333", "marker": "o", "filled": False, "width": 5.0}, "foot off")]
+    return out + legend(container, entries)
 
 
-#: Colour of the bars of markers whose largest residual is flagged.
+#: Colour of the bars and names of markers whose residual is flagged.
 FLAG_COLOUR = "#CC0000"
 
 
-def residual_bars(container, residuals: dict, *, height_pt: float, flagged: frozenset = frozenset()) -> None:
-    """Mean marker residual per marker (mm), sorted by name; the bars and names of ``flagged`` markers in red."""
+def residual_bars(container, residuals: dict, *, height_pt: float, flagged: frozenset = frozenset()) -> list:
+    """Mean marker residual per marker (mm), sorted by name; the bars and names of ``flagged`` markers in red.
+    Returns the texts."""
     with matplotlib.rc_context(_RC):
         longest = max((len(n) for n in residuals), default=0)
-        bottom = (0.62 * _RC["xtick.labelsize"] * longest + 6.0) / height_pt  # room for the vertical names
+        bottom = (_width("x" * longest, TICK_PT) + 6.0) / height_pt  # room for the vertical names
         ax = container.add_axes((0.07, bottom, 0.91, 1.0 - 6.0 / height_pt - bottom))
         names = sorted(residuals)
         if names:
             ax.bar(np.arange(len(names)), [residuals[n] for n in names], width=0.7,
                    color=[FLAG_COLOUR if n in flagged else "#555555" for n in names])
-            ax.set_xticks(np.arange(len(names)), names, rotation=90)
-            for tick, n in zip(ax.get_xticklabels(), names):
-                if n in flagged:
-                    tick.set_color(FLAG_COLOUR)
             ax.set_xlim(-0.6, len(names) - 0.4)
-        else:
-            ax.text(0.5, 0.5, "no marker residuals in the results", transform=ax.transAxes, ha="center", va="center")
-            ax.set_xticks([])
-        ax.set_ylabel("mean (mm)")
+        _no_ticks(ax)
+    out = axes_texts(ax, ylabel="mean (mm)", xticks=np.arange(len(names)), xlabels=names, xangle=90.0,
+                     yticks=nice_ticks(*ax.get_ylim(), nbins=4) if names else (),
+                     message="" if names else "no marker residuals in the results")
+    return [Text(**{**t.__dict__, "colour": FLAG_COLOUR}) if isinstance(t, Text) and t.angle == 90.0 and t.text in flagged else t
+            for t in out]

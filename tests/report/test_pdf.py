@@ -49,10 +49,13 @@ def _pages(path):
 def reports(tmp_path_factory):
     d = tmp_path_factory.mktemp("reports")
     trial = make_trial("Walk01")
-    out = {"plain": write_report([trial], session=SESSION, template="clinical", out_pdf=d / "plain.pdf"),
+    out = {"plain": write_report([trial], session=SESSION, template="clinical", normative="none",
+                                 out_pdf=d / "plain.pdf"),
            "norm": write_report([trial], session=SESSION, template="clinical", normative=_normative(),
                                 out_pdf=d / "norm.pdf"),
-           "summary": write_report([trial], session=SESSION, template="summary", out_pdf=d / "summary.pdf")}
+           "summary": write_report([trial], session=SESSION, template="summary", normative="none",
+                                   out_pdf=d / "summary.pdf"),
+           "default": write_report([trial], session=SESSION, template="summary", out_pdf=d / "default.pdf")}
     return trial, out
 
 
@@ -93,10 +96,26 @@ def test_every_spatiotemporal_value(reports):
 def test_without_normative_says_so(reports):
     _, out = reports
     pages = _pages(out["plain"])
-    assert "No normative data were given" in pages[0]
+    assert "None (--normative none)" in pages[0]
     assert "normal ranges are not shown" in pages[1]
     assert "GPS, MAP and GDI need normative data" in pages[1]
+    assert "Movement Analysis Profile needs normative data" in pages[1]
     assert "no normative bands are drawn" in pages[2]
+
+
+def test_default_normative_set(reports):
+    """Without a normative argument the report uses the shipped set: named with its licence on the cover,
+    GPS computed against it, GDI not (the set has no individual cycles), ranges from its phase table."""
+    from gaittool.gait.normative import load_default
+
+    _, out = reports
+    pages = _pages(out["default"])
+    norm = load_default()
+    assert norm.name in pages[0] and "CC BY-SA 4.0" in pages[0]
+    assert "Gait Profile Score" in pages[0] and "GDI not computed" in pages[0]
+    stance = norm.parameters["stance_pct"]
+    assert f"{stance.low:.1f} \u2013 {stance.high:.1f}" in pages[0]
+    assert f"normal \u00b1 1 SD ({norm.name})" in pages[1]
 
 
 def test_with_normative_ranges_flags_and_gps(reports):

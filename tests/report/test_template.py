@@ -11,12 +11,15 @@ def test_bundled_templates():
     assert {"clinical", "summary"} <= set(template_names())
     clinical, summary = load_template("clinical"), load_template("summary")
     assert [p.title for p in clinical.pages] == ["Patient and session", "Spatio-temporal parameters", "Kinematics",
-                                                 "Kinetics", "Muscle activations", "Data quality"]
+                                                 "Kinetics", "Ground reactions", "Muscle activations",
+                                                 "Data quality"]
     assert len(summary.pages) < len(clinical.pages)
     knee = next(p for p in clinical.pages[2].panels if p.channel == "KneeFlex")
     assert (knee.kind, knee.sides, knee.statistic, knee.ylim, knee.normative) == ("angle", ("L", "R"), "mean_sd",
                                                                                   (-15.0, 75.0), True)
     assert all(p.kind == "moment" or p.kind == "power" for p in clinical.pages[3].panels)
+    assert [p.channel for p in clinical.pages[4].panels] == ["Vertical", "AnteriorPosterior", "MedioLateral"]
+    assert {p.kind for p in clinical.pages[4].panels} == {"grf"}
     assert load_template(TEMPLATE_DIR / "summary.toml").pages == summary.pages
 
 
