@@ -13,6 +13,7 @@ from pathlib import Path
 
 import matplotlib
 from pypdf import PdfReader, PdfWriter
+from pypdf.generic import DictionaryObject, NameObject
 from reportlab.lib import colors
 from reportlab.lib.pagesizes import A4
 from reportlab.lib.styles import ParagraphStyle
@@ -603,6 +604,12 @@ def _assemble(text: PdfReader, figures: dict) -> PdfWriter:
     for page_no, page in enumerate(text.pages, start=1):
         if page_no in index:
             merged = writer.add_page(art.pages[index[page_no]])
+            # matplotlib's pages share one resource dictionary: a copy per page keeps the text pages' fonts
+            # apart, so merge_page need not rename them (which parses the text content a second time)
+            shared = merged["/Resources"].get_object()
+            merged[NameObject("/Resources")] = DictionaryObject(
+                {k: DictionaryObject(v.get_object()) if isinstance(v.get_object(), DictionaryObject) else v
+                 for k, v in shared.items()})
             merged.merge_page(page, over=False)  # text first in the content: extraction reads it first
             merged.compress_content_streams()
         else:
