@@ -54,8 +54,10 @@ def synthetic(out: Path) -> None:
                  frames)
     _measure("clinical, 4 trials of 60 s, normative + GDI",
              lambda: write_report(trials, normative=norm, out_pdf=out / "clinical4.pdf"), 4 * frames)
+    _measure("clinical, 1 trial, shipped default normative",
+             lambda: write_report(trials[:1], out_pdf=out / "default.pdf"), frames)
     _measure("clinical, 1 trial, no normative",
-             lambda: write_report(trials[:1], out_pdf=out / "plain.pdf"), frames)
+             lambda: write_report(trials[:1], normative="none", out_pdf=out / "plain.pdf"), frames)
 
 
 def session(path: Path, out: Path, pipeline: bool) -> None:
@@ -63,7 +65,7 @@ def session(path: Path, out: Path, pipeline: bool) -> None:
 
     results = collect_results(path)
     frames = sum(int(r.header.get("nr_of_samples") or 0) for r in results) or 1
-    _measure(f"report from results ({len(results)} trials)",
+    _measure(f"report from results ({len(results)} trials, default normative)",
              lambda: write_report(results, out_pdf=out / "session.pdf"), frames)
     if pipeline:
         from gaittool.pipeline import report_session
