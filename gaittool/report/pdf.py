@@ -91,16 +91,19 @@ class _PagePlots:
         if fig is None:
             fig = self.figures[page_no] = plots.page_figure(PAGE_W, PAGE_H)
         sub = plots.slot(fig, x, y, width, height)
-        _draw_overlay(canvas, draw(sub) or ())
-        self.layout.extend((page_no - 1, ax.get_label(), tuple(float(v) for v in ax.bbox.extents))
-                           for ax in sub.axes)
+        items = draw(sub) or ()
+        _draw_overlay(canvas, items)
+        self.layout.extend((page_no - 1, it.title, tuple(float(v) for v in it.rect))
+                           for it in items if isinstance(it, plots.Area))
 
 
 def _draw_overlay(canv, items) -> None:
-    """Draw a plot's texts, tick marks and legend samples (``plots.Text``, ``Segment``, ``Swatch``; page
-    points) with reportlab."""
+    """Draw a plot's texts, tick marks, axis lines and legend samples (``plots.Text``, ``Segment``,
+    ``Swatch``; page points) with reportlab (``plots.Area`` items are not drawn)."""
     canv.saveState()
     for it in items:
+        if isinstance(it, plots.Area):
+            continue
         if isinstance(it, plots.Segment):
             canv.setStrokeColor(colors.black)
             canv.setLineWidth(it.lw)

@@ -19,7 +19,10 @@ from dataclasses import dataclass, field
 import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Polygon
 from matplotlib.ticker import MaxNLocator, NullLocator
+from matplotlib.transforms import Affine2D, Bbox
 from reportlab.pdfbase.pdfmetrics import stringWidth
 
 PERCENT = np.linspace(0.0, 100.0, 101)
@@ -51,6 +54,14 @@ class Text:
     valign: str = "center"
     angle: float = 0.0
     colour: str = "#000000"
+
+
+@dataclass(frozen=True)
+class Area:
+    """The plot area (x0, y0, x1, y1) pt of a panel and its title: not drawn, recorded in the report's layout."""
+
+    rect: tuple
+    title: str = ""
 
 
 @dataclass(frozen=True)
@@ -186,18 +197,28 @@ def nice_ticks(low: float, high: float, nbins: int = 5) -> np.ndarray:
 
 def axes_texts(ax, *, title: str = "", ylabel: str = "", xlabel: str = "", message: str = "",
                xticks=(), xlabels=None, xangle: float = 0.0, yticks=(), ylabels=None) -> list:
-    """The texts and ticks of one axes in page points: title above, tick marks and labels below and left,
-    axis labels, and ``message`` in the middle. ``xlabels``/``ylabels`` replace the numeric tick labels.
-    Matplotlib draws no ticks (creating its Tick artists was a third of the drawing time).
-    The title also becomes the axes' label (``ax.get_label()``, for the report's layout)."""
-    x0, y0, x1, y1 = ax.bbox.extents
-    ax.set_label(title)
-    out = []
+    """The texts, ticks and area of one matplotlib axes (:func:`panel_texts` with its box and data transform)."""
+    def to_page(x, y):
+        return ax.transData.transform(np.column_stack([x, y]))
+
+    return panel_texts(tuple(ax.bbox.extents), to_page, title=title, ylabel=ylabel, xlabel=xlabel,
+                       message=message, xticks=xticks, xlabels=xlabels, xangle=xangle, yticks=yticks,
+                       ylabels=ylabels)
+
+
+def panel_texts(rect: tuple, to_page, *, title: str = "", ylabel: str = "", xlabel: str = "", message: str = "",
+                xticks=(), xlabels=None, xangle: float = 0.0, yticks=(), ylabels=None) -> list:
+    """The texts and ticks of one plot area ``rect`` = (x0, y0, x1, y1) pt, ``to_page(x, y)`` mapping data
+    to page points: title above, tick marks and labels below and left, axis labels, ``message`` in the
+    middle, and the :class:`Area` itself (for the report's layout). ``xlabels``/``ylabels`` replace the
+    numeric tick labels. Matplotlib draws no ticks (creating its Tick artists was a third of the drawing time)."""
+    x0, y0, x1, y1 = rect
+    out = [Area(rect, title)]
     if title:
         out.append(Text(0.5 * (x0 + x1), y1 + 2.0, title, TITLE_PT, "middle", "bottom"))
     xticks = np.asarray(xticks, dtype=float)
     xt = _tick_labels(xticks) if xlabels is None else list(xlabels)
-    xs = ax.transData.transform(np.column_stack([xticks, np.zeros(len(xticks))]))[:, 0] if len(xticks) else xticks
+    xs = to_page(xticks, np.zeros(len(xticks)))[:, 0] if len(xticks) else xticks
     below = y0 - 3.5
     for x, lab in zip(xs, xt):
         out.append(Segment(float(x), y0, float(x), y0 - 2.0))
@@ -209,7 +230,7 @@ def axes_texts(ax, *, title: str = "", ylabel: str = "", xlabel: str = "", messa
         out.append(Text(0.5 * (x0 + x1), below - TICK_PT - 1.5, xlabel, LABEL_PT, "middle", "top"))
     yticks = np.asarray(yticks, dtype=float)
     yt = _tick_labels(yticks) if ylabels is None else list(ylabels)
-    ys = ax.transData.transform(np.column_stack([np.zeros(len(yticks)), yticks]))[:, 1] if len(yticks) else yticks
+    ys = to_page(np.zeros(len(yticks)), yticks)[:, 1] if len(yticks) else yticks
     for y, lab in zip(ys, yt):
         out += [Segment(x0, float(y), x0 - 2.0, float(y)), Text(x0 - 3.5, float(y), lab, TICK_PT, "end", "center")]
     if ylabel:
@@ -241,53 +262,85 @@ def legend(container, entries: list, *, y: float | None = None) -> list:
     return out
 
 
-def _draw_curve(ax, p: CurvePanel) -> None:
+def _draw_curve(container, rect: tuple, p: CurvePanel) -> tuple:
+    """Draw a curve panel's bands and lines as figure artists inside ``rect`` (page pt), clipped to it;
+    returns (ylim, to_page). No matplotlib Axes: creating one cost more than drawing its curves."""
+    lim = y_limits(p)
+    if lim is None:
+        lim = data_limits(p) or (-1.0, 1.0)
+        if lim[1] <= lim[0]:
+            lim = (lim[0] - 1.0, lim[1] + 1.0)
+    x0, y0, x1, y1 = rect
+    sx, sy = (x1 - x0) / 100.0, (y1 - y0) / (lim[1] - lim[0])
+    to_page_t = Affine2D().translate(0.0, -lim[0]).scale(sx, sy).translate(x0, y0)
+    clip = Bbox.from_extents(*rect)
+
+    def add(artist, z):
+        artist.set_transform(to_page_t)
+        artist.set_clip_box(clip)
+        artist.set_zorder(z)
+        container.add_artist(artist)
+
+    def band(low, high, **kw):
+        ok = np.isfinite(low) & np.isfinite(high)
+        if ok.sum() > 1:
+            pts = np.concatenate([np.column_stack([PERCENT[ok], high[ok]]), np.column_stack([PERCENT[ok], low[ok]])[::-1]])
+            return Polygon(pts, closed=True, lw=0, **kw)
+        return None
+
     if p.norm is not None:
-        m, s = p.norm
-        ax.fill_between(PERCENT, m - s, m + s, color=NORM_COLOUR, lw=0, zorder=1)
+        m, s_ = p.norm
+        poly = band(m - s_, m + s_, facecolor=NORM_COLOUR)
+        if poly is not None:
+            add(poly, 1)
     for side, (mean, sd, cycles, n) in p.sides.items():
         colour, ls, _ = SIDE_STYLE[side]
         if p.statistic == "cycles":
-            ax.plot(PERCENT, np.asarray(cycles).T, color=colour, ls=ls, lw=0.5, zorder=3)
+            for row in np.asarray(cycles):
+                add(Line2D(PERCENT, row, color=colour, ls=ls, lw=0.5), 3)
         else:
-            ax.fill_between(PERCENT, mean - sd, mean + sd, color=colour, alpha=0.18, lw=0, zorder=2)
-            ax.plot(PERCENT, mean, color=colour, ls=ls, lw=1.0, zorder=3)
+            poly = band(mean - sd, mean + sd, facecolor=colour, alpha=0.18)
+            if poly is not None:
+                add(poly, 2)
+            add(Line2D(PERCENT, mean, color=colour, ls=ls, lw=1.0), 3)
         fo = p.foot_off.get(side, np.nan)
         if np.isfinite(fo):
-            ax.axvline(fo, color=colour, ls=ls, lw=0.6, zorder=2)
-    ax.set_xlim(0, 100)
-    lim = y_limits(p)
-    if lim is not None:
-        ax.set_ylim(*lim)
-    _no_ticks(ax)
-    if p.sides:
-        ax.axhline(0.0, color="#000000", lw=0.3, zorder=1.5)
+            add(Line2D([fo, fo], list(lim), color=colour, ls=ls, lw=0.6), 2)
+    if p.sides and lim[0] <= 0.0 <= lim[1]:  # no zero line without data: it would read as a flat zero curve
+        add(Line2D([0.0, 100.0], [0.0, 0.0], color="#000000", lw=0.3), 1.5)
+
+    def to_page(x, y):
+        return to_page_t.transform(np.column_stack([x, y]))
+
+    return lim, to_page
 
 
 def curve_grid(container, panels: list[CurvePanel], *, columns: int, height_pt: float,
                norm_label: str | None = None) -> list:
     """A grid of curve panels (x: % gait cycle) with one legend below, drawn into ``container``;
-    returns the texts and legend items.
+    returns the texts, ticks, axis lines, areas and legend items.
 
     The legend lists the sides that some panel draws, the foot-off line when one is drawn and the
     normative band when ``norm_label`` is given.
     """
     rows = max(1, -(-len(panels) // columns))
     out = []
+    legend_h = 14.0
+    gs = container.add_gridspec(rows, columns, left=0.07, right=0.99, top=0.97,
+                                bottom=(legend_h + 14.0) / height_pt, hspace=0.55, wspace=0.32)
+    bx0, by0, bx1, by1 = container.bbox.extents
     with matplotlib.rc_context(_RC):
-        legend_h = 14.0
-        gs = container.add_gridspec(rows, columns, left=0.07, right=0.99, top=0.97,
-                                    bottom=(legend_h + 14.0) / height_pt, hspace=0.55, wspace=0.32)
         for i, p in enumerate(panels):
-            ax = container.add_subplot(gs[i // columns, i % columns])
-            _draw_curve(ax, p)
+            f = gs[i // columns, i % columns].get_position(container)
+            rect = (bx0 + f.x0 * (bx1 - bx0), by0 + f.y0 * (by1 - by0), bx0 + f.x1 * (bx1 - bx0),
+                    by0 + f.y1 * (by1 - by0))
+            lim, to_page = _draw_curve(container, rect, p)
             last_row = i // columns == rows - 1 or i + columns >= len(panels)
             label = " ".join(t for t in (p.ylabel, f"({p.unit})" if p.unit else "") if t)
-            # nothing drawn: no scale, and no zero line that would read as a flat zero curve
-            yticks = nice_ticks(*ax.get_ylim()) if p.sides else ()
-            out += axes_texts(ax, title=p.title, ylabel=label, xlabel="% gait cycle" if last_row else "",
-                              message="" if p.sides else (p.message or "no data"),
-                              xticks=(0, 20, 40, 60, 80, 100), yticks=yticks)
+            out += [Segment(rect[0], rect[1], rect[0], rect[3], 0.5), Segment(rect[0], rect[1], rect[2], rect[1], 0.5)]
+            out += panel_texts(rect, to_page, title=p.title, ylabel=label, xlabel="% gait cycle" if last_row else "",
+                               message="" if p.sides else (p.message or "no data"),
+                               xticks=(0, 20, 40, 60, 80, 100), yticks=nice_ticks(*lim) if p.sides else ())
     shown = [s for s in ("L", "R", "") if any(s in p.sides for p in panels)]
     entries = [({"kind": "line", "colour": SIDE_STYLE[s][0], "dashed": SIDE_STYLE[s][1] == "--"},
                 f"{SIDE_STYLE[s][2]} mean \u00b1 1 SD") for s in shown]
