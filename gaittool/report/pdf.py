@@ -13,7 +13,7 @@ from pathlib import Path
 
 import matplotlib
 from pypdf import PdfReader, PdfWriter
-from pypdf.generic import ArrayObject, DecodedStreamObject, DictionaryObject, FloatObject, NameObject
+from pypdf.generic import DictionaryObject, NameObject
 from reportlab.lib import colors
 from reportlab.lib.pagesizes import A4
 from reportlab.lib.styles import ParagraphStyle
@@ -28,12 +28,12 @@ from reportlab.lib.utils import simpleSplit
 from gaittool._version import __version__
 from gaittool.errors import InputError
 from gaittool.gait.indices import GPS_VARIABLES
-from gaittool.gait.normative import Normative, import_normative
+from gaittool.gait.normative import G, Normative, resolve_normative
 from gaittool.io.atomic import atomic_path
 from gaittool.report import content, plots
 from gaittool.report.template import KIND_UNITS, Page, Panel, Template, load_template
 
-FONT, FONT_BOLD = "DejaVuSans", "DejaVuSans-Bold"
+FONT, FONT_BOLD = plots.TEXT_FONT, "DejaVuSans-Bold"
 PAGE_W, PAGE_H = A4
 MARGIN = 15 * mm
 HEADER_H = 12 * mm
@@ -41,6 +41,8 @@ FOOTER_H = 9 * mm
 FRAME_W = PAGE_W - 2 * MARGIN
 FRAME_H = PAGE_H - 2 * MARGIN - HEADER_H - FOOTER_H
 GREY_HEAD = colors.HexColor("#E6E6E6")
+#: Smallest height a special panel (MAP, events, residuals) is shrunk to so that it fits on a page.
+MIN_SPECIAL_H = 24 * mm
 GPS_LABELS = {"PelvicTilt": "Pel tilt", "PelvicObl": "Pel obl", "PelvicRot": "Pel rot", "HipFlex": "Hip flex",
               "HipAbAd": "Hip add", "HipRot": "Hip rot", "KneeFlex": "Knee flex", "AnkleFlex": "Ank dors",
               "FootProgress": "Foot prog", "GPS": "GPS"}
@@ -74,18 +76,93 @@ def _esc(text) -> str:
 
 # --------------------------------------------------------------------------- flowables
 
-class _FigureSlot(Flowable):
-    """Reserved space for a matplotlib figure; records where it was drawn for the merge step."""
+class _PagePlots:
+    """The A4 matplotlib figures that carry the plots of the report pages, by page number, and the
+    rectangle of every plot axes (``layout``: page index, title, (x0, y0, x1, y1) pt)."""
 
-    def __init__(self, fig, width: float, height: float, placements: list):
+    def __init__(self):
+        self.figures: dict[int, object] = {}
+        self.layout: list = []
+
+    def draw(self, canvas, draw, x: float, y: float, width: float, height: float) -> None:
+        """Draw a plot into its page's figure at (x, y) and its texts on the reportlab ``canvas``."""
+        page_no = canvas.getPageNumber()
+        fig = self.figures.get(page_no)
+        if fig is None:
+            fig = self.figures[page_no] = plots.page_figure(PAGE_W, PAGE_H)
+        sub = plots.slot(fig, x, y, width, height)
+        items = draw(sub) or ()
+        _draw_overlay(canvas, items)
+        self.layout.extend((page_no - 1, it.title, tuple(float(v) for v in it.rect))
+                           for it in items if isinstance(it, plots.Area))
+
+
+def _draw_overlay(canv, items) -> None:
+    """Draw a plot's texts, tick marks, axis lines and legend samples (``plots.Text``, ``Segment``,
+    ``Swatch``; page points) with reportlab (``plots.Area`` items are not drawn)."""
+    canv.saveState()
+    for it in items:
+        if isinstance(it, plots.Area):
+            continue
+        if isinstance(it, plots.Segment):
+            canv.setStrokeColor(colors.black)
+            canv.setLineWidth(it.lw)
+            canv.setDash([])
+            canv.line(it.x0, it.y0, it.x1, it.y1)
+            continue
+        if isinstance(it, plots.Text):
+            canv.saveState()
+            canv.translate(it.x, it.y)
+            if it.angle:
+                canv.rotate(it.angle)
+            canv.setFont(FONT, it.size)
+            canv.setFillColor(colors.HexColor(it.colour))
+            dy = {"bottom": 0.2, "center": -0.35, "top": -0.8}[it.valign] * it.size
+            {"start": canv.drawString, "middle": canv.drawCentredString, "end": canv.drawRightString}[it.align](0, dy, it.text)
+            canv.restoreState()
+            continue
+        colour = colors.HexColor(it.colour)
+        canv.setStrokeColor(colour)
+        canv.setFillColor(colour)
+        canv.setLineWidth(it.lw if it.kind == "line" else 0.6)
+        canv.setDash([3.7, 1.6] if it.dashed else [])
+        if it.kind == "line":
+            canv.line(it.x, it.y, it.x + it.width, it.y)
+        elif it.kind == "patch":
+            canv.rect(it.x, it.y - 3.0, it.width, 6.0, stroke=0 if it.filled else 1, fill=1 if it.filled else 0)
+        else:
+            r, cx = 1.8, it.x + 0.5 * it.width
+            fill = 1 if it.filled else 0
+            if it.marker == "o":
+                canv.circle(cx, it.y, r, stroke=1, fill=fill)
+            elif it.marker == "s":
+                canv.rect(cx - r, it.y - r, 2 * r, 2 * r, stroke=1, fill=fill)
+            else:
+                pts = ([(cx, it.y + r), (cx + r, it.y - r), (cx - r, it.y - r)] if it.marker == "^" else
+                       [(cx, it.y + r), (cx + r, it.y), (cx, it.y - r), (cx - r, it.y)])
+                path = canv.beginPath()
+                path.moveTo(*pts[0])
+                for pt in pts[1:]:
+                    path.lineTo(*pt)
+                path.close()
+                canv.drawPath(path, stroke=1, fill=fill)
+    canv.restoreState()
+
+
+class _FigureSlot(Flowable):
+    """Reserved space for a plot. Where it is laid out, ``draw(container)`` draws the plot into a matplotlib
+    SubFigure of the slot's size on the page's figure (``plots.py``) and returns the plot's texts, which are
+    drawn here on the page with reportlab."""
+
+    def __init__(self, draw, width: float, height: float, page_plots: _PagePlots):
         super().__init__()
-        self.fig, self.width, self.height, self._placements = fig, width, height, placements
+        self.draw_plot, self.width, self.height, self._plots = draw, width, height, page_plots
 
     def wrap(self, aw, ah):
         return self.width, self.height
 
     def drawOn(self, canvas, x, y, _sW=0):
-        self._placements.append((canvas.getPageNumber(), x, y, self.fig))
+        self._plots.draw(canvas, self.draw_plot, x, y, self.width, self.height)
         super().drawOn(canvas, x, y, _sW)
 
     def draw(self):
@@ -104,8 +181,7 @@ class _SectionMark(Flowable):
 
     def draw(self):
         self._state["title"] = self.title
-        self.canv.bookmarkPage(f"p{self.canv.getPageNumber()}")
-        self.canv.addOutlineEntry(self.title, f"p{self.canv.getPageNumber()}", level=0)
+        self._state["outline"].append((self.title, self.canv.getPageNumber() - 1))
 
 
 def _numbered_canvas(footer_left: str):
@@ -162,7 +238,10 @@ class _Raw:
 FIELD_LABELS = {"hjc_method": "Hip joint centre method", "hip_method": "Hip joint centre method",
                 "folder": "Session folder", "name": "Name", "medial_markers": "Medial markers",
                 "filter": "Filter", "cutoff_hz": "Filter cut-off (Hz)", "filter_mode": "Filter mode",
-                "birth_date": "Birth date", "id": "ID", "mass": "Body mass", "height": "Height"}
+                "birth_date": "Birth date", "id": "ID", "mass": "Body mass", "height": "Height",
+                "threshold_n": "Force plate threshold (N)", "use_file_events": "Events from the file",
+                "assign_plates_by_belt": "Treadmill plates assigned by belt", "muscles": "Muscle forces",
+                "methods": "Calibration methods", "warnings": "Calibration warnings"}
 
 
 def _field_label(key) -> str:
@@ -195,9 +274,16 @@ def _patient_fields(results: list, session: dict) -> dict:
     for tr in results:
         subject.update(tr.sidecar.get("subject") or {})
     subject.update(session.get("subject") or {})
-    for key, unit in (("mass", "kg"), ("height", "m"), ("sex", "")):
-        if key in subject and key not in fields and subject[key] not in (None, ""):
-            fields[key] = f"{subject[key]} {unit}".strip()
+    for key, unit, decimals in (("mass", "kg", 1), ("height", "m", 2), ("sex", "", None)):
+        value = subject.get(key)
+        if key in fields or value in (None, ""):
+            continue
+        if decimals is not None:
+            try:
+                value = content.format_value(float(value), decimals)
+            except (TypeError, ValueError):
+                pass
+        fields[key] = f"{value} {unit}".strip()
     return fields
 
 
@@ -218,8 +304,8 @@ class _Builder:
     def __init__(self, results, session, template: Template, normative: Normative | None):
         self.results, self.session, self.template, self.norm = results, session, template, normative
         self.st = _styles()
-        self.placements: list = []
-        self.state = {"title": ""}
+        self.plots = _PagePlots()
+        self.state = {"title": "", "outline": []}
         self._indices = None
 
     # ----- content helpers
@@ -257,11 +343,16 @@ class _Builder:
     def table_normative(self):
         if self.norm is None:
             return [self._heading("Normative data"),
-                    Paragraph("No normative data were given (--normative FILE): the plots show no normative "
-                              "bands, the spatio-temporal table no normal ranges, and the gait indices "
-                              "(GPS, MAP, GDI) are not computed.", self.st["body"])]
+                    Paragraph("None (--normative none): the plots show no normative bands, the spatio-temporal "
+                              "table no normal ranges, and the gait indices (GPS, MAP, GDI) are not computed.",
+                              self.st["body"])]
+        gdi = ("computed: the set holds individual normal cycles" if self.norm.has_cycles("angle", "KneeFlex") else
+               "not computed: it needs a normative set with individual normal cycles "
+               "(gaittool normative build); GPS and MAP are computed")
         rows = [["Name", self.norm.name], ["Source", self.norm.source or "not stated"],
-                ["Curves", str(len(self.norm.curves))], ["Parameters", str(len(self.norm.parameters))]]
+                ["Licence", self.norm.licence or "not stated"],
+                ["Contents", f"{len(self.norm.curves)} curves, {len(self.norm.parameters)} parameter ranges"],
+                ["Gait Deviation Index", gdi]]
         if self.norm.notes:
             rows.append(["Notes", "; ".join(self.norm.notes)])
         return [self._heading("Normative data"), _table(rows, [45 * mm, FRAME_W - 45 * mm], self.st, header=False)]
@@ -303,7 +394,7 @@ class _Builder:
         out = [self._heading("Gait indices")]
         ind = self.indices()
         if ind is None:
-            return out + [Paragraph("Not computed: GPS, MAP and GDI need normative data (--normative FILE).",
+            return out + [Paragraph("Not computed: GPS, MAP and GDI need normative data (--normative none was given).",
                                     self.st["body"])]
         gps = ind.profile.gps
         rows = [["Index", "Left", "Right", "Overall"],
@@ -323,20 +414,27 @@ class _Builder:
         return out
 
     def table_quality(self):
-        """Quality items: one column per trial (up to 3 trials), else one row per trial and item."""
+        """Quality items: one column per trial (up to 3 trials), else one row per trial and item.
+        Values that need checking are bold and red."""
         found = content.quality_rows(self.results)
         out = [self._heading("Data quality")]
         if not found:
             return out + [Paragraph("The results hold no quality figures.", self.st["body"])]
-        trials = list(dict.fromkeys(t for t, _, _ in found))
+
+        def cell(value, flagged):
+            return _Raw(f'<font color="#CC0000"><b>{_esc(value)}</b></font>') if flagged else value
+
+        trials = list(dict.fromkeys(t for t, *_ in found))
         if len(trials) > 3:
-            rows = [["Trial", "Item", "Value"]] + [list(r) for r in found]
+            rows = [["Trial", "Item", "Value"]] + [[t, item, cell(v, f)] for t, item, v, f in found]
             return out + [_table(rows, [30 * mm, 60 * mm, FRAME_W - 90 * mm], self.st)]
         items: dict = {}
-        for trial, item, value in found:
-            cell = items.setdefault(item, {})
-            cell[trial] = value if trial not in cell else f"{cell[trial]}; {value}"
-        rows = [["Item"] + trials] + [[item] + [vals.get(t, "") for t in trials] for item, vals in items.items()]
+        for trial, item, value, flagged in found:
+            entry = items.setdefault(item, {})
+            old_value, old_flag = entry.get(trial, (None, False))
+            entry[trial] = (value if old_value is None else f"{old_value}; {value}", flagged or old_flag)
+        rows = [["Item"] + trials] + [[item] + [cell(*vals[t]) if t in vals else "" for t in trials]
+                                      for item, vals in items.items()]
         w = (FRAME_W - 52 * mm) / len(trials)
         return out + [_table(rows, [52 * mm] + [w] * len(trials), self.st)]
 
@@ -361,48 +459,74 @@ class _Builder:
         return out + [_table(rows, [30 * mm, 12 * mm, 30 * mm, 30 * mm, 20 * mm], self.st)]
 
     # ----- panels
+    def _untracked(self) -> set[str]:
+        """Base names of the DOFs the calibration did not solve (no trunk markers: the trunk)."""
+        methods = (self.session.get("model") or {}).get("methods") or {}
+        trunk = str(methods.get("trunk", ""))
+        return {"TrunkTilt", "TrunkFlex", "TrunkRot"} if trunk.startswith("not tracked") else set()
+
     def curve_panel(self, p: Panel) -> plots.CurvePanel:
-        sides, unit, excluded = {}, p.units, 0
+        """A template curve panel's data: the sides with valid cycles, the normative band and the
+        message shown when there is nothing to draw ("not tracked" for a DOF that was not solved:
+        named so by the calibration, or constant over every cycle of both sides)."""
+        found, unit = {}, p.units
         for side in p.sides:
             sc = content.side_curves(self.results, p.kind, p.channel, side)
-            if sc is None:
-                continue
-            sides[side] = (sc.mean, sc.sd, sc.cycles, len(sc.cycles))
-            unit = unit if unit is not None else sc.unit
-            excluded += sc.n_excluded
+            if sc is not None:
+                found[side] = sc
+                unit = unit if unit is not None else sc.unit
+        untracked = p.kind == "angle" and (p.channel in self._untracked() or
+                                           (found and all(content.is_constant(sc) for sc in found.values())))
+        sides = {} if untracked else {s: (sc.mean, sc.sd, sc.cycles, len(sc.cycles)) for s, sc in found.items()}
         norm = None
         if p.normative and self.norm is not None:
             c = self.norm.curve(p.kind, p.channel)
             if c is not None:
-                norm = (c.mean, c.sd)
+                scale = 100.0 / G if p.kind == "grf" and c.unit == "N/kg" else 1.0  # older files: N/kg -> % BW
+                norm = (c.mean * scale, c.sd * scale)
         foot_off = {s: content.foot_off_percent(self.results, s) for s in sides}
-        title = p.title + (" (n " + "/".join(str(sides[s][3]) for s in sides) + ")" if sides else "")
-        msg = "no valid kinetics cycles" if p.kind in ("moment", "power") else f"no {p.kind} data"
+        counts = ", ".join(f"{s} {sides[s][3]}" for s in sides)
+        title = p.title + (f" (n {counts})" if sides else "")
+        present = any(content.find_channel(tr, p.kind, p.channel, s) is not None for tr in self.results for s in p.sides)
+        if untracked:
+            msg = "not tracked (no markers for this segment)"
+        elif not present:
+            msg = "not computed" if p.kind in ("activation", "force") else f"no {p.kind} data in the results"
+        elif p.kind in ("moment", "power", "grf", "force", "activation"):
+            msg = "no cycles with valid kinetics"
+        else:
+            msg = f"no valid {p.kind} cycles"
         return plots.CurvePanel(title=title, ylabel=p.ylabel, unit=KIND_UNITS[p.kind] if unit is None else unit,
-                                sides=sides, norm=norm, foot_off=foot_off, ylim=p.ylim, statistic=p.statistic,
-                                message=msg)
+                                sides=sides, norm=norm if sides else None, foot_off=foot_off, ylim=p.ylim,
+                                statistic=p.statistic, message=msg)
 
     def special_panel(self, p: Panel, width: float, height: float):
+        """A drawing function for a special panel, or None when it cannot be drawn (MAP without normative data)."""
         if p.type == "map":
             ind = self.indices()
             if ind is None:
                 return None
-            return plots.map_chart(ind.profile.gvs, ind.profile.gps, width_pt=width, height_pt=height,
-                                   variables=GPS_VARIABLES, labels=GPS_LABELS)
+            return lambda c: plots.map_chart(c, ind.profile.gvs, ind.profile.gps, variables=GPS_VARIABLES,
+                                             labels=GPS_LABELS)
         if p.type == "events_timeline":
-            return plots.events_timeline(content.events(self.results), width_pt=width, height_pt=height)
-        return plots.residual_bars(content.marker_residuals(self.results), width_pt=width, height_pt=height)
+            ev = content.events(self.results)
+            return lambda c: plots.events_timeline(c, ev, width_pt=width, height_pt=height)
+        res = content.marker_residuals(self.results)
+        flagged = frozenset(m for m, _, _ in content.flagged_markers(self.results))
+        return lambda c: plots.residual_bars(c, res, height_pt=height, flagged=flagged)
 
     def _curve_notes(self, data, curves) -> list:
         if self.norm is None:
             if any(p.normative for p in curves):
-                return [Paragraph("No normative data were given: no normative bands are drawn.", self.st["note"])]
+                return [Paragraph("No normative data (--normative none): no normative bands are drawn.",
+                                  self.st["note"])]
             return []
         lacking = [d.title.split(" (n")[0] for d, p in zip(data, curves)
-                   if p.normative and d.norm is None and p.kind not in ("activation", "force")]
+                   if p.normative and d.sides and self.norm.curve(p.kind, p.channel) is None
+                   and p.kind not in ("activation", "force")]
         if not lacking:
             return []
-        return [Paragraph(_esc(f"No normative curve for: {', '.join(lacking)}."), self.st["note"])]
+        return [Paragraph(_esc(f"No normative curve in {self.norm.name} for: {', '.join(lacking)}."), self.st["note"])]
 
     @staticmethod
     def _height(flowables) -> float:
@@ -413,6 +537,21 @@ class _Builder:
                 continue
             total += f.wrap(FRAME_W, FRAME_H)[1] + f.getSpaceBefore() + f.getSpaceAfter()
         return total
+
+    def _special_height(self, page: Page, specials: list, above: list) -> float:
+        """Height of each special panel: the page's ``panel_height_mm`` (default 55 mm), shrunk (to no less
+        than MIN_SPECIAL_H) so that the panels fit in the room left below ``above`` on its last page,
+        rather than leaving one panel alone on an otherwise empty page."""
+        h = page.panel_height_mm * mm if page.panel_height_mm else 55 * mm
+        if not specials:
+            return h
+        heading = self._height([self._heading("X")])
+        used = self._height(above) % FRAME_H  # approximate: split tables repeat their header row
+        free = FRAME_H - used - 12.0
+        n = len(specials)
+        if n * (h + heading) > free and (free - n * heading) / n >= MIN_SPECIAL_H:
+            h = (free - n * heading) / n
+        return h
 
     def page(self, page: Page, first: bool) -> list:
         head = [_SectionMark(page.title, self.state), Paragraph(_esc(page.title), self.st["h1"])]
@@ -439,56 +578,51 @@ class _Builder:
             norm_label = None
             if any(d.norm is not None for d in data):
                 norm_label = f"normal \u00b1 1 SD ({self.norm.name})"
-            fig = plots.curve_grid(data, columns=page.columns, width_pt=FRAME_W, height_pt=height,
-                                   norm_label=norm_label)
-            story += notes + [_FigureSlot(fig, FRAME_W, height, self.placements)]
+            columns = page.columns
+
+            def draw(c, data=data, columns=columns, height=height, norm_label=norm_label):
+                return plots.curve_grid(c, data, columns=columns, height_pt=height, norm_label=norm_label)
+
+            story += notes + [_FigureSlot(draw, FRAME_W, height, self.plots)]
+        h = self._special_height(page, specials, story)
         for p in specials:
-            h = page.panel_height_mm * mm if page.panel_height_mm else 55 * mm
-            fig = self.special_panel(p, FRAME_W, h)
-            if fig is None:
+            draw = self.special_panel(p, FRAME_W, h)
+            if draw is None:
                 story += [self._heading(p.title),
                           Paragraph("Not shown: the Movement Analysis Profile needs normative data.", self.st["body"])]
             else:
-                story.append(KeepTogether([self._heading(p.title), _FigureSlot(fig, FRAME_W, h, self.placements)]))
+                story.append(KeepTogether([self._heading(p.title), _FigureSlot(draw, FRAME_W, h, self.plots)]))
         return story
 
 
-def _stream(writer: PdfWriter, data: bytes):
-    st = DecodedStreamObject()
-    st.set_data(data)
-    return writer._add_object(st)
-
-
-def _place_form(writer: PdfWriter, page, fig_page, name: str, x: float, y: float) -> None:
-    """Draw ``fig_page`` on ``page`` with its lower-left corner at (x, y) pt, as a Form XObject.
-
-    The figure keeps its own resources (no renaming, no parsing of its content stream), and the
-    page's content is wrapped in q/Q so that its graphics state cannot leak into the figure.
-    """
-    form = DecodedStreamObject()
-    form.set_data(fig_page.get_contents().get_data())
-    form.update({NameObject("/Type"): NameObject("/XObject"), NameObject("/Subtype"): NameObject("/Form"),
-                 NameObject("/BBox"): ArrayObject([FloatObject(v) for v in fig_page.mediabox]),
-                 NameObject("/Resources"): fig_page["/Resources"].clone(writer)})
-    ref = writer._add_object(form)
-    resources = page["/Resources"].get_object()
-    if "/XObject" not in resources:
-        resources[NameObject("/XObject")] = DictionaryObject()
-    resources["/XObject"].get_object()[NameObject(name)] = ref
-    old = page["/Contents"]
-    old = list(old) if isinstance(old.get_object(), ArrayObject) else [old]
-    page[NameObject("/Contents")] = ArrayObject(
-        [_stream(writer, b"q\n"), *old, _stream(writer, f"\nQ\nq 1 0 0 1 {x:.3f} {y:.3f} cm {name} Do Q\n".encode())])
-
-
-def _resolve_normative(normative) -> Normative | None:
-    if normative is None or isinstance(normative, Normative):
-        return normative
-    return import_normative(normative)
+def _assemble(text: PdfReader, figures: dict) -> PdfWriter:
+    """The report pages: a page with plots is its A4 matplotlib page (``figures[page number]``), with the
+    text page merged in (pypdf ``merge_page``, which parses only the small text stream; the figure is
+    transparent, so the text goes first and extraction reads it first); a page without plots is the
+    text page as it is."""
+    order = sorted(figures)
+    art = PdfReader(io.BytesIO(plots.pages_pdf([figures[k] for k in order]))) if order else None
+    index = {page_no: i for i, page_no in enumerate(order)}
+    writer = PdfWriter()
+    for page_no, page in enumerate(text.pages, start=1):
+        if page_no in index:
+            merged = writer.add_page(art.pages[index[page_no]])
+            # matplotlib's pages share one resource dictionary: a copy per page keeps the text pages' fonts
+            # apart, so merge_page need not rename them (which parses the text content a second time)
+            shared = merged["/Resources"].get_object()
+            merged[NameObject("/Resources")] = DictionaryObject(
+                {k: DictionaryObject(v.get_object()) if isinstance(v.get_object(), DictionaryObject) else v
+                 for k, v in shared.items()})
+            merged.merge_page(page, over=False)  # text first in the content: extraction reads it first
+            merged.compress_content_streams()
+        else:
+            writer.add_page(page)
+    return writer
 
 
 def write_report(results: list, *, session: dict | None = None, template: str | Path | Template = "clinical",
-                 normative: Normative | str | Path | None = None, out_pdf: str | Path) -> Path:
+                 normative: Normative | str | Path | None = None, out_pdf: str | Path,
+                 layout: list | None = None) -> Path:
     """Write the PDF report of a session's trials, laid out by ``template``; returns the PDF path.
 
     Parameters
@@ -500,17 +634,22 @@ def write_report(results: list, *, session: dict | None = None, template: str | 
         fields override the results' header; model options add to the results' provenance options).
     template : name, path or Template
         ``"clinical"`` (default), ``"summary"``, or a TOML file (docs/report.md).
-    normative : Normative, path or None
-        Normative data (gaittool JSON or any form :func:`gaittool.gait.normative.import_normative`
-        reads). Without it the report says so and draws no bands.
+    normative : Normative, path, "none" or None
+        Normative data: None (default) the set shipped with gaittool
+        (:func:`gaittool.gait.normative.load_default`), a Normative, a file (gaittool JSON or any form
+        :func:`gaittool.gait.normative.import_normative` reads), or ``"none"``: no normative data (the
+        report says so and draws no bands).
     out_pdf : path
         Written atomically.
+    layout : list, optional
+        Receives one ``(page index, axes title, (x0, y0, x1, y1))`` per plot axes, in points from the
+        page's lower-left corner (where each plot was drawn; the rendering tests check these areas).
     """
     if not results:
         raise InputError(out_pdf, "has no trial results to report", "solve the session's walking trials first")
     session = session or {}
     tmpl = load_template(template)
-    norm = _resolve_normative(normative)
+    norm = resolve_normative(normative)
     _register_fonts()
     b = _Builder(list(results), session, tmpl, norm)
     story = []
@@ -546,10 +685,11 @@ def write_report(results: list, *, session: dict | None = None, template: str | 
     footer = f"gaittool {__version__} \u00b7 {_dt.date.today().isoformat()} \u00b7 {', '.join(tr.name for tr in b.results)}"
     doc.build(story, canvasmaker=_numbered_canvas(footer[:110]))
 
-    writer = PdfWriter(clone_from=PdfReader(io.BytesIO(buf.getvalue())))
-    figures = PdfReader(io.BytesIO(plots.figures_pdf([fig for *_, fig in b.placements])))
-    for k, ((page_no, x, y, _), fig_page) in enumerate(zip(b.placements, figures.pages)):
-        _place_form(writer, writer.pages[page_no - 1], fig_page, f"/GtFig{k}", x, y)
+    writer = _assemble(PdfReader(io.BytesIO(buf.getvalue())), b.plots.figures)
+    if layout is not None:
+        layout.extend(b.plots.layout)
+    for title, page_index in b.state["outline"]:
+        writer.add_outline_item(title=title, page_number=page_index)
     writer.add_metadata({"/Title": tmpl.title, "/Author": "gaittool", "/Creator": f"gaittool {__version__}"})
     out_pdf = Path(out_pdf)
     with atomic_path(out_pdf, suffix=".pdf") as tmp:
