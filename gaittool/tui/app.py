@@ -8,8 +8,14 @@ the solve) run for the selected session in a thread worker too, their progress c
 :class:`StageProgress` messages (consecutive ones replace each other in the queue).
 
 Layout: the session/trial tree on the left; tabs on the right for the curves (channel filter,
-channel list, plot), the spatio-temporal parameters, the events and the quality figures. The
-screen gets the class ``-narrow`` below 100 columns (80x24 is the smallest layout designed for).
+channel list by section, plot and its legend), the spatio-temporal parameters, the events and the
+quality figures. Tab moves between the trial list, the channel list and the plot (the focused pane
+has a bright left edge); the filter is reached with ``/``. The screen gets the class ``-narrow``
+below 100 columns (80x24 is the smallest layout designed for): there the parameters table stacks
+Left, Right and Both under each other and long quality values wrap.
+
+Quitting never waits for a file being read or a stage being run: blocking calls run in daemon
+threads (:func:`run_cancellable`) that the worker abandons when textual cancels it on exit.
 """
 from __future__ import annotations
 
@@ -28,20 +34,21 @@ from textual.app import App, ComposeResult, SystemCommand
 from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
-from textual.widgets import (DataTable, Footer, Header, Input, Label, OptionList, ProgressBar, Static,
-                             TabbedContent, TabPane, Tree)
-from textual.widgets.option_list import Option
+from textual.widgets import (DataTable, Footer, Header, Input, Label, ProgressBar, Static, TabbedContent, TabPane,
+                             Tabs, Tree)
+from textual.widgets.option_list import Option, OptionDoesNotExist
+from textual.worker import WorkerCancelled
 
 from gaittool.errors import GaitError
 from gaittool.results.data import TrialResults
-from gaittool.tui.channels import ChannelGroup, default_group, filter_groups
-from gaittool.tui.messages import (LoadFinished, StageFailed, StageFinished, StageProgress, TreeRefreshed,
-                                   TrialChecked, TrialFailed, TrialLoaded)
+from gaittool.tui.channels import SECTIONS, ChannelGroup, default_group, filter_groups
+from gaittool.tui.messages import (LoadFinished, NormativeLoaded, StageFailed, StageFinished, StageProgress,
+                                   TreeRefreshed, TrialChecked, TrialFailed, TrialLoaded)
 from gaittool.tui.sessions import (BrowseTree, SessionEntry, TrialEntry, describe_error, pipeline_stale,
                                    provenance_stale, read_trial, rediscover)
-from gaittool.tui.views import (CYCLE_COLUMNS, EVENT_COLUMNS, PARAMETER_COLUMNS, ParameterRow, TrialView,
-                                build_curve, make_trial_view, parameter_rows)
-from gaittool.tui.widgets import CurvePlot, EventStrip, HelpScreen
+from gaittool.tui.views import (CYCLE_COLUMNS, EVENT_COLUMNS, ParameterRow, TrialView, build_curve,
+                                make_trial_view, parameter_rows, parameter_table)
+from gaittool.tui.widgets import ChannelList, CurvePlot, EventStrip, HelpScreen, legend
 
 #: Pipeline stages the browser can run: name -> (module, function). Each function is called as
 #: ``fn(session_dir, force=..., progress=callable(stage, fraction))`` and may return a path.
@@ -52,6 +59,12 @@ STAGES: dict[str, tuple[str, str]] = {
 #: Tab id -> the widget that gets the focus when the tab is chosen by key.
 TAB_FOCUS = {"curves": "#channels", "params": "#params-table", "events": "#events-table",
              "quality": "#quality-table"}
+#: How often (s) a worker waiting on a daemon thread looks whether it was cancelled.
+CANCEL_POLL = 0.05
+#: Zoom factor of one ``+`` / ``-`` on a time plot, and the fraction of the window one pan moves.
+ZOOM_STEP, PAN_STEP = 2.0, 0.25
+#: Width of the item column of the quality table.
+QUALITY_ITEM_WIDTH = 22
 #: Unreadable results notified one by one; more are summed up in one notification.
 MAX_ERROR_NOTICES = 3
 #: Longest wait (s) of the load worker for the selected trial to be drawn before reading the others.
@@ -63,6 +76,48 @@ NARROW_WIDTH = 100
 def short_name(name: str, limit: int) -> str:
     """``name`` cut to ``limit`` characters from the left (``"…_Gait_CGM2_1"``): trial names differ at the end."""
     return name if len(name) <= limit else "…" + name[-(limit - 1):]
+
+
+def short_end(name: str, limit: int) -> str:
+    """``name`` cut to ``limit`` characters at the end (``"Hip extensor mom…"``): channel names differ at the start."""
+    return name if len(name) <= limit else name[:max(limit - 1, 1)] + "…"
+
+
+def run_cancellable(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """``fn(*args, **kwargs)`` in a daemon thread, from a thread worker; its result or exception.
+
+    The worker polls its ``is_cancelled`` every :data:`CANCEL_POLL` s and raises
+    :class:`textual.worker.WorkerCancelled` as soon as it is set (textual cancels every worker
+    when the app exits). The abandoned call runs on in its daemon thread, which does not keep
+    the process alive: quitting does not wait for a 20 MB results file to be parsed or for a
+    solve to end (outputs are written atomically, so none is left half-written).
+    """
+    worker = get_current_worker()
+    done = threading.Event()
+    box: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            box["value"] = fn(*args, **kwargs)
+        except BaseException as exc:  # handed to the worker, which raises it
+            box["error"] = exc
+        finally:
+            done.set()
+
+    threading.Thread(target=target, name=f"gaittool-browse-{getattr(fn, '__name__', 'call')}", daemon=True).start()
+    while not done.wait(CANCEL_POLL):
+        if worker.is_cancelled:
+            raise WorkerCancelled("the browser is closing")
+    if "error" in box:
+        raise box["error"]
+    return box.get("value")
+
+
+def wrap_cell(text: str, width: int) -> str:
+    """``text`` wrapped at ``width`` characters (DataTable cells do not wrap by themselves)."""
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, max(width, 8)) or [""])
 
 
 # ----------------------------------------------------------------------------- the app
@@ -77,6 +132,11 @@ class GaitBrowser(App[None]):
         Reference data for the bands and the parameter flags.
     normative_path : Path or None
         The file ``normative`` was read from, handed to the report stage (``normative=``).
+    load_normative : callable or None
+        Called once in the load worker, after the first trials are shown, for the normative set
+        when ``normative`` is None (the default set: :func:`gaittool.tui.sessions.normative_for_browse`).
+    compare : str or None
+        Key of a trial to compare the selected one with (``gaittool browse A B``: B's first trial).
     stages : dict or None
         Stage name -> callable ``fn(session_dir, *, force, progress)``; default :data:`STAGES`,
         resolved from ``gaittool.pipeline`` when a stage is run.
@@ -92,13 +152,16 @@ class GaitBrowser(App[None]):
     #trials { height: 1fr; }
     #session-info { height: auto; max-height: 6; color: $text-muted; padding: 0 1; }
     #main { width: 1fr; }
-    #channels-col { width: 34; }
+    #channels-col { width: 30; }
     #search { height: 1; border: none; padding: 0 1; background: $boost; }
     #search:focus { background: $accent 30%; }
     #channels { height: 1fr; border: none; padding: 0; }
-    #channels:focus { background-tint: $foreground 5%; }
+    #trials, #channels, #plot, #params-table, #events-table, #quality-table, #cycles-table {
+        border-left: blank; }
+    #trials:focus, #channels:focus, #plot:focus, #params-table:focus, #events-table:focus,
+    #quality-table:focus, #cycles-table:focus { border-left: outer $accent; background-tint: $foreground 4%; }
     #plot-col { width: 1fr; }
-    #plot-caption { height: 1; color: $text-muted; padding: 0 1; }
+    #plot-caption { height: auto; max-height: 2; padding: 0 1; }
     #events-table, #params-table, #quality-table, #cycles-table { height: 1fr; }
     #quality-table { height: 2fr; }
     #statusbar { height: 1; display: none; padding: 0 1; background: $panel; }
@@ -106,7 +169,7 @@ class GaitBrowser(App[None]):
     #stage-label { width: 1fr; }
     #progress { width: 30; }
     .-narrow #sidebar { width: 20; }
-    .-narrow #channels-col { width: 22; }
+    .-narrow #channels-col { width: 21; }
     .-narrow #session-info { display: none; }
     .-narrow #progress { width: 16; }
     TabPane { padding: 0; }
@@ -122,6 +185,12 @@ class GaitBrowser(App[None]):
         Binding("3", "tab('events')", "Events", show=False),
         Binding("4", "tab('quality')", "Quality", show=False),
         Binding("c", "toggle_cycles", "Cycles"),
+        Binding("x", "compare", "Compare"),
+        Binding("plus,equals_sign", "zoom(1)", "Zoom in", show=False),
+        Binding("minus", "zoom(-1)", "Zoom out", show=False),
+        Binding("less_than_sign", "pan(-1)", "Pan left", show=False),
+        Binding("greater_than_sign", "pan(1)", "Pan right", show=False),
+        Binding("0", "zoom(0)", "All", show=False),
         Binding("n", "toggle_normative", "Norm", show=False),
         Binding("t", "toggle_time", "Time", show=False),
         Binding("b", "toggle_sidebar", "List", show=False),
@@ -134,11 +203,16 @@ class GaitBrowser(App[None]):
     ]
 
     def __init__(self, tree: BrowseTree, *, normative: Any = None, normative_path: Path | None = None,
-                 stages: Mapping[str, Callable[..., Any]] | None = None) -> None:
+                 stages: Mapping[str, Callable[..., Any]] | None = None,
+                 load_normative: Callable[[], Any] | None = None, compare: str | None = None) -> None:
         super().__init__()
         self.session_tree = tree
         self.normative = normative
         self.normative_path = normative_path
+        self._load_normative = load_normative if normative is None else None
+        self.compare_key = compare
+        self.highlight: tuple[str, int] | None = None
+        self.time_window: tuple[float, float] | None = None
         self._stages = dict(stages) if stages is not None else None
         self.results: dict[str, TrialResults] = {}
         self.views: dict[str, TrialView] = {}
@@ -169,10 +243,10 @@ class GaitBrowser(App[None]):
                     with Horizontal():
                         with Vertical(id="channels-col"):
                             yield Input(None, "/ filter channels", id="search")  # (value, hint)
-                            yield OptionList(id="channels")
+                            yield ChannelList(id="channels")
                         with Vertical(id="plot-col"):
                             yield CurvePlot(id="plot")
-                            yield Label("", id="plot-caption")
+                            yield Static("", id="plot-caption")
                 with TabPane("Parameters", id="params"):
                     yield DataTable(id="params-table", cursor_type="row", zebra_stripes=True)
                 with TabPane("Events", id="events"):
@@ -195,7 +269,9 @@ class GaitBrowser(App[None]):
         tree = self.query_one("#trials", Tree)
         tree.show_root = False
         tree.guide_depth = 2
-        self.query_one("#params-table", DataTable).add_columns(*PARAMETER_COLUMNS)
+        # Tab moves between the panes: the tab bar is clicked or reached by 1-4, the filter by "/"
+        self.query_one("#main", TabbedContent).query_one(Tabs).can_focus = False
+        self.query_one("#search", Input).can_focus = False
         self.query_one("#events-table", DataTable).add_columns(*EVENT_COLUMNS)
         self.query_one("#quality-table", DataTable).add_columns("Quality", "Value")
         self.query_one("#cycles-table", DataTable).add_columns(*CYCLE_COLUMNS)
@@ -218,6 +294,8 @@ class GaitBrowser(App[None]):
             return Text.assemble(("✗ ", "bold red"), (name, "red"))
         if entry.key in self.stale:
             return Text.assemble(("! ", "bold yellow"), (name, "yellow"))
+        if entry.key == self.compare_key:
+            return Text.assemble(("⇄ ", "bold magenta"), (name, "magenta"))
         if entry.key in self.results:
             return Text.assemble(("  ", ""), name)
         return Text.assemble(("… ", "dim"), (name, "dim"))
@@ -228,6 +306,14 @@ class GaitBrowser(App[None]):
             for trial in self.session_tree.trials:
                 self._relabel(trial.key)
         self._labels_narrow = narrow
+        self.call_after_refresh(self._refit_tables)
+
+    def _refit_tables(self) -> None:
+        """Refill the parameters and quality tables for the new width (stacked or not, wrapping)."""
+        view = self.views.get(self.current_key) if self.current_key else None
+        if view is not None and not self._ui_gone():
+            self._fill_parameters(view)
+            self._fill_quality(view)
 
     def _session_label(self, session: SessionEntry) -> Text:
         bad = sum(1 for t in session.trials if t.key in self.errors)
@@ -276,7 +362,8 @@ class GaitBrowser(App[None]):
         """Read ``keys`` (the selected trial first) and prepare their panes, one message per trial;
         then judge whether each is up to date (slower: file hashes, the pipeline's own test)."""
         worker = get_current_worker()
-        keys = sorted(keys, key=lambda k: k != self.current_key)
+        first = [k for k in (self.current_key, self.compare_key) if k in keys]
+        keys = first + [k for k in keys if k not in first]
         loaded = []
         for key in keys:
             if worker.is_cancelled:
@@ -285,8 +372,10 @@ class GaitBrowser(App[None]):
             if entry is None:
                 continue
             try:
-                results = read_trial(entry)
+                results = run_cancellable(read_trial, entry)
                 view = make_trial_view(results, normative=self.normative, parameters=False)
+            except WorkerCancelled:
+                return
             except Exception as exc:  # shown in the UI as an error row: a broken file must not crash it
                 self.post_message(TrialFailed(key, describe_error(exc)))
                 continue
@@ -295,7 +384,21 @@ class GaitBrowser(App[None]):
             loaded.append((entry, results))
             if key == self.current_key:
                 # let the UI draw the trial on screen before parsing the next file (both need the GIL)
-                self._first_shown.wait(FIRST_DRAW_WAIT)
+                deadline = time.perf_counter() + FIRST_DRAW_WAIT
+                while not self._first_shown.wait(CANCEL_POLL) and time.perf_counter() < deadline:
+                    if worker.is_cancelled:
+                        return
+        if self._load_normative is not None:
+            try:
+                normative = run_cancellable(self._load_normative)
+            except WorkerCancelled:
+                return
+            except Exception as exc:  # a broken default set: browse without bands, and say so
+                self.post_message(NormativeLoaded(None, describe_error(exc)))
+            else:
+                self.normative = normative
+                self.post_message(NormativeLoaded(normative, ""))
+            self._load_normative = None
         sessions_seen: dict = {}
         for entry, results in loaded:
             if worker.is_cancelled:
@@ -303,17 +406,30 @@ class GaitBrowser(App[None]):
             session = self.session_tree.session_of(entry.key)
             folder = session.path if session is not None and entry.results is None else None
             try:
-                rows = parameter_rows(results, normative=self.normative)
+                rows = run_cancellable(parameter_rows, results, normative=self.normative)
+            except WorkerCancelled:
+                return
             except Exception as exc:  # a malformed parameters entry: say so in the table
                 rows = [ParameterRow(name=f"unreadable parameters ({describe_error(exc)})", unit="", left="",
                                      right="", both="", normal="", flags="")]
             try:
-                stale = (entry.stale or provenance_stale(results, folder)
-                         or pipeline_stale(folder, entry.name, sessions_seen))
+                stale = entry.stale or run_cancellable(provenance_stale, results, folder) \
+                    or run_cancellable(pipeline_stale, folder, entry.name, sessions_seen)
+            except WorkerCancelled:
+                return
             except Exception as exc:  # the results are fine; only the up-to-date test could not run
                 stale = f"could not check whether it is up to date ({describe_error(exc)})"
             self.post_message(TrialChecked(entry.key, rows, stale))
         self.post_message(LoadFinished(list(keys)))
+
+    def on_normative_loaded(self, message: NormativeLoaded) -> None:
+        if self._ui_gone():
+            return
+        if message.problem:
+            self.notify(f"no normative bands: {message.problem}", title="normative data", severity="warning",
+                        timeout=8)
+        if self.current_group is not None:
+            self.plot_group(self.current_group)
 
     def on_trial_loaded(self, message: TrialLoaded) -> None:
         if self._ui_gone():
@@ -325,6 +441,8 @@ class GaitBrowser(App[None]):
         if message.key == self.current_key:
             self._show_trial(message.key)
             self.call_after_refresh(self._first_shown.set)
+        elif message.key == self.compare_key and self.current_group is not None:
+            self.plot_group(self.current_group)
 
     def on_trial_checked(self, message: TrialChecked) -> None:
         if self._ui_gone():
@@ -379,6 +497,8 @@ class GaitBrowser(App[None]):
         entry = self.session_tree.trial(key)
         if entry is None:
             return
+        if key != self.current_key:
+            self.highlight, self.time_window = None, None
         self.current_key = key
         self.current_session = entry.session
         node = getattr(self, "_tree_nodes", {}).get(key)
@@ -416,16 +536,16 @@ class GaitBrowser(App[None]):
             return
         view = self.views[key]
         self.groups = view.groups
-        self._fill_channels(keep=self.current_group)
         first = default_group(self.visible_groups or self.groups, results.channels, previous=self.current_group)
-        self.plot_group(first.name if first is not None else None)
+        self._fill_channels(keep=first.key if first is not None else None)
+        self.plot_group(first.key if first is not None else None)
         self._fill_tables(view)
 
     def _show_nothing(self, message: str, *, error: bool = False) -> None:
         self.groups, self.visible_groups = [], []
-        self.query_one("#channels", OptionList).clear_options()
+        self.query_one("#channels", ChannelList).clear_options()
         self.query_one("#plot", CurvePlot).show(None, message=message)
-        self.query_one("#plot-caption", Label).update("")  # the plot area shows the message, wrapped
+        self.query_one("#plot-caption", Static).update("")  # the plot area shows the message, wrapped
         for table_id in ("#params-table", "#events-table", "#cycles-table"):
             self.query_one(table_id, DataTable).clear()
         quality = self.query_one("#quality-table", DataTable)
@@ -453,18 +573,24 @@ class GaitBrowser(App[None]):
             lines.extend(view.summary[1:])
         info.update("\n".join(lines))
 
+    def _table_width(self) -> int:
+        """Characters the right-hand tables have (the screen less the session list)."""
+        sidebar = self.query_one("#sidebar")
+        return self.size.width - (sidebar.outer_size.width if sidebar.display else 0)
+
     def _fill_parameters(self, view: TrialView) -> None:
         params = self.query_one("#params-table", DataTable)
-        params.clear()
+        columns, rows = parameter_table(view.parameters or [], self._table_width())
+        params.clear(columns=True)
+        params.add_columns(*columns)
+        blank = [""] * (len(columns) - 1)
         if view.parameters is None:
-            params.add_row(Text("computing ...", style="italic"), "", "", "", "", "")
+            params.add_row(Text("computing ...", style="italic"), *blank)
             return
-        for row in view.parameters:
-            cells = list(row.cells())
-            cells[1] = Text(cells[1], style="bold red") if cells[1] else ""
-            params.add_row(*cells)
+        for cells in rows:
+            params.add_row(*[Text(c, style="bold red") if c.endswith(("↑", "↓")) else c for c in cells])
         if not view.parameters:
-            params.add_row("no spatio-temporal parameters in the results file", "", "", "", "", "")
+            params.add_row("no spatio-temporal parameters in the results file", *blank)
 
     def _fill_tables(self, view: TrialView) -> None:
         self._fill_parameters(view)
@@ -480,82 +606,128 @@ class GaitBrowser(App[None]):
             cycles.add_row(*row)
 
     def _fill_quality(self, view: TrialView) -> None:
+        """Item and value columns sized to the screen; long items and values wrap onto more lines."""
         quality = self.query_one("#quality-table", DataTable)
-        quality.clear()
+        quality.clear(columns=True)
+        item_width = QUALITY_ITEM_WIDTH
+        value_width = max(self._table_width() - item_width - 8, 20)  # cell padding, edge, scroll bar
+        quality.add_column("Quality", width=item_width)
+        quality.add_column("Value", width=value_width)
+        rows = list(view.quality)
         if self.current_key in self.stale:
-            quality.add_row(Text("stale", style="bold yellow"), Text(self.stale[self.current_key], style="yellow"))
-        for item, value in view.quality:
-            quality.add_row(item, value)
+            rows.insert(0, ("stale", self.stale[self.current_key]))
+        for item, value in rows:
+            item_text, value_text = wrap_cell(item, item_width), wrap_cell(value, value_width)
+            height = max(item_text.count("\n"), value_text.count("\n")) + 1
+            style = "yellow" if item == "stale" else ""
+            quality.add_row(Text(item_text, style=style), Text(value_text, style=style), height=height)
 
     # ------------------------------------------------------------------ channels and the plot
     def _fill_channels(self, keep: str | None = None) -> None:
+        """The channel list: a header per section (disabled: the cursor skips it), then its groups.
+
+        A group that is not tracked is dimmed and says so; one without cycles is in italics."""
         query = self.query_one("#search", Input).value
         self.visible_groups = filter_groups(self.groups, query)
-        options = self.query_one("#channels", OptionList)
+        options = self.query_one("#channels", ChannelList)
         options.clear_options()
         results = self.current_results
+        titles = dict(SECTIONS)
+        width = max(self.query_one("#channels-col").size.width - 3, 12)  # less the focus edge and scroll bar
+        section = None
         for g in self.visible_groups:
-            cyc = results is not None and g.has_cycles(results.channels)
-            prompt = Text(g.name, style="" if cyc else "italic", no_wrap=True, overflow="ellipsis")
-            options.add_option(Option(prompt, id=g.name))
-        names = [g.name for g in self.visible_groups]
-        if keep in names:
-            options.highlighted = names.index(keep)
+            if g.section != section:
+                section = g.section
+                options.add_option(Option(Text(titles[section].upper(), style="bold"), disabled=True))
+            if not g.tracked:
+                prompt = Text.assemble((short_end(g.name, width - 12), "dim"), (" not tracked", "dim italic"))
+            else:
+                cyc = results is not None and g.has_cycles(results.channels)
+                prompt = Text(short_end(g.name, width), style="" if cyc else "italic")
+            options.add_option(Option(prompt, id=g.key))
+        if keep is not None:
+            try:
+                options.highlighted = options.get_option_index(keep)
+            except OptionDoesNotExist:  # not in the filtered list
+                pass
 
-    def plot_group(self, name: str | None) -> None:
-        """Plot the channel group ``name`` of the current trial (None clears the plot)."""
+    def _group(self, key: str | None) -> ChannelGroup | None:
+        return next((g for g in self.groups if g.key == key), None)
+
+    def _compare_curve(self, group: ChannelGroup, mode: str):
+        """The same channel of the pinned trial (None when nothing is pinned, it is this trial, or it lacks it)."""
+        key = self.compare_key
+        if key is None or key == self.current_key or key not in self.results:
+            return None
+        other = next((g for g in self.views[key].groups if g.key == group.key), None)
+        if other is None:
+            return None
+        return build_curve(self.results[key], other, normative=None, mode=mode)
+
+    def plot_group(self, key: str | None) -> None:
+        """Plot the channel group ``key`` (``"angle:KneeFlex"``) of the current trial, with the pinned
+        trial's over it; None clears the plot."""
         results = self.current_results
         plot = self.query_one("#plot", CurvePlot)
-        caption = self.query_one("#plot-caption", Label)
-        group = next((g for g in self.groups if g.name == name), None)
+        caption = self.query_one("#plot-caption", Static)
+        group = self._group(key)
         if results is None or group is None:
             plot.show(None, message="no channel matches the filter" if self.groups else "no channels")
             caption.update("")
             return
-        self.current_group = group.name
+        if group.key != self.current_group:
+            self.highlight = None
+        self.current_group = group.key
         curve = build_curve(results, group, normative=self.normative, mode="time" if self.time_mode else "auto")
-        plot.show(curve)
-        parts = [f"{s.side or s.label} n={len(s.cycles)}" if curve.mode == "cycle" else s.label
-                 for s in curve.sides]
-        if curve.mode == "cycle":
-            band = (f"norm: {curve.normative_name}" if curve.normative is not None and plot.show_normative
-                    else "no norm" if curve.normative is None else "norm hidden")
-            parts.append(band)
-        else:
-            parts.append("over time")
-        caption.update(" | ".join(parts))
+        compare = self._compare_curve(group, curve.mode)
+        if self.highlight is not None and curve.side(self.highlight[0]) is None:
+            self.highlight = None
+        window = self.time_window if curve.mode == "time" else None
+        plot.show(curve, compare=compare, highlight=self.highlight, window=window,
+                  message=f"{group.name}: {curve.note}" if curve.note else "")
+        text = legend(curve, plot.compare, show_normative=plot.show_normative, highlight=self.highlight)
+        if curve.mode == "time":
+            span = f"{window[0]:.1f}-{window[1]:.1f} s (+ - < > 0)" if window else "whole trial (+ zooms)"
+            text.append(f"over time, {span}", style="dim")
+        caption.update(text)
 
-    @on(OptionList.OptionHighlighted, "#channels")
-    def _channel_highlighted(self, event: OptionList.OptionHighlighted) -> None:
+    @on(ChannelList.OptionHighlighted, "#channels")
+    def _channel_highlighted(self, event: ChannelList.OptionHighlighted) -> None:
         if event.option_id is not None and event.option_id != self.current_group:
             self.plot_group(event.option_id)
 
-    @on(OptionList.OptionSelected, "#channels")
-    def _channel_selected(self, event: OptionList.OptionSelected) -> None:
+    @on(ChannelList.OptionSelected, "#channels")
+    def _channel_selected(self, event: ChannelList.OptionSelected) -> None:
         if event.option_id is not None:
             self.plot_group(event.option_id)
 
     @on(Input.Changed, "#search")
     def _search_changed(self, event: Input.Changed) -> None:
         self._fill_channels(keep=self.current_group)
-        if self.visible_groups and self.current_group not in [g.name for g in self.visible_groups]:
-            self.query_one("#channels", OptionList).highlighted = 0
+        if self.visible_groups and self.current_group not in [g.key for g in self.visible_groups]:
+            options = self.query_one("#channels", ChannelList)
+            options.highlighted = options.get_option_index(self.visible_groups[0].key)
 
     @on(Input.Submitted, "#search")
     def _search_submitted(self, event: Input.Submitted) -> None:
-        options = self.query_one("#channels", OptionList)
+        options = self.query_one("#channels", ChannelList)
         if self.visible_groups:
-            if self.current_group not in [g.name for g in self.visible_groups]:
-                self.plot_group(self.visible_groups[0].name)
-                options.highlighted = 0
-            self.screen.set_focus(options)
+            if self.current_group not in [g.key for g in self.visible_groups]:
+                self.plot_group(self.visible_groups[0].key)
+                options.highlighted = options.get_option_index(self.visible_groups[0].key)
+            self._leave_search()
         else:
             self.notify(f"no channel matches '{event.value}'", severity="warning")
+
+    def _leave_search(self) -> None:
+        """Back to the channel list; the filter leaves the Tab order again."""
+        self.screen.set_focus(self.query_one("#channels", ChannelList))
+        self.query_one("#search", Input).can_focus = False
 
     def on_key(self, event) -> None:
         search = self.query_one("#search", Input)
         if event.key == "escape" and self.focused is search:
-            self.screen.set_focus(self.query_one("#channels", OptionList))
+            self._leave_search()
             event.stop()
 
     # ------------------------------------------------------------------ actions
@@ -567,7 +739,9 @@ class GaitBrowser(App[None]):
         """Focus the channel filter (on the curves tab)."""
         self.query_one("#main", TabbedContent).active = "curves"
         # focus now, not after the next refresh: keys typed right after "/" must reach the filter
-        self.screen.set_focus(self.query_one("#search", Input))
+        search = self.query_one("#search", Input)
+        search.can_focus = True
+        self.screen.set_focus(search)
 
     def action_tab(self, tab: str) -> None:
         """Switch to a tab and focus its main widget.
@@ -589,7 +763,70 @@ class GaitBrowser(App[None]):
     def action_toggle_cycles(self) -> None:
         """Individual cycles on/off."""
         plot = self.query_one("#plot", CurvePlot)
-        plot.show(plot.curve, cycles=not plot.show_cycles, message=plot.message)
+        plot.show_cycles = not plot.show_cycles
+        self.plot_group(self.current_group)
+
+    def action_step(self, step: int) -> None:
+        """Left/Right: over the gait cycle, highlight the next / previous single cycle (left ones,
+        then right ones, then none again); over time, pan."""
+        plot = self.query_one("#plot", CurvePlot)
+        curve = plot.curve
+        if curve is None or not curve.sides:
+            return
+        if curve.mode == "time":
+            self.action_pan(step)
+            return
+        order = [None] + [(s.side, i) for s in curve.sides for i in range(len(s.cycles))]
+        i = order.index(self.highlight) if self.highlight in order else 0
+        self.highlight = order[(i + step) % len(order)]
+        self.plot_group(self.current_group)
+
+    def _time_span(self) -> tuple[float, float] | None:
+        curve = self.query_one("#plot", CurvePlot).curve
+        if curve is None or curve.mode != "time" or not curve.sides or len(curve.x) < 2:
+            return None
+        return float(curve.x[0]), float(curve.x[-1])
+
+    def action_zoom(self, direction: int) -> None:
+        """Zoom a time plot in (+1) or out (-1) by :data:`ZOOM_STEP` about its centre; 0 shows it all."""
+        span = self._time_span()
+        if span is None:
+            self.notify("zoom works over time: press t first", severity="warning", timeout=3)
+            return
+        lo, hi = self.time_window or span
+        if direction == 0:
+            self.time_window = None
+        else:
+            width = (hi - lo) / (ZOOM_STEP if direction > 0 else 1.0 / ZOOM_STEP)
+            width = min(max(width, 0.2), span[1] - span[0])
+            centre = min(max((lo + hi) / 2, span[0] + width / 2), span[1] - width / 2)
+            self.time_window = None if width >= span[1] - span[0] else (centre - width / 2, centre + width / 2)
+        self.plot_group(self.current_group)
+
+    def action_pan(self, direction: int) -> None:
+        """Move a zoomed time plot by :data:`PAN_STEP` of its window, left (-1) or right (+1)."""
+        span = self._time_span()
+        if span is None or self.time_window is None:
+            return
+        lo, hi = self.time_window
+        shift = direction * PAN_STEP * (hi - lo)
+        shift = min(max(shift, span[0] - lo), span[1] - hi)
+        self.time_window = (lo + shift, hi + shift)
+        self.plot_group(self.current_group)
+
+    def action_compare(self) -> None:
+        """Pin the selected trial for comparison (press again on it to unpin); the plot then shows
+        the selected trial and the pinned one, told apart by glyph and colour."""
+        if self.current_key is None:
+            return
+        old = self.compare_key
+        self.compare_key = None if old == self.current_key else self.current_key
+        for key in {old, self.current_key} - {None}:
+            self._relabel(key)
+        if self.compare_key is not None:
+            self.notify(f"{self.compare_key} pinned: select another trial to compare it with ([ ] or the list)",
+                        title="compare", timeout=5)
+        self.plot_group(self.current_group)
 
     def action_toggle_normative(self) -> None:
         """Normative band on/off."""
@@ -603,8 +840,9 @@ class GaitBrowser(App[None]):
         self.plot_group(self.current_group)
 
     def action_toggle_sidebar(self) -> None:
-        """Show/hide the session list."""
+        """Show/hide the session list (the tables then get its columns)."""
         self.query_one("#sidebar").toggle_class("-hidden")
+        self.call_after_refresh(self._refit_tables)
 
     def action_maximise(self) -> None:
         """Maximise the plot (Esc restores it)."""
@@ -669,7 +907,9 @@ class GaitBrowser(App[None]):
         try:
             fn = self._stage_function(stage)
             extra = {"normative": str(self.normative_path)} if stage == "report" and self.normative_path else {}
-            output = fn(session_dir, force=force, progress=progress, **extra)
+            output = run_cancellable(fn, session_dir, force=force, progress=progress, **extra)
+        except WorkerCancelled:
+            return
         except GaitError as exc:
             self.post_message(StageFailed(stage, session, str(exc)))
         except Exception as exc:  # a bug in a stage must not take the browser down: show it
@@ -733,6 +973,8 @@ class GaitBrowser(App[None]):
         self.load_trials(keys)
 
 
-def run_browser(tree: BrowseTree, *, normative: Any = None, normative_path: Path | None = None) -> None:
+def run_browser(tree: BrowseTree, *, normative: Any = None, normative_path: Path | None = None,
+                load_normative: Callable[[], Any] | None = None, compare: str | None = None) -> None:
     """Run the browser in the terminal until the user quits."""
-    GaitBrowser(tree, normative=normative, normative_path=normative_path).run()
+    GaitBrowser(tree, normative=normative, normative_path=normative_path, load_normative=load_normative,
+                compare=compare).run()

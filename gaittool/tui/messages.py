@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from textual.message import Message
 
@@ -47,6 +48,14 @@ class LoadFinished(Message):
     """Every queued trial was read (or failed); ``keys`` are the trials of this scan."""
 
     keys: list
+
+
+@dataclass
+class NormativeLoaded(Message):
+    """The default normative set was read (``normative`` None: there is none; ``problem`` says why if it failed)."""
+
+    normative: Any
+    problem: str
 
 
 @dataclass

@@ -11,17 +11,14 @@ from __future__ import annotations
 
 import hashlib
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Iterable, Sequence
 
 from gaittool.errors import GaitError, InputError
 from gaittool.results.data import TrialResults
-
-#: Folder below a session that holds the pipeline's outputs (DESIGN.md §1).
-RESULTS_DIR = "gaittool"
-#: Suffixes of trial recordings a session may hold (C3D, TRC, D-Flow text export).
-INPUT_SUFFIXES = (".c3d", ".trc", ".txt")
+from gaittool.session import OUTPUT_DIR as RESULTS_DIR  # the pipeline's outputs folder (DESIGN.md §1)
+from gaittool.session import TRIAL_SUFFIXES as INPUT_SUFFIXES  # trial recordings: C3D, TRC, D-Flow .txt/.tsv
 #: Suffix of the results sidecar next to ``TRIAL.mox``.
 SIDECAR_SUFFIX = ".gaittool.json"
 #: Folder depth below a "folder of sessions" searched for sessions (patient/visit layouts).
@@ -82,10 +79,12 @@ class SessionEntry:
 
 @dataclass(frozen=True)
 class BrowseTree:
-    """Everything the browser lists: sessions, their trials, and where they came from."""
+    """Everything the browser lists: sessions, their trials, and where they came from
+    (``root``, and ``extra_roots`` for the further paths of ``gaittool browse A B``)."""
 
     root: Path
     sessions: tuple[SessionEntry, ...] = field(default_factory=tuple)
+    extra_roots: tuple[Path, ...] = ()
 
     def trial(self, key: str) -> TrialEntry | None:
         """The trial with this key, or None."""
@@ -146,6 +145,30 @@ def discover(path: str | os.PathLike) -> BrowseTree:
     return BrowseTree(root=root, sessions=tuple(_session(p, p.relative_to(root).as_posix()) for p in found))
 
 
+def merge_trees(trees: Sequence[BrowseTree]) -> BrowseTree:
+    """One tree listing the sessions of several (``gaittool browse A B``), in order.
+
+    A session name already used by an earlier tree gets `` (2)``, `` (3)``... appended, and its
+    trial keys follow, so that two visits of one patient, both named ``overground``, stay apart.
+    """
+    if len(trees) == 1:
+        return trees[0]
+    used: set[str] = set()
+    sessions = []
+    for tree in trees:
+        for session in tree.sessions:
+            name, n = session.name, 1
+            while name in used:
+                n += 1
+                name = f"{session.name} ({n})"
+            used.add(name)
+            if name != session.name:
+                trials = tuple(replace(t, key=f"{name}/{t.name}", session=name) for t in session.trials)
+                session = replace(session, name=name, trials=trials)
+            sessions.append(session)
+    return BrowseTree(root=trees[0].root, sessions=tuple(sessions), extra_roots=tuple(t.root for t in trees[1:]))
+
+
 def tree_from_results(results: Sequence[TrialResults], *, session: str = "memory",
                       path: str | os.PathLike = ".") -> BrowseTree:
     """A one-session tree over results already in memory (scripts, notebooks, tests)."""
@@ -179,11 +202,10 @@ def rediscover(tree: BrowseTree) -> BrowseTree:
     """
     if all(t.results is not None for t in tree.trials) and tree.trials:
         return tree
-    if len(tree.sessions) == 1 and tree.root.is_file():
-        return discover(tree.root)
-    if tree.root.is_dir():
-        return discover(tree.root)
-    raise InputError(tree.root, "is no longer there", "check the folder and start `gaittool browse` again")
+    for root in (tree.root, *tree.extra_roots):
+        if not root.exists():
+            raise InputError(root, "is no longer there", "check the folder and start `gaittool browse` again")
+    return merge_trees([discover(root) for root in (tree.root, *tree.extra_roots)])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -208,6 +230,7 @@ def _is_session(folder: Path) -> bool:
     if results.is_dir() and _result_stems(results):
         return True
     try:
+        # a .txt/.tsv alone does not make a session: any notes file would
         return any(p.suffix.lower() in (".c3d", ".trc") and p.is_file() for p in folder.iterdir())
     except OSError:
         return False
@@ -365,6 +388,28 @@ def _sha256_file(path: Path) -> str:
         for block in iter(lambda: fh.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
+
+
+def normative_for_browse(option: str | os.PathLike | None):
+    """The normative set the browser draws and flags with, from ``--normative FILE|none``.
+
+    ``None`` (no option): gaittool's default set; ``"none"``: no normative data; anything else:
+    a file in any form :func:`gaittool.gait.normative.import_normative` reads. Called in the
+    load worker: importing ``gaittool.gait`` takes about a second.
+
+    Raises
+    ------
+    InputError
+        When the file cannot be read as normative data.
+    """
+    from gaittool.gait import normative as norm_module
+
+    if option is None:
+        # coordinator: once gaittool.gait.normative.load_default exists on main, call it directly
+        return norm_module.load_default() if hasattr(norm_module, "load_default") else None
+    if str(option).strip().lower() == "none":
+        return None
+    return norm_module.import_normative(Path(option).expanduser())
 
 
 def describe_error(exc: BaseException) -> str:

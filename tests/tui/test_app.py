@@ -30,6 +30,7 @@ async def settle(app, pilot):
 
 
 def option_names(app) -> list[str]:
+    """The channel list as shown, section headers included."""
     options = app.query_one("#channels", OptionList)
     return [str(options.get_option_at_index(i).prompt) for i in range(options.option_count)]
 
@@ -62,7 +63,7 @@ def test_open_move_to_trial_and_plot_knee_flexion(trials, normative):
             await pilot.pause()
             plot = app.query_one(CurvePlot)
             ch = trials[1].channels
-            assert plot.curve.name == "Rotation KneeFlex"
+            assert plot.curve.name == "Knee flexion" and plot.curve.key == "angle:KneeFlex"
             assert plot.curve.labels == ("Rotation LKneeFlex", "Rotation RKneeFlex")
             assert plot.curve.mode == "cycle"
             for side in "LR":
@@ -111,21 +112,24 @@ def test_individual_cycles_on_demand_and_time_series(trials):
 def test_channel_search_filters_the_list(trials):
     async def go():
         app = GaitBrowser(tree_from_results(trials))
-        async with app.run_test(size=(80, 24)) as pilot:
+        async with app.run_test(size=(110, 30)) as pilot:   # wide: names up to 27 characters are not cut
             await settle(app, pilot)
             everything = option_names(app)
-            assert everything == ["Rotation KneeFlex", "Rotation HipFlex", "Rotation AnkleFlex", "Rotation HipAbAd",
-                                  "Moment KneeFlex", "Power KneeFlex", "Walking.Speed"]
+            # clinical names in the report's order (templates/clinical.toml), under section headers
+            assert everything == ["KINEMATICS", "Hip flexion", "Hip ab/adduction", "Knee flexion",
+                                  "Ankle dorsiflexion", "KINETICS", "Knee extensor moment", "POWERS",
+                                  "Knee power (sagittal)", "OTHER", "Walking speed"]
             await pilot.press("slash", *"ankle")
             await pilot.pause()
             assert app.query_one("#search", Input).value == "ankle"
-            assert option_names(app) == ["Rotation AnkleFlex"]
+            assert option_names(app) == ["KINEMATICS", "Ankle dorsiflexion"]
             await pilot.press("enter")
             await pilot.pause()
             assert app.query_one(CurvePlot).curve.labels == ("Rotation LAnkleFlex", "Rotation RAnkleFlex")
+            assert app.focused is app.query_one("#channels")
             await pilot.press("slash", "ctrl+u", *"moment knee")
             await pilot.pause()
-            assert option_names(app) == ["Moment KneeFlex"]
+            assert option_names(app) == ["KINETICS", "Knee extensor moment"]
             await pilot.press("ctrl+u", *"zzz")
             await pilot.pause()
             assert option_names(app) == []
@@ -136,18 +140,18 @@ def test_channel_search_filters_the_list(trials):
 def test_tables_show_parameters_events_and_quality(trials, normative):
     async def go():
         app = GaitBrowser(tree_from_results(trials), normative=normative)
-        async with app.run_test(size=(120, 40)) as pilot:
+        async with app.run_test(size=(140, 40)) as pilot:
             await settle(app, pilot)
             await pilot.press("slash", *"knee", "enter", "2")   # from the channel list to the table
             await pilot.pause()
             assert app.query_one(TabbedContent).active == "params"
             assert app.focused is app.query_one("#params-table", DataTable)
-            params = {row[0]: row for row in table_rows(app, "#params-table")}
-            assert params["Step length (m)"][2] == "0.66 ± 0.02 (5)"
-            assert params["Step length (m)"][3] == "0.64 ± 0.021 (5)"
-            assert params["Step width (m)"][4] == "0.31 ± 0.01 (10)"
-            assert params["Step width (m)"][5] == "0.08-0.16" and params["Step width (m)"][1] == "LR↑"
-            assert params["Cadence (steps/min)"][1] == ""          # 109.1 is inside 102-118
+            params = {row[0]: row for row in table_rows(app, "#params-table")}   # 120 columns: one row each
+            assert params["Step length (m)"][1] == "0.66 ± 0.02 (5)"
+            assert params["Step length (m)"][2] == "0.64 ± 0.021 (5)"
+            assert params["Step width (m)"][3] == "0.31 ± 0.01 (10)"
+            assert params["Step width (m)"][4] == "0.08-0.16" and params["Step width (m)"][5] == "LR↑"
+            assert params["Cadence (steps/min)"][5] == ""          # 109.1 is inside 102-118
             await pilot.press("3")
             events = table_rows(app, "#events-table")
             fixture = sorted(trials[0].sidecar["events"], key=lambda e: e["time"])
@@ -155,11 +159,12 @@ def test_tables_show_parameters_events_and_quality(trials, normative):
             assert [r[3] for r in events] == [e["method"] for e in fixture]
             assert events[0] == [f"{fixture[0]['time']:.3f}", "L", "Foot Strike", "force plate"]
             await pilot.press("4")
-            quality = dict((r[0], r[1]) for r in table_rows(app, "#quality-table"))
+            shown = [(k.replace("\n", " "), v.replace("\n", " ")) for k, v in table_rows(app, "#quality-table")]
+            quality = dict(shown)
             assert quality["marker RMS residual"] == "mean 4.2 mm, max 9.7 mm"
             assert quality["pelvis residual force"] == "RMS 12.5 N (1.8 % BW), max 40 N"
-            assert quality["reserve moments"] == "R max 2.5 N·m (RKneeFlex), L max 0.9 N·m (LKneeFlex)"
-            excluded = [v for k, v in table_rows(app, "#quality-table") if k == "excluded cycle"]
+            assert quality["reserve moments"] == "R max 2.5 N·m (R knee flexion), L max 0.9 N·m (L knee flexion)"
+            excluded = [v for k, v in shown if k == "excluded cycle"]
             assert len(excluded) == 2 and "gap in LLM" in excluded[0] and "foot on two plates" in excluded[1]
             cycles = table_rows(app, "#cycles-table")
             assert len(cycles) == 10 and cycles[2][4] == "NO" and cycles[2][6] == "gap in LLM longer than 0.1 s"

@@ -243,7 +243,7 @@ def test_stale_result_is_marked_in_the_list_and_the_quality_tab(tmp_path):
             label = str(app.query_one("#trials", Tree).root.children[0].children[0].label)
             assert label.startswith("! ")
             first = app.query_one("#quality-table", DataTable).get_row_at(0)
-            assert str(first[0]) == "stale" and str(first[1]) == app.stale["S01/walk01"]
+            assert str(first[0]) == "stale" and str(first[1]).replace("\n", " ") == app.stale["S01/walk01"]
             assert ("warning", "1 stale result(s): S01/walk01; the quality tab says why, r re-runs the report") \
                 in app.notices
             assert app.query_one(CurvePlot).curve is not None          # stale results are still shown

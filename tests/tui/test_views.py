@@ -1,15 +1,16 @@
 """Channel pairing, filtering and the pane contents, without the app."""
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
 import pytest
 
 from gaittool.results.data import Channel, TrialResults
-from gaittool.tui.channels import default_group, filter_groups, group_channels, strip_side
-from gaittool.tui.views import (build_curve, cycle_rows, event_rows, format_stat, normative_keys, parameter_rows,
-                                quality_rows)
+from gaittool.tui.channels import default_group, filter_groups, group_channels, strip_side, untracked_dofs
+from gaittool.tui.views import (STACKED_COLUMNS, build_curve, cycle_rows, event_rows, format_stat, parameter_rows,
+                                parameter_table, quality_label, quality_rows)
 from gaittool.tui.widgets import EventStrip
 from tests.tui.synthetic import make_normative, make_trial
 
@@ -35,56 +36,76 @@ def _ch(label, side, cycles=True, kind="angle", n=101):
                    cycles=np.zeros((2, n)) if cycles else None, kind=kind)
 
 
-def test_group_channels_pairs_sides_and_pelvis_copies():
+def test_group_channels_pairs_sides_under_clinical_names_by_report_section():
     chans = {c.label: c for c in [
         _ch("Rotation PelvicTil", "", cycles=False), _ch("L.Rotation PelvicTil", "L"), _ch("R.Rotation PelvicTil", "R"),
+        _ch("Moment LKneeFlex", "L", kind="moment"), _ch("Moment RKneeFlex", "R", kind="moment"),
         _ch("Rotation LKneeFlex", "L"), _ch("Rotation RKneeFlex", "R"),
         _ch("Force soleus_l", "L", kind="force"), _ch("Force soleus_r", "R", kind="force"),
+        _ch("Activation glut_med1_l", "L", kind="activation"),
+        _ch("L.GRF.Z", "L", kind="grf"), _ch("R.GRF.Z", "R", kind="grf"),
         _ch("L.Step.Length", "L", cycles=False, kind="parameter"),
         _ch("Residual Marker.RMS", "", cycles=False, kind="residual"),
+        _ch("Position PelvisX", "", cycles=False, kind="other"),
     ]}
     groups = group_channels(chans)
-    assert [(g.name, g.labels) for g in groups] == [
-        ("Rotation PelvicTil", {"L": "L.Rotation PelvicTil", "R": "R.Rotation PelvicTil", "": "Rotation PelvicTil"}),
-        ("Rotation KneeFlex", {"L": "Rotation LKneeFlex", "R": "Rotation RKneeFlex"}),
-        ("Force soleus", {"L": "Force soleus_l", "R": "Force soleus_r"}),
-        ("Residual Marker.RMS", {"": "Residual Marker.RMS"}),
+    # the report's titles (templates/clinical.toml), sections in the report's page order
+    assert [(g.section, g.key, g.name) for g in groups] == [
+        ("kinematics", "angle:PelvicTilt", "Pelvic tilt"),
+        ("kinematics", "angle:KneeFlex", "Knee flexion"),
+        ("kinetics", "moment:KneeFlex", "Knee extensor moment"),
+        ("grf", "grf:Z", "GRF vertical"),
+        ("activations", "activation:glut_med1", "Gluteus medius 1"),
+        ("forces", "force:soleus", "Soleus"),
+        ("other", "Residual Marker.RMS", "Marker residual RMS"),
+        ("other", "Position PelvisX", "Pelvis position X (anterior-posterior)"),
     ]
-    assert [g.name for g in filter_groups(groups, "KNEE")] == ["Rotation KneeFlex"]
-    assert [g.name for g in filter_groups(groups, "soleus_r")] == ["Force soleus"]
-    assert [g.name for g in filter_groups(groups, "force")] == ["Force soleus"]       # by kind too
-    assert [g.name for g in filter_groups(groups, "rotation tIL")] == ["Rotation PelvicTil"]
-    assert default_group(groups, chans).name == "Rotation KneeFlex"
-    assert default_group(groups, chans, previous="Force soleus").name == "Force soleus"
+    assert groups[0].labels == {"L": "L.Rotation PelvicTil", "R": "R.Rotation PelvicTil", "": "Rotation PelvicTil"}
+    assert groups[1].labels == {"L": "Rotation LKneeFlex", "R": "Rotation RKneeFlex"}
+    assert groups[1].ylabel == "Ext / Flex"
+    assert [g.name for g in filter_groups(groups, "KNEE")] == ["Knee flexion", "Knee extensor moment"]
+    assert [g.name for g in filter_groups(groups, "soleus_r")] == ["Soleus"]
+    assert [g.name for g in filter_groups(groups, "kinetics")] == ["Knee extensor moment"]   # by section
+    assert [g.name for g in filter_groups(groups, "rotation tIL")] == ["Pelvic tilt"]          # by label
+    assert default_group(groups, chans).key == "angle:KneeFlex"
+    assert default_group(groups, chans, previous="force:soleus").name == "Soleus"
 
 
-def test_pelvis_group_plots_the_side_cycles_and_the_series_over_time():
-    t = np.arange(300) / 100.0
-    series = _ch("Rotation PelvicTil", "", cycles=False)
-    series = Channel(series.label, "deg", "", 100.0, np.sin(t), None, "angle")
-    lc = np.tile(np.linspace(0, 10, 101), (3, 1)) + np.arange(3)[:, None]
-    chans = {"Rotation PelvicTil": series,
-             "L.Rotation PelvicTil": Channel("L.Rotation PelvicTil", "deg", "L", 100.0, np.array([np.nan]), lc, "angle")}
-    tr = TrialResults("t", {}, chans, {})
+def test_left_cycles_of_obliquity_are_mirrored_as_in_the_report():
+    from gaittool.gait.normative import MIRRORED_ON_LEFT
+    from gaittool.tui.channels import MIRRORED_ON_LEFT as TUI_MIRRORED
+
+    assert TUI_MIRRORED == MIRRORED_ON_LEFT
+    lc, rc = np.full((2, 101), 3.0), np.full((3, 101), -2.0)
+    chans = {"L.Rotation PelvicObl": Channel("L.Rotation PelvicObl", "deg", "L", 100.0, np.empty(0), lc, "angle"),
+             "R.Rotation PelvicObl": Channel("R.Rotation PelvicObl", "deg", "R", 100.0, np.empty(0), rc, "angle")}
     group = group_channels(chans)[0]
-    cyc = build_curve(tr, group)
-    assert cyc.mode == "cycle" and cyc.labels == ("L.Rotation PelvicTil",)
-    np.testing.assert_allclose(cyc.side("L").mean, np.linspace(0, 10, 101) + 1.0)
-    np.testing.assert_allclose(cyc.side("L").sd, np.ones(101))                    # SD of 0, 1, 2 (ddof 1)
-    over_time = build_curve(tr, group, mode="time")
-    assert over_time.labels == ("Rotation PelvicTil",)                           # the NaN copy is left out
-    np.testing.assert_allclose(over_time.x, t)
-    assert normative_keys(chans["L.Rotation PelvicTil"]) == ["PelvicTilt", "PelvicTil"]
+    assert group.name == "Pelvic obliquity" and group.mirror_left
+    curve = build_curve(TrialResults("t", {}, chans, {}), group)
+    np.testing.assert_allclose(curve.side("L").mean, -3.0)       # left up = the model's right side down
+    np.testing.assert_allclose(curve.side("R").mean, -2.0)
+    assert curve.mirrored
 
 
-def test_normative_band_of_the_knee_comes_from_the_reference_set():
-    tr = make_trial()
-    norm = make_normative()
-    knee = next(g for g in group_channels(tr.channels) if g.name == "Rotation KneeFlex")
-    curve = build_curve(tr, knee, normative=norm)
-    np.testing.assert_array_equal(curve.normative[0], norm.curves["angle:KneeFlex"].mean)
-    hip = next(g for g in group_channels(tr.channels) if g.name == "Rotation HipFlex")
-    assert build_curve(tr, hip, normative=norm).normative is None                 # no hip curve in the set
+def test_a_dof_the_model_did_not_solve_is_not_tracked(tmp_path):
+    """Without trunk markers the model's trunk DOFs are inactive (model/calibrate.py): the trunk
+    angle is the static pose, constant; the model file says so, and so does the constant angle."""
+    from gaittool.model.dofs import DOF_NAMES
+
+    flat = Channel("Rotation TrunkTilt", "deg", "", 100.0, np.full(300, 4.2), None, "angle")
+    moving = Channel("Rotation PelvicTil", "deg", "", 100.0, np.sin(np.arange(300) / 20.0), None, "angle")
+    trunk_cycles = Channel("L.Rotation TrunkTilt", "deg", "L", 100.0, np.empty(0), np.full((2, 101), 4.2), "angle")
+    chans = {c.label: c for c in (flat, moving, trunk_cycles)}
+    assert untracked_dofs(TrialResults("t", {}, chans, {})) == {"TrunkTilt"}
+    active = [not n.startswith("Trunk") for n in DOF_NAMES]
+    (tmp_path / "S01.model.json").write_text(json.dumps({"dof_names": list(DOF_NAMES), "dof_active": active}))
+    sidecar = {"provenance": {"model_file": {"path": "/elsewhere/S01.model.json", "sha256": "0"}}}
+    tr = TrialResults("t", {}, chans, sidecar, path=str(tmp_path / "t.mox"))
+    assert untracked_dofs(tr, tmp_path) == {"TrunkTilt", "TrunkFlex", "TrunkRot"}   # found by name
+    groups = {g.key: g for g in group_channels(chans, untracked=untracked_dofs(tr, tmp_path))}
+    assert not groups["angle:TrunkTilt"].tracked and groups["angle:PelvicTilt"].tracked
+    curve = build_curve(tr, groups["angle:TrunkTilt"])
+    assert curve.sides == () and curve.note.startswith("not tracked")
 
 
 def test_parameter_rows_in_clinical_units_with_flags():
@@ -99,6 +120,21 @@ def test_parameter_rows_in_clinical_units_with_flags():
     assert format_stat([1.0, None, 3]) == "1 (3)" and format_stat(None) == "-" and format_stat([None, 1, 2]) == "-"
 
 
+def test_parameter_table_stacks_left_right_and_both_when_narrow():
+    rows = parameter_rows(make_trial(), normative=make_normative())
+    columns, wide = parameter_table(rows, 128)
+    assert columns == ("Parameter", "Left", "Right", "Both", "Normal", "Flag")
+    assert wide[2] == ("Step length (m)", "0.66 ± 0.02 (5)", "0.64 ± 0.021 (5)", "-", "-", "")
+    columns, narrow = parameter_table(rows, 60)
+    assert columns == STACKED_COLUMNS and len(narrow) == 3 * len(rows)
+    assert [r[1] for r in narrow[:3]] == ["Left", "Right", "Both"]
+    step_width = narrow[3 * 4:3 * 5]                      # the 5th parameter of the fixture
+    assert step_width == [("Step width (m)", "Left", "-", "0.08-0.16"), ("", "Right", "-", ""),
+                          ("", "Both", "0.31 ± 0.01 (10) ↑", "")]
+    # every cell fits the 80-column layout: name 16, side 5, value 19, normal 9 (+ padding) <= 59
+    assert max(len(r[0]) for r in narrow) <= 16 and max(len(r[2]) for r in narrow) <= 19
+
+
 def test_events_cycles_and_quality_rows():
     tr = make_trial(n_cycles=3, stride_s=1.0)
     ev = event_rows(tr)
@@ -108,11 +144,12 @@ def test_events_cycles_and_quality_rows():
     cyc = cycle_rows(tr)
     assert cyc[0] == ("L", "0.30", "1.30", "62", "yes", "yes", "-")
     assert cyc[2][4] == "NO" and cyc[2][6] == "gap in LLM longer than 0.1 s"
-    q = dict(quality_rows(tr)[:4])
+    q = dict(quality_rows(tr))
     assert q["marker RMS residual"] == "mean 4.2 mm, max 9.7 mm"
-    assert q["worst markers"].startswith("LLM max 9.7")
+    assert q["worst markers (mm)"].startswith("LLM max 9.7, mean 4.1")
     assert q["marker gaps"] == "LLM 21 frames, RHEE 3 frames"
-    assert q["bridged (short gaps)"] == "34 frames: LAnkleFlex 20, LKneeFlex 14"
+    assert q["bridged frames (short gaps)"] == "34 frames: L ankle dorsiflexion 20, L knee flexion 14"
+    assert q["reserve moments"] == "R max 2.5 N·m (R knee flexion), L max 0.9 N·m (L knee flexion)"
     empty = TrialResults("t", {}, {}, {})
     assert quality_rows(empty) == [("quality", "the results file records no quality figures")]
 
@@ -152,6 +189,30 @@ def test_event_strip_of_a_long_trial_shows_the_first_events():
     assert (t0, t1) == (0.0, 4.5)
     lines = strip.render_lines_for_width(32)
     assert lines[0].count("|") + lines[1].count("|") == 10
+
+
+def test_quality_names_are_words_and_medial_markers_are_not_gaps():
+    tr = make_trial()
+    quality = dict(tr.sidecar["quality"])
+    quality["marker_residuals_mm"] = dict(quality["marker_residuals_mm"],
+                                          LMEK={"mean": None, "max": None, "missing_frames": 660},
+                                          RMM={"mean": None, "max": None, "missing_frames": 660},
+                                          RLTHI={"mean": None, "max": None, "missing_frames": 660})
+    quality["pelvis_residuals_measured_frames"] = {"frames": 54, "force_rms_N": 13.2, "force_max_N": 33.5,
+                                                   "force_rms_percent_bw": 1.87, "moment_rms_Nm": 4.28,
+                                                   "moment_max_Nm": 13.2}
+    quality["kinetics_valid_frames"] = {"R": 280, "L": 270}
+    quality["toe_clearance_min_mm"] = 12.0
+    rows = quality_rows(TrialResults("t", {"nr_of_samples": 660}, {}, dict(tr.sidecar, quality=quality)))
+    q = dict(rows)
+    assert q["marker gaps"] == "RLTHI absent (all 660 frames), LLM 21 frames, RHEE 3 frames"
+    assert q["calibration-only markers"].startswith("LMEK, RMM: used in the static trial only")
+    assert q["pelvis residual force, measured loads (54 frames)"] == "RMS 13.2 N (1.9 % BW), max 33.5 N"
+    assert q["frames with valid kinetics"] == "L 270, R 280 of 660"
+    assert q["toe clearance min (mm)"] == "12"
+    assert not any("_" in item for item, _ in rows)
+    assert quality_label("force_rms_percent_bw") == "force RMS (% BW)" and quality_label("moment_max_Nm") == \
+        "moment max (N·m)"
 
 
 def test_event_disagreements_are_one_readable_line():
