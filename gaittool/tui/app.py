@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import importlib
 import math
+import os
+import sys
 import threading
 import time
 from dataclasses import replace
@@ -61,6 +63,8 @@ TAB_FOCUS = {"curves": "#channels", "params": "#params-table", "events": "#event
              "quality": "#quality-table"}
 #: How often (s) a worker waiting on a daemon thread looks whether it was cancelled.
 CANCEL_POLL = 0.05
+#: Name prefix of the daemon threads of :func:`run_cancellable`.
+THREAD_PREFIX = "gaittool-browse-"
 #: Zoom factor of one ``+`` / ``-`` on a time plot, and the fraction of the window one pan moves.
 ZOOM_STEP, PAN_STEP = 2.0, 0.25
 #: Width of the item column of the quality table.
@@ -104,7 +108,7 @@ def run_cancellable(fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
         finally:
             done.set()
 
-    threading.Thread(target=target, name=f"gaittool-browse-{getattr(fn, '__name__', 'call')}", daemon=True).start()
+    threading.Thread(target=target, name=f"{THREAD_PREFIX}{getattr(fn, '__name__', 'call')}", daemon=True).start()
     while not done.wait(CANCEL_POLL):
         if worker.is_cancelled:
             raise WorkerCancelled("the browser is closing")
@@ -975,6 +979,15 @@ class GaitBrowser(App[None]):
 
 def run_browser(tree: BrowseTree, *, normative: Any = None, normative_path: Path | None = None,
                 load_normative: Callable[[], Any] | None = None, compare: str | None = None) -> None:
-    """Run the browser in the terminal until the user quits."""
+    """Run the browser in the terminal until the user quits.
+
+    A file still being parsed or a stage still running when the user quits is left to its daemon
+    thread (:func:`run_cancellable`); the process then ends at once instead of tearing the
+    interpreter down under it (which takes about a second while a 20 MB results file is parsed).
+    """
     GaitBrowser(tree, normative=normative, normative_path=normative_path, load_normative=load_normative,
                 compare=compare).run()
+    if any(t.daemon and t.name.startswith(THREAD_PREFIX) and t.is_alive() for t in threading.enumerate()):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(0)
