@@ -643,8 +643,9 @@ class GaitBrowser(App[None]):
             if g.section != section:
                 section = g.section
                 options.add_option(Option(Text(titles[section].upper(), style="bold"), disabled=True))
-            if not g.tracked:
-                prompt = Text.assemble((short_end(g.name, width - 12), "dim"), (" not tracked", "dim italic"))
+            if not g.tracked:  # on a second line where the name and the words do not fit on one
+                gap = " " if len(g.name) + 12 <= width else "\n  "
+                prompt = Text.assemble((short_end(g.name, width), "dim"), (gap + "not tracked", "dim italic"))
             else:
                 cyc = results is not None and g.has_cycles(results.channels)
                 prompt = Text(short_end(g.name, width), style="" if cyc else "italic")
