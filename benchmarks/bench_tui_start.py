@@ -11,9 +11,11 @@ written with the results store to a temporary folder. The app runs headless (tex
 * discover: finding the sessions and trials on disk;
 * first screen: ``GaitBrowser(tree)`` until textual's ``Ready`` event (first screen composed and painted);
 * first trial: until the selected trial's results are read (thread worker) and its curve plotted;
-* peak memory of one run (tracemalloc).
+* peak memory of one run (tracemalloc);
+* quit while reading: ``app.exit()`` right after the first screen, while the load worker is still
+  reading the results, until the app has closed (the abandoned read goes on in a daemon thread).
 
-The target is first screen < 1 s. Never collected by pytest; prints, never asserts.
+The targets are first screen < 1 s and quit < 0.5 s. Never collected by pytest; prints, never asserts.
 """
 from __future__ import annotations
 
@@ -65,6 +67,18 @@ async def _one_run(tree) -> tuple[float, float]:
     return t_screen, t_trial
 
 
+async def _quit_run(tree) -> float:
+    from gaittool.tui.app import GaitBrowser
+
+    app = GaitBrowser(tree)
+    async with app.run_test(size=(80, 24)) as pilot:
+        while app.ready_at is None or not any(w.is_running for w in app.workers):
+            await pilot.pause(0.002)
+        t0 = time.perf_counter()
+        app.exit()
+    return time.perf_counter() - t0
+
+
 def main() -> None:
     path, origin = _sample_path()
     cold = []
@@ -96,6 +110,9 @@ def main() -> None:
     print(f"  App() -> first trial drawn: median {statistics.median(trials) * 1e3:7.1f} ms, "
           f"min {min(trials) * 1e3:7.1f} ms")
     print(f"  peak memory (tracemalloc, first run): {peak / 2**20:.1f} MiB")
+    quits = [asyncio.run(_quit_run(tree)) for _ in range(5)]
+    print(f"  quit while reading      : median {statistics.median(quits) * 1e3:7.1f} ms, "
+          f"max {max(quits) * 1e3:7.1f} ms (target < 500 ms)")
 
 
 if __name__ == "__main__":

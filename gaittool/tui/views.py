@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Any, Mapping
 
 import numpy as np
@@ -255,29 +256,33 @@ class ParameterRow:
         name = f"{self.name} ({self.unit})" if self.unit else self.name
         return (name, self.left, self.right, self.both, self.normal, self.flags)
 
-    def stacked(self, width: int = 16) -> list[tuple[str, str, str, str]]:
+    def stacked(self, width: int = 18) -> list[tuple[str, str, str]]:
         """Three rows of the narrow table (:data:`STACKED_COLUMNS`), one per side (Left, Right, Both).
 
-        The name and its unit wrap over the three rows at ``width`` characters; a value outside the
-        normal range ends with its arrow (``"0.31 ± 0.01 (10) ↑"``).
+        The first column holds the name with its unit, then the normal range (``"norm 0.08-0.16"``),
+        wrapped at ``width`` characters over the three rows; a value outside the normal range ends
+        with its arrow (``"0.31 ± 0.01 (10) ↑"``).
         """
         import textwrap
 
         name = f"{self.name} ({self.unit})" if self.unit else self.name
         lines = textwrap.wrap(name, width) or [""]
+        if self.normal and self.normal != "-":
+            lines += textwrap.wrap(f"norm {self.normal}", width)
         lines = lines[:2] + [" ".join(lines[2:])] if len(lines) > 3 else lines + [""] * (3 - len(lines))
         flags = dict(self.side_flags)
         rows = []
         for i, (side, word, value) in enumerate((("L", "Left", self.left), ("R", "Right", self.right),
                                                  ("", "Both", self.both))):
             mark = flags.get(side, "")
-            rows.append((lines[i], word, f"{value} {mark}" if mark else value, self.normal if i == 0 else ""))
+            rows.append((lines[i], word, f"{value} {mark}" if mark else value))
         return rows
 
 
 PARAMETER_COLUMNS = ("Parameter", "Left", "Right", "Both", "Normal", "Flag")
-#: Columns of the parameters table below :data:`STACK_BELOW` columns: L, R and Both stacked.
-STACKED_COLUMNS = ("Parameter", "Side", "Mean ± SD (n)", "Normal")
+#: Columns of the parameters table below :data:`STACK_BELOW` columns: L, R and Both stacked, the normal
+#: range under the name.
+STACKED_COLUMNS = ("Parameter (unit), norm", "Side", "Mean ± SD (n)")
 #: Below this width of the table (characters) the parameters are stacked side by side.
 STACK_BELOW = 96
 
@@ -339,6 +344,8 @@ def parameter_rows(results: TrialResults, *, normative: Any = None) -> list[Para
         text, unit, factor = parameter_display(name)
         per_side = {side: _scaled(v, factor) for side, v in (per_side or {}).items()}
         ref = _reference(refs, name)
+        if ref is not None and factor != 1.0:  # normative ranges are SI (gait/normative.py), like the sidecar
+            ref = SimpleNamespace(low=_float(ref.low) * factor, high=_float(ref.high) * factor)
         flags, side_flags = [], []
         for side, tag in (("L", "L"), ("R", "R"), ("", "LR")):
             flag = parameter_flag(per_side.get(side), ref)

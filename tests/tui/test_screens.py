@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from textual.widgets import DataTable
 
-from gaittool.gait.normative import NormCurve, Normative
+from gaittool.gait.normative import NormCurve, Normative, NormRange
 from gaittool.results.store import read_results
 from gaittool.tui.app import GaitBrowser
 from gaittool.tui.sessions import discover
@@ -70,10 +70,18 @@ def _results(session: Path):
 
 
 def _knee_norm(results) -> Normative:
-    """A normative set built here: the trial's own mean knee flexion +- 5 deg."""
+    """A normative set built here: the trial's own mean knee flexion +- 5 deg, and for every
+    parameter a range 5-10 % below the trial's mean (every value is flagged: the widest cells)."""
     cycles = np.vstack([results.channels[f"Rotation {s}KneeFlex"].cycles for s in "LR"])
+    ranges = {}
+    for name, per_side in results.sidecar["parameters"].items():
+        mean = per_side[""][0]
+        if mean:
+            low, high = sorted((0.90 * mean, 0.95 * mean))
+            ranges[name] = NormRange(mean=0.5 * (low + high), sd=0.0, low=low, high=high, unit="")
     return Normative(name="own", curves={"angle:KneeFlex": NormCurve(mean=np.nanmean(cycles, axis=0),
-                                                                    sd=np.full(101, 5.0), unit="deg")})
+                                                                    sd=np.full(101, 5.0), unit="deg")},
+                     parameters=ranges)
 
 
 async def _settle(app, pilot):
@@ -133,10 +141,11 @@ def test_parameters_show_left_right_and_both_for_every_row_uncut(which, size, re
     params = results.sidecar["parameters"]
     speed = params["walking_speed"]
     if size[0] < 100:
-        assert columns == ("Parameter", "Side", "Mean ± SD (n)", "Normal")
+        assert columns == ("Parameter (unit), norm", "Side", "Mean ± SD (n)")
         assert len(cells) == 3 * len(params)
         assert [r[1] for r in cells] == ["Left", "Right", "Both"] * len(params)
-        assert cells[2][2].startswith(f"{speed[''][0]:.3g} ± ")                  # walking speed, both sides
+        assert cells[2][2].startswith(f"{speed[''][0]:.3g} ± ") and cells[2][2].endswith("↑")  # walking speed, both
+        assert cells[1][0].startswith("norm ")                                     # its normal range, under the name
         visible = [r for r in cells][: region.height - 1]
         for row, line in zip(visible, lines[region.y + 1:]):
             for cell in row:

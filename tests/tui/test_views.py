@@ -117,6 +117,14 @@ def test_parameter_rows_in_clinical_units_with_flags():
     assert rows["Step width"].flags == "LR↑" and rows["Step width"].normal == "0.08-0.16"
     assert rows["Cadence"].flags == "" and rows["Cadence"].both == "109 ± 2 (10)"
     assert rows["Stance"].unit == "%" and rows["Stance"].normal == "-"
+    # a range stored in SI (rad) is shown and compared in the display unit: 10 deg is inside 5-15 deg
+    from gaittool.gait.normative import Normative, NormRange
+
+    fp = Normative(name="fp", parameters={"foot_progression": NormRange(mean=math.radians(10), sd=0.0,
+                                                                        low=math.radians(5), high=math.radians(15))})
+    row = next(r for r in parameter_rows(TrialResults("t", {}, tr.channels, sidecar), normative=fp)
+               if r.name == "Foot progression angle")
+    assert row.normal == "5-15" and row.flags == ""
     assert format_stat([1.0, None, 3]) == "1 (3)" and format_stat(None) == "-" and format_stat([None, 1, 2]) == "-"
 
 
@@ -129,10 +137,10 @@ def test_parameter_table_stacks_left_right_and_both_when_narrow():
     assert columns == STACKED_COLUMNS and len(narrow) == 3 * len(rows)
     assert [r[1] for r in narrow[:3]] == ["Left", "Right", "Both"]
     step_width = narrow[3 * 4:3 * 5]                      # the 5th parameter of the fixture
-    assert step_width == [("Step width (m)", "Left", "-", "0.08-0.16"), ("", "Right", "-", ""),
-                          ("", "Both", "0.31 ± 0.01 (10) ↑", "")]
-    # every cell fits the 80-column layout: name 16, side 5, value 19, normal 9 (+ padding) <= 59
-    assert max(len(r[0]) for r in narrow) <= 16 and max(len(r[2]) for r in narrow) <= 19
+    assert step_width == [("Step width (m)", "Left", "-"), ("norm 0.08-0.16", "Right", "-"),
+                          ("", "Both", "0.31 ± 0.01 (10) ↑")]
+    # every cell fits the 80-column layout: name 18, side 5, value 21 (+ padding) <= 57
+    assert max(len(r[0]) for r in narrow) <= 18 and max(len(r[2]) for r in narrow) <= 21
 
 
 def test_events_cycles_and_quality_rows():
