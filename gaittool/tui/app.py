@@ -75,6 +75,8 @@ MAX_ERROR_NOTICES = 3
 FIRST_DRAW_WAIT = 1.0
 #: Below this many columns the screen gets the ``-narrow`` class.
 NARROW_WIDTH = 100
+#: Width of the channel list column, wide and narrow.
+CHANNELS_WIDTH, CHANNELS_WIDTH_NARROW = 30, 21
 
 
 def short_name(name: str, limit: int) -> str:
@@ -156,7 +158,6 @@ class GaitBrowser(App[None]):
     #trials { height: 1fr; }
     #session-info { height: auto; max-height: 6; color: $text-muted; padding: 0 1; }
     #main { width: 1fr; }
-    #channels-col { width: 30; }
     #search { height: 1; border: none; padding: 0 1; background: $boost; }
     #search:focus { background: $accent 30%; }
     #channels { height: 1fr; border: none; padding: 0; }
@@ -173,11 +174,10 @@ class GaitBrowser(App[None]):
     #stage-label { width: 1fr; }
     #progress { width: 30; }
     .-narrow #sidebar { width: 20; }
-    .-narrow #channels-col { width: 21; }
     .-narrow #session-info { display: none; }
     .-narrow #progress { width: 16; }
     TabPane { padding: 0; }
-    """
+    """ + f"#channels-col {{ width: {CHANNELS_WIDTH}; }}\n.-narrow #channels-col {{ width: {CHANNELS_WIDTH_NARROW}; }}\n"
     BINDINGS = [
         Binding("question_mark", "help", "Help"),
         Binding("q,ctrl+q", "quit", "Quit"),
@@ -606,8 +606,10 @@ class GaitBrowser(App[None]):
         self._fill_quality(view)
         cycles = self.query_one("#cycles-table", DataTable)
         cycles.clear()
+        reason_width = max(self._table_width() - 48, 16)  # what the six short columns leave
         for row in view.cycles:
-            cycles.add_row(*row)
+            reason = wrap_cell(row[-1], reason_width)
+            cycles.add_row(*row[:-1], reason, height=reason.count("\n") + 1)
 
     def _fill_quality(self, view: TrialView) -> None:
         """Item and value columns sized to the screen; long items and values wrap onto more lines."""
@@ -637,7 +639,8 @@ class GaitBrowser(App[None]):
         options.clear_options()
         results = self.current_results
         titles = dict(SECTIONS)
-        width = max(self.query_one("#channels-col").size.width - 3, 12)  # less the focus edge and scroll bar
+        # the list's CSS width (it may be on a hidden tab, 0 wide), less the focus edge and the scroll bar
+        width = (CHANNELS_WIDTH_NARROW if self.size.width < NARROW_WIDTH else CHANNELS_WIDTH) - 3
         section = None
         for g in self.visible_groups:
             if g.section != section:

@@ -99,6 +99,7 @@ class CurvePlot(PlotextPlot):
         self.highlight: tuple[str, int] | None = None
         self.window: tuple[float, float] | None = None
         self.message = "select a trial"
+        self._drawn_width = -1
 
     def show(self, curve: Curve | None, *, compare: Curve | None = None, cycles: bool | None = None,
              normative: bool | None = None, highlight: tuple[str, int] | None = None,
@@ -117,11 +118,15 @@ class CurvePlot(PlotextPlot):
         self.refresh()
 
     def render(self):
-        """The plot, or the message (wrapped) when there is no curve to draw."""
+        """The plot, or the message (wrapped) when there is no curve to draw. The figure is drawn
+        again when the width changed since it was drawn (the title is fitted to the width, and a
+        plot drawn on a hidden tab was 0 wide)."""
         if self.curve is None or not self.curve.sides:
             text = self.message or (f"{self.curve.name}: {self.curve.note or 'no data'}" if self.curve is not None
                                     else "no channel")
             return Text(text, style="bold red" if text.startswith("✗") else "italic")
+        if self._drawn_width != self.size.width:
+            self._draw()
         return super().render()
 
     def _title(self, curve: Curve) -> str:
@@ -137,6 +142,7 @@ class CurvePlot(PlotextPlot):
     def _draw(self) -> None:
         plt = self.plt
         plt.clear_figure()
+        self._drawn_width = self.size.width
         curve = self.curve
         if curve is None or not curve.sides:
             plt.title(self.message or (f"{curve.name}: no data" if curve is not None else "no channel"))

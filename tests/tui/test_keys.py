@@ -260,3 +260,20 @@ def test_quitting_does_not_wait_for_a_slow_read(trials, monkeypatch):
     assert not finished.is_set() and not any(w.is_running for w in app.workers)
     assert any(t.name == "gaittool-browse-slow_read" and t.daemon for t in threading.enumerate())
     release.set()
+
+
+def test_a_trial_chosen_on_another_tab_is_drawn_in_full_on_the_curves_tab(trials):
+    async def go():
+        app = GaitBrowser(tree_from_results(trials))
+        async with app.run_test(size=(160, 45)) as pilot:
+            await settle(app, pilot)
+            await pilot.press("2", "right_square_bracket", "1")     # the curves pane is hidden meanwhile
+            await pilot.pause()
+            options = app.query_one("#channels")
+            prompts = [str(options.get_option_at_index(i).prompt) for i in range(options.option_count)]
+            return app.current_key, prompts, screen_text(app)
+
+    key, prompts, screen = run(go())
+    assert key == "memory/walk02"
+    assert "Knee extensor moment" in prompts and "Knee power (sagittal)" in prompts   # not cut to the hidden width
+    assert "Knee flexion (deg)" in screen
