@@ -14,7 +14,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from gaittool.results.data import Channel, TrialResults
+from gaittool.results.data import TrialResults
 from gaittool.tui.channels import ChannelGroup
 
 #: Percent of the gait cycle of the 101 normalised samples.

@@ -17,7 +17,7 @@ from gaittool.tui.app import GaitBrowser
 from gaittool.tui.sessions import tree_from_results
 from gaittool.tui.widgets import BAND_GLYPH, SIDE_STYLES, CurvePlot
 from tests.tui.screen import screen_lines, screen_text
-from tests.tui.synthetic import PCT, TEMPLATES, make_trial
+from tests.tui.synthetic import PCT, TEMPLATES
 
 
 def run(coro):
