@@ -194,9 +194,9 @@ def stability(model: Model, q: np.ndarray, qd_com: np.ndarray | None = None, *, 
 #: Per-cycle stability parameters, as gait/parameters.py's PARAMETERS: name -> (label, SI unit,
 #: clinical unit, factor SI -> clinical).
 STABILITY_PARAMETERS: dict[str, tuple[str, str, str, float]] = {
-    "mos_ap_hs": ("Margin of stability AP at heel strike", "m", "mm", 1000.0),
-    "mos_ml_hs": ("Margin of stability ML at heel strike", "m", "mm", 1000.0),
-    "min_toe_clearance": ("Minimum toe clearance", "m", "mm", 1000.0),
+    "mos_ap_hs": ("Margin of stability AP", "m", "mm", 1000.0),     # at heel strike
+    "mos_ml_hs": ("Margin of stability ML", "m", "mm", 1000.0),     # at heel strike
+    "min_toe_clearance": ("Min. toe clearance", "m", "mm", 1000.0),
 }
 _PER_CYCLE_KEY = {"mos_ap_hs": "mos_ap_hs", "mos_ml_hs": "mos_ml_hs", "min_toe_clearance": "mtc"}
 
