@@ -21,7 +21,7 @@ from gaittool.results import labels as L
 SIDES = ("L", "R")
 
 #: Decimals printed per display unit.
-_UNIT_DECIMALS = {"m/s": 2, "m": 3, "s": 3, "%": 1, "deg": 1, "steps/min": 1}
+_UNIT_DECIMALS = {"m/s": 2, "m": 3, "s": 3, "%": 1, "deg": 1, "steps/min": 1, "mm": 1}
 
 
 def parameter_display(name: str) -> tuple[str, str, float, int]:

@@ -358,10 +358,31 @@ class _Builder:
         return [self._heading("Normative data"), _table(rows, [45 * mm, FRAME_W - 45 * mm], self.st, header=False)]
 
     def table_spatiotemporal(self):
-        params = content.pooled_parameters(self.results)
-        out = [self._heading("Spatio-temporal parameters (mean \u00b1 SD, n cycles or steps)")]
+        from gaittool.gait.stability import STABILITY_PARAMETERS
+
+        return self._parameter_table("Spatio-temporal parameters (mean \u00b1 SD, n cycles or steps)",
+                                     lambda name: name not in STABILITY_PARAMETERS,
+                                     "The results hold no spatio-temporal parameters.")
+
+    def table_stability(self):
+        """Margins of stability at heel strike (Hof 2005) and minimum toe clearance (Winter 1992)."""
+        from gaittool.gait.stability import STABILITY_PARAMETERS
+
+        out = self._parameter_table("Stability and foot clearance (mean \u00b1 SD, n cycles)",
+                                    lambda name: name in STABILITY_PARAMETERS,
+                                    "The results hold no stability measures (solve the trials again).")
+        out.append(Paragraph("Margin of stability: distance from the extrapolated centre of mass (Hof et al. 2005) "
+                             "to the heel (AP) and lateral border (ML) of the foot striking the ground, positive "
+                             "inside; the AP margin is negative in normal walking. Minimum toe clearance: lowest "
+                             "forefoot height in mid-swing above its height in stance (Winter 1992).",
+                             self.st["note"]))
+        return out
+
+    def _parameter_table(self, heading: str, wanted, empty: str):
+        params = {k: v for k, v in content.pooled_parameters(self.results).items() if wanted(k)}
+        out = [self._heading(heading)]
         if not params:
-            return out + [Paragraph("The results hold no spatio-temporal parameters.", self.st["body"])]
+            return out + [Paragraph(empty, self.st["body"])]
         head = ["Parameter", "Unit", "Left", "Right", "Both sides", "Normal range"]
         rows, flagged = [head], False
         for name, per_side in params.items():

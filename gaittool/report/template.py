@@ -57,7 +57,7 @@ CHANNELS: dict[str, tuple[str, ...]] = {
 #: Default plot unit per kind (channels carry their own unit; this is used when a channel is absent).
 KIND_UNITS = {"angle": "deg", "moment": "Nm/kg", "power": "W/kg", "activation": "", "force": "N", "grf": "%BW"}
 
-TABLES = ("patient", "session", "model", "normative", "spatiotemporal", "indices", "quality",
+TABLES = ("patient", "session", "model", "normative", "spatiotemporal", "stability", "indices", "quality",
           "excluded_cycles", "events")
 SPECIAL_PANELS = ("map", "events_timeline", "marker_residuals")
 STATISTICS = ("mean_sd", "cycles")

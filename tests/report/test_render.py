@@ -175,3 +175,19 @@ def test_real_session_text(fukuchi):
     assert "Height 1.73 m" in pages[0] or "1.73 m" in pages[0]
     kinematics = next(p for p in pages if p.startswith("Kinematics"))
     assert kinematics.count("not tracked") == 3       # trunk tilt, lean and rotation: no trunk markers
+
+
+def test_stability_table_prints_the_sidecar_values_in_mm(sample):
+    """The optional stability section: each trial's margins and toe clearance, mm to 0.1 (one trial's
+    mean appears for its pooled side when the sample's two walks agree to the printed precision)."""
+    from gaittool.report.content import pooled_parameters
+
+    pdf, _, _ = sample
+    text = PdfReader(pdf).pages[1].extract_text()
+    assert "Stability and foot clearance" in text
+    session = pdf.parent.parent
+    pooled = pooled_parameters(collect_results(session))
+    for name, label in (("mos_ml_hs", "Margin of stability ML"), ("min_toe_clearance", "Min. toe clearance")):
+        m, s, n = pooled[name]["L"]
+        assert f"{label} mm {m * 1000:.1f} \u00b1 {s * 1000:.1f} ({n})" in text
+        assert 0 < m < 0.2
