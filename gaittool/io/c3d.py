@@ -39,6 +39,7 @@ import numpy as np
 
 from gaittool.errors import InputError
 from gaittool.io.atomic import atomic_path
+from gaittool.io.c3d_header import read_c3d_layout
 from gaittool.io.frame import canonical_frame, rotate
 from gaittool.io.labels import apply_label_map, strip_prefix
 from gaittool.io.trial import Event, ForcePlate, Trial, file_hash
@@ -83,46 +84,17 @@ def _load(path: str | Path):
     p = Path(path)
     if not p.is_file():
         raise InputError(p, "does not exist", "check the file name and folder")
-    with open(p, "rb") as fh:
-        head = fh.read(512)
-    if len(head) < 512 or head[1] != 0x50:  # byte 2 of every C3D header is 0x50
-        raise InputError(p, "is not a C3D file (its header lacks the C3D signature)",
-                         "check that you picked the right file, or re-export it as C3D")
+    read_c3d_layout(p)  # bounded check of the counts against the file size before ezc3d allocates
     try:
         c = ezc3d.c3d(str(p), extract_forceplat_data=False)
     except (RuntimeError, ValueError, IndexError, OverflowError, MemoryError, TypeError, OSError) as exc:
         msg = str(exc).strip().splitlines()[0][:120] if str(exc).strip() else type(exc).__name__
+        if "bad_alloc" in msg or isinstance(exc, MemoryError):
+            raise InputError(p, "is corrupt: one of its counts asks for more memory than any trial needs",
+                             "re-export the trial from the capture software") from None
         raise InputError(p, f"is truncated or corrupt and ezc3d cannot read it ({msg})",
                          "re-export the trial from the capture software") from None
-    _check_size(p, c)
     return c
-
-
-def _check_size(p: Path, c) -> None:
-    """ezc3d stops quietly at the end of a file cut inside its data: compare the size the raw header promises.
-
-    C3D header words (16-bit): 2 points, 3 analog values per frame, 4/5 first/last
-    frame, 9 first data block; the parameter section's 4th byte gives the processor
-    (86 = MIPS, big-endian). Float data (POINT:SCALE < 0) use 4 bytes a value, integers 2.
-    """
-    import struct
-
-    with open(p, "rb") as fh:
-        head = fh.read(512)
-        fh.seek((head[0] - 1) * 512)
-        proc = fh.read(4)
-    order = ">" if len(proc) == 4 and proc[3] == 86 else "<"
-    n_points, n_analog, first, last = struct.unpack(order + "4H", head[2:10])
-    data_start = struct.unpack(order + "H", head[16:18])[0]
-    scale = _pvalue(c["parameters"], "POINT", "SCALE")
-    if last < first or data_start < 2 or scale is None or np.size(scale) == 0:
-        return
-    word = 4 if float(np.ravel(scale)[0]) < 0 else 2
-    need = (data_start - 1) * 512 + (last - first + 1) * word * (4 * n_points + n_analog)
-    have = p.stat().st_size
-    if have < need:
-        raise InputError(p, f"is truncated: it has {have} bytes where its header promises {need}",
-                         "copy the file again or re-export the trial from the capture software")
 
 
 def _pvalue(params, group: str, name: str, default=None):
