@@ -23,6 +23,7 @@ from gaittool._version import __version__
 from gaittool.errors import GaitError, GaitWarning, InputError, SolveError
 from gaittool.io.atomic import atomic_path
 from gaittool.io.read import read_trial
+from gaittool.io.plausibility import check_vertical_force
 from gaittool.io.trial import Trial, file_hash
 from gaittool.model.skeleton import Model
 from gaittool.results.data import Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult, TrialResults
@@ -237,6 +238,8 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
                             "threshold": options.threshold_n, "version": __version__}, sort_keys=True)
     cache = _cache_path(session, trial_path)
     grf = _plate_loads(session, trial, options)
+    if grf is not None:
+        check_vertical_force(grf.force[..., 2], trial.source, plate_names=grf.plate_names, mass=model.body_mass)
     cached = None if force else _load_cache(cache, solve_key, trial, model.body_mass)
     if cached is not None:
         kin, dyn, mus = cached

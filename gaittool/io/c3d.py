@@ -42,6 +42,7 @@ from gaittool.io.atomic import atomic_path
 from gaittool.io.c3d_header import read_c3d_layout
 from gaittool.io.frame import canonical_frame, rotate
 from gaittool.io.labels import apply_label_map, strip_prefix
+from gaittool.io.plausibility import check_marker_units, check_unique_labels
 from gaittool.io.trial import Event, ForcePlate, Trial, file_hash
 
 SUPPORTED_PLATE_TYPES = (2, 3, 4)
@@ -358,6 +359,11 @@ def read_c3d(
     xyz[zero] = np.nan
     raw_markers = {lab: xyz[i] for i, lab in enumerate(labels)
                    if lab not in model and not lab.startswith("*")}
+    check_unique_labels([strip_prefix(s) for s in _strings(params, "POINT", "LABELS")[: len(labels)]
+                         if strip_prefix(s) not in model], path, label_map)
+    units = _pvalue(params, "POINT", "UNITS")
+    check_marker_units(raw_markers, path, unit=str(units[0]).strip() if units and str(units[0]).strip() else "mm",
+                       fix="set POINT:UNITS to the unit the capture system wrote, or re-export the trial")
     markers, original = apply_label_map(raw_markers, label_map)
 
     # analogs and plates (file frame)

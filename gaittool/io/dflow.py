@@ -31,6 +31,7 @@ import numpy as np
 from gaittool.errors import InputError
 from gaittool.io.frame import canonical_frame, rotate
 from gaittool.io.labels import apply_label_map
+from gaittool.io.plausibility import check_marker_units, check_unique_labels
 from gaittool.io.mot import lab_force_plate, rotate_plate
 from gaittool.io.trial import Event, Trial, file_hash
 
@@ -212,6 +213,13 @@ def read_dflow(
         raw[name] = xyz
     if not raw:
         raise InputError(path, "has no NAME.PosX marker columns", "export the D-Flow mocap module with markers")
+    twice = next((n for n in names if names.count(n) > 1 and _MARKER.match(n)), None)
+    if twice is not None:
+        raise InputError(path, f"has the column {twice} twice, so one marker was relabelled by mistake",
+                         "rename the wrong marker in D-Flow and export again")
+    check_unique_labels(list(raw), path, label_map)
+    check_marker_units(raw, path, unit="m", fix="D-Flow writes marker positions in metres: export them in "
+                                                "metres (or divide the NAME.PosX/Y/Z columns by 1000)")
 
     markers, original = apply_label_map(raw, label_map)
     plates = []

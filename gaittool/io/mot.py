@@ -73,6 +73,17 @@ def rotate_plate(plate: ForcePlate, R: np.ndarray) -> ForcePlate:
                            analog_rate=plate.analog_rate, name=plate.name, up_axis=2)
 
 
+_ROWS = re.compile(r"^\s*(?:datarows|nrows)\s*[=\s]\s*(\d+)\s*$", re.IGNORECASE)
+
+
+def _declared_rows(header: list[str]) -> int | None:
+    """The row count an OpenSim header declares (``nRows=N`` or ``datarows N``), or None."""
+    for line in header:
+        if (m := _ROWS.match(line)):
+            return int(m.group(1))
+    return None
+
+
 def _read_table(path: Path) -> tuple[list[str], np.ndarray]:
     if not path.is_file():
         raise InputError(path, "does not exist", "check the file name and folder")
@@ -85,6 +96,10 @@ def _read_table(path: Path) -> tuple[list[str], np.ndarray]:
     rows = [ln.split() for ln in lines[end + 2:] if ln.strip()]
     if not rows:
         raise InputError(path, "has no data rows", "export the ground reaction forces again")
+    declared = _declared_rows(lines[:end])
+    if declared is not None and len(rows) < declared:
+        raise InputError(path, f"has {len(rows)} data rows where its header says {declared}, so it looks truncated",
+                         "copy the file again or export the ground reaction forces again")
     bad = next((i for i, r in enumerate(rows) if len(r) != len(names)), None)
     if bad is not None:
         raise InputError(path, f"has {len(rows[bad])} values on data row {bad + 1} but {len(names)} column names",

@@ -23,6 +23,7 @@ import numpy as np
 from gaittool.errors import InputError
 from gaittool.io.frame import canonical_frame, rotate
 from gaittool.io.labels import apply_label_map
+from gaittool.io.plausibility import check_marker_units, check_unique_labels
 from gaittool.io.mot import lab_force_plate, read_grf_mot_timed, rotate_plate
 from gaittool.io.trial import Trial, file_hash
 
@@ -76,6 +77,9 @@ def read_trc(
     except (KeyError, ValueError):
         raise InputError(path, "lacks a numeric DataRate or NumMarkers on its 3rd line",
                          "export the markers again as a TRC file") from None
+    if not (np.isfinite(rate) and rate > 0):
+        raise InputError(path, f"has DataRate {meta['DataRate']!r} on its 3rd line, not a positive rate in Hz",
+                         "write the capture rate (e.g. 100) under DataRate or export the markers again")
     unit = meta.get("Units", "mm").strip().lower()
     if unit not in _UNITS:
         raise InputError(path, f"has Units {meta.get('Units')!r}, not mm, cm or m", "export the markers in mm or m")
@@ -89,6 +93,7 @@ def read_trc(
     if not rows:
         raise InputError(path, "has a header but no data rows", "export the markers again with their frames")
     width = 2 + 3 * n_markers
+    _check_complete(path, meta, rows, width, text_ends_in_newline=path.read_bytes()[-1:] in (b"\n", b"\r"))
     if any(len(r) > width and any(v.strip() for v in r[width:]) for r in rows):
         raise InputError(path, f"has data rows with more than the {width} fields of {n_markers} markers",
                          "repair or re-export the TRC file")
@@ -99,9 +104,12 @@ def read_trc(
         raise InputError(path, "has a value that is not a number in its data rows", "repair or re-export the TRC file") from None
     times = data[:, 1]
     xyz = data[:, 2:].reshape(len(data), n_markers, 3) * scale
+    check_unique_labels(labels, path, label_map)
     raw = {lab: xyz[:, i].copy() for i, lab in enumerate(labels)}
     for v in raw.values():
         v[np.all(v == 0.0, axis=1)] = np.nan
+    check_marker_units(raw, path, unit=unit, fix="write the unit the markers were recorded in under Units "
+                                                 "on the 3rd line (mm, cm or m)")
     markers, original = apply_label_map(raw, label_map)
     plates, t_grf = read_grf_mot_timed(grf) if grf is not None else ((), 0.0)
     info = canonical_frame(markers, vertical=vertical, forward=forward,
@@ -115,6 +123,20 @@ def read_trc(
     return Trial(markers=markers, rate=rate, timestamps=times if np.isfinite(times).all() else None,
                  analog_rate=plates[0].analog_rate if plates else 0.0, force_plates=plates, rotation=R,
                  source=str(path), source_hash=file_hash(path), original_labels=original)
+
+
+def _check_complete(path: Path, meta: dict, rows: list[list[str]], width: int, *, text_ends_in_newline: bool) -> None:
+    """Refuse a TRC with fewer data rows than its NumFrames, or whose last row is cut off (a truncated copy)."""
+    try:
+        n_frames = int(float(meta.get("NumFrames", "")))
+    except ValueError:
+        n_frames = None
+    if n_frames is not None and len(rows) < n_frames:
+        raise InputError(path, f"has {len(rows)} data rows where its header says NumFrames {n_frames}, "
+                               "so it looks truncated", "copy the file again or export the markers again")
+    if not text_ends_in_newline and len(rows[-1]) < width:
+        raise InputError(path, f"ends inside data row {len(rows)} ({len(rows[-1])} of {width} fields), "
+                               "so it looks truncated", "copy the file again or export the markers again")
 
 
 def _align(plate, offset: float, n_frames: int, rate: float):
