@@ -4,7 +4,8 @@ One exception type, :class:`GaitError`, carries every failure a user can fix:
 the file (or other thing) concerned, the problem, and the fix. The CLI alone
 catches it, prints ``str(error)`` as one sentence and exits non-zero.
 Subclasses exist only where a caller must tell cases apart (batch runs keep
-going past :class:`InputError` and report :class:`SolveError`).
+going past :class:`InputError` and report :class:`SolveError`; :class:`OutputError`,
+exit 3, is an output that cannot be written).
 """
 from __future__ import annotations
 
@@ -48,6 +49,12 @@ class InputError(GaitError):
 
 class SolveError(GaitError):
     """The input was read but a stage could not produce a result from it."""
+
+    exit_code = 3
+
+
+class OutputError(GaitError):
+    """An output file or folder cannot be written (permissions, full disk, read-only file system)."""
 
     exit_code = 3
 

@@ -81,9 +81,20 @@ def _read(session: Session, path: Path) -> Trial:
     return read_trial(path, label_map=session.config.labels or None, vertical=f.vertical, forward=f.forward)
 
 
+_NAME_CHARS = 64
+"""Longest subject part of a file name (a 100,000-character name must not reach the file system)."""
+
+
 def _subject_name(session: Session) -> str:
-    name = session.subject.get("name") or session.folder.name
-    return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in str(name)) or "subject"
+    """The subject's name as a safe file-name part: ASCII letters, digits, ``-`` and ``_``, at most 64
+    characters (a longer name is cut and given 8 hex digits of its SHA-256, so names stay distinct)."""
+    import hashlib
+
+    name = str(session.subject.get("name") or session.folder.name)
+    safe = "".join(ch if (ch.isascii() and ch.isalnum()) or ch in "-_" else "_" for ch in name) or "subject"
+    if len(safe) > _NAME_CHARS:
+        safe = safe[: _NAME_CHARS - 9] + "_" + hashlib.sha256(name.encode("utf-8", "surrogatepass")).hexdigest()[:8]
+    return safe
 
 
 def model_path(session: Session) -> Path:

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from gaittool.errors import InputError
+from gaittool.signal.butterworth import MAX_CUTOFF_HZ
 
 SESSION_FILE = "session.toml"
 OUTPUT_DIR = "gaittool"
@@ -152,7 +153,7 @@ _SECTIONS = {"subject": SubjectConfig, "trials": TrialsConfig, "treadmill": Trea
              "filter": FilterConfig, "frame": FrameConfig, "options": OptionsConfig}
 _RANGES = {"mass": (0.0, 500.0, "kg"), "height": (0.3, 3.0, "m"), "left_knee_width": (0.0, 0.4, "m"),
            "right_knee_width": (0.0, 0.4, "m"), "left_ankle_width": (0.0, 0.3, "m"),
-           "right_ankle_width": (0.0, 0.3, "m"), "marker_diameter": (0.0, 0.05, "m"), "cutoff_hz": (0.0, 1000.0, "Hz")}
+           "right_ankle_width": (0.0, 0.3, "m"), "marker_diameter": (0.0, 0.05, "m"), "cutoff_hz": (0.0, MAX_CUTOFF_HZ, "Hz")}
 _CHOICES = {"sex": ("male", "female"), "mode": ("zero-lag", "state-variable"),
             "hip_method": ("harrington", "functional")}
 
@@ -216,6 +217,9 @@ def parse_session_toml(path: str | Path) -> SessionConfig:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise InputError(path, f"is not valid TOML ({exc})", "fix the syntax (key = value, [section])") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(path, f"is not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset {exc.start})",
+                         "save it as UTF-8 in your editor") from None
     except OSError as exc:
         raise InputError(path, f"cannot be read ({exc.strerror})", "check the file and its permissions") from None
     parts: dict = {}

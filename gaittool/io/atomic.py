@@ -1,19 +1,49 @@
 """Atomic file writes: write a temp file in the target folder, fsync, rename.
 
 A failed run never leaves a half-written output and never clobbers a good one.
+An OSError of the disk (full, read-only, no permission, name too long) becomes
+:class:`~gaittool.errors.OutputError` (exit 3) naming the file.
 """
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import tempfile
+from pathlib import Path
+from typing import IO, Iterator
+
+from gaittool.errors import OutputError
 
 # mkstemp creates files readable by the owner only; outputs get the usual mode (0666 & ~umask)
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 _MODE = 0o666 & ~_UMASK
-from pathlib import Path
-from typing import IO, Iterator
+
+_FIXES = {errno.ENOSPC: "free some disk space and run again", errno.EDQUOT: "free some disk space and run again",
+          errno.EACCES: "make the folder writable or choose another output folder",
+          errno.EPERM: "make the folder writable or choose another output folder",
+          errno.EROFS: "choose an output folder on a writable disk",
+          errno.ENAMETOOLONG: "use a shorter file or folder name"}
+
+
+def output_error(path: str | os.PathLike, exc: OSError) -> OutputError:
+    """The OutputError (exit 3) for an OSError raised while writing ``path``."""
+    reason = exc.strerror or type(exc).__name__
+    return OutputError(path, f"cannot be written ({reason})",
+                       _FIXES.get(exc.errno, "check the output folder, its permissions and the free disk space"))
+
+
+@contextlib.contextmanager
+def _as_output_error(path: Path) -> Iterator[None]:
+    try:
+        yield
+    except OutputError:
+        raise
+    except OSError as exc:
+        if exc.errno in _FIXES or isinstance(exc, PermissionError):
+            raise output_error(path, exc) from None
+        raise
 
 
 @contextlib.contextmanager
@@ -24,19 +54,20 @@ def atomic_write(path: str | os.PathLike, mode: str = "w", encoding: str | None 
     ``mode`` is ``"w"`` (text) or ``"wb"`` (binary).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.chmod(tmp, _MODE)
-    try:
-        with os.fdopen(fd, mode, encoding=None if "b" in mode else encoding) as fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    with _as_output_error(path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        os.chmod(tmp, _MODE)
+        try:
+            with os.fdopen(fd, mode, encoding=None if "b" in mode else encoding) as fh:
+                yield fh
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+            raise
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
@@ -57,17 +88,18 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     (ezc3d, matplotlib, reportlab); it is renamed over ``path`` on success.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=suffix or path.suffix, dir=path.parent)
-    os.close(fd)
-    os.chmod(tmp, _MODE)
-    tmp_path = Path(tmp)
-    try:
-        yield tmp_path
-        with open(tmp_path, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp_path, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            tmp_path.unlink()
-        raise
+    with _as_output_error(path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=suffix or path.suffix, dir=path.parent)
+        os.close(fd)
+        os.chmod(tmp, _MODE)
+        tmp_path = Path(tmp)
+        try:
+            yield tmp_path
+            with open(tmp_path, "rb+") as fh:
+                os.fsync(fh.fileno())
+            os.replace(tmp_path, path)
+        except BaseException:
+            with contextlib.suppress(FileNotFoundError):
+                tmp_path.unlink()
+            raise

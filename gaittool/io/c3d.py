@@ -194,8 +194,17 @@ def _read_plates(params, analogs: np.ndarray, units: list[str], length_scale: fl
                                      "cannot convert (types 2, 3, 4 and 5 only)",
                              "re-export the plates as type 2 (forces and moments) from the capture software")
         k = 8 if typ in (3, 5) else 6
+        listed = idx[idx > 0]
+        if len(listed) < k:
+            raise InputError(source, f"has force plate {i + 1} of FORCE_PLATFORM:TYPE {typ}, which needs {k} "
+                                     f"analog channels, but FORCE_PLATFORM:CHANNEL lists {len(listed)} "
+                                     f"({listed.tolist()})",
+                             "set the plate's TYPE to match its channels (2 or 4 for 6, 3 for 8) and export again")
+        if n_ch == 0:
+            raise InputError(source, f"has {n} force plates but no analog data (ANALOG:RATE {rate_a:g} Hz)",
+                             "re-export the trial with its analog (force plate) data and ANALOG:RATE")
         idx = idx[:k] - 1
-        if len(idx) < k or np.any(idx < 0) or np.any(idx >= n_ch):
+        if np.any(idx < 0) or np.any(idx >= n_ch):
             raise InputError(source, f"has force plate {i + 1} with FORCE_PLATFORM:CHANNEL {(idx + 1).tolist()} "
                                      f"outside the {n_ch} analog channels",
                              "re-export the trial with its force-plate channels")
@@ -370,6 +379,9 @@ def read_c3d(
     analogs = np.asarray(c["data"]["analogs"], dtype=float)
     analogs = analogs[0] if analogs.ndim == 3 else np.zeros((0, 0))
     rate_a = float(header["analogs"]["frame_rate"]) if analogs.shape[0] else 0.0
+    if analogs.shape[0] and analogs.shape[1] and not rate_a > 0:
+        raise InputError(path, f"has {analogs.shape[0]} analog channels but ANALOG:RATE {rate_a:g} Hz",
+                         "set ANALOG:RATE to the analog sampling rate (a multiple of the marker rate) and export again")
     a_labels = _strings(params, "ANALOG", "LABELS")
     a_labels = [s.strip() for s in a_labels] + [f"analog_{i}" for i in range(len(a_labels), analogs.shape[0])]
     a_units = [s.strip() for s in _strings(params, "ANALOG", "UNITS")]

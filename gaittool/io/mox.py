@@ -77,7 +77,9 @@ _ELEMENT_TO_KEY.update({el: ("trial", key, kind) for key, (el, kind) in _TRIAL.i
 
 _DATE = re.compile(r"^-?\d{4,}-\d{2}-\d{2}(Z|[+-]\d{2}:\d{2})?$")
 _TIME = re.compile(r"^\d{2}:\d{2}:\d{2}(\.\d+)?(Z|[+-]\d{2}:\d{2})?$")
-_BAD_XML_CHARS = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f]")
+_BAD_XML_CHARS = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+"""Characters outside the XML 1.0 ``Char`` production (W3C XML 1.0, 5th ed., §2.2): C0 controls
+other than tab/LF/CR, surrogates, U+FFFE and U+FFFF. They are dropped from every text written."""
 
 
 # ----------------------------------------------------------------------------------------- writing

@@ -189,3 +189,28 @@ def check_vertical_force(vertical: np.ndarray, source, *, plate_names: Iterable[
                                      f"contact (peak {peak / 1000:.4g} kN){bw}: the forces look "
                                      f"{factor:g} times too large (a unit or scale error)",
                              "export the forces in newtons (check the plate calibration and ANALOG:SCALE)")
+
+
+PELVIS_MARKERS = ("LASIS", "RASIS", "LPSIS", "RPSIS")
+"""HBM-Gait pelvis markers; every trial of a session needs at least one with data."""
+
+
+def check_marker_data(markers: Mapping[str, np.ndarray], source) -> None:
+    """Refuse a trial whose markers hold no position at all, or whose pelvis markers are all empty.
+
+    markers : HBM name -> (T, 3) float64 (NaN missing; readers already turned (0, 0, 0) into NaN).
+
+    Raises
+    ------
+    InputError
+        Every marker empty in every frame; or pelvis markers present by name but empty in every frame.
+    """
+    filled = {k for k, v in markers.items() if np.isfinite(np.asarray(v, dtype=float)).all(axis=1).any()}
+    if markers and not filled:
+        raise InputError(source, f"has {len(markers)} markers but no recorded position in any frame "
+                                 "(every sample is empty, NaN or 0, 0, 0)",
+                         "check that the right file was exported, with its marker trajectories")
+    pelvis = [n for n in PELVIS_MARKERS if n in markers]
+    if pelvis and not any(n in filled for n in pelvis):
+        raise InputError(source, f"has the pelvis markers {', '.join(pelvis)} but none of them holds a position "
+                                 "in any frame", "fill or relabel the pelvis markers in the capture software")

@@ -4,6 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from gaittool.errors import InputError
+from gaittool.io.plausibility import check_marker_data
 from gaittool.io.trial import Trial
 
 SUFFIXES = (".c3d", ".trc", ".txt", ".tsv")
@@ -35,9 +36,16 @@ def read_trial(
     Raises
     ------
     InputError
-        Missing file, unknown extension, or any reader error.
+        Missing file, unknown extension, any reader error, or markers without any recorded
+        position (:func:`gaittool.io.plausibility.check_marker_data`).
     """
     path = Path(path)
+    trial = _read(path, label_map=label_map, vertical=vertical, forward=forward, grf=grf)
+    check_marker_data(trial.markers, path)
+    return trial
+
+
+def _read(path: Path, *, label_map, vertical, forward, grf) -> Trial:
     if not path.exists():
         raise InputError(path, "does not exist", "check the file name and folder")
     if path.is_dir():
