@@ -98,6 +98,15 @@ def _load(path: str | Path):
     return c
 
 
+def _parsed(path: Path, group: str, fn, *args):
+    """``fn(*args)``, with a parameter array of the wrong size or type (a corrupt group) as one InputError."""
+    try:
+        return fn(*args)
+    except (ValueError, IndexError, TypeError) as exc:
+        raise InputError(path, f"has {group} parameters of inconsistent sizes or types ({exc})",
+                         "re-export the trial from the capture software") from None
+
+
 def _pvalue(params, group: str, name: str, default=None):
     g = params[group] if group in params else None
     if g is None or name not in g:
@@ -385,7 +394,7 @@ def read_c3d(
     a_labels = _strings(params, "ANALOG", "LABELS")
     a_labels = [s.strip() for s in a_labels] + [f"analog_{i}" for i in range(len(a_labels), analogs.shape[0])]
     a_units = [s.strip() for s in _strings(params, "ANALOG", "UNITS")]
-    plates, taken = _read_plates(params, analogs, a_units, ls, rate_a, path)
+    plates, taken = _parsed(path, "FORCE_PLATFORM", _read_plates, params, analogs, a_units, ls, rate_a, path)
     free = [i for i in range(analogs.shape[0]) if i not in taken]
     names = _unique([a_labels[i] for i in free])
     other: dict[str, np.ndarray] = {}
@@ -416,10 +425,10 @@ def read_c3d(
     plates = [replace(p, corners=rotate(R, p.corners)) for p in plates]
 
     first_frame = int(header["points"]["first_frame"])
-    events = _read_events(params, first_frame / rate)
+    events = _parsed(path, "EVENT", _read_events, params, first_frame / rate)
     return Trial(
         markers=markers, rate=rate, analogs=other, analog_rate=rate_a, force_plates=tuple(plates),
-        events=events, belt_speeds=belts, subject=_read_subject(params), rotation=R,
+        events=events, belt_speeds=belts, subject=_parsed(path, "PROCESSING", _read_subject, params), rotation=R,
         source=str(path), source_hash=file_hash(path), original_labels=original,
     )
 

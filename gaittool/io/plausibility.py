@@ -203,8 +203,10 @@ def check_marker_data(markers: Mapping[str, np.ndarray], source) -> None:
     Raises
     ------
     InputError
-        Every marker empty in every frame; or pelvis markers present by name but empty in every frame.
+        No markers or no frames; every marker empty in every frame; or pelvis markers present by name but empty in every frame.
     """
+    if not markers or not len(next(iter(markers.values()))):
+        raise InputError(source, "has no marker frames", "check that the right file was exported, with its markers")
     filled = {k for k, v in markers.items() if np.isfinite(np.asarray(v, dtype=float)).all(axis=1).any()}
     if markers and not filled:
         raise InputError(source, f"has {len(markers)} markers but no recorded position in any frame "

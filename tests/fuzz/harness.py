@@ -42,8 +42,12 @@ def trial_is_sane(trial) -> str:
     return ""
 
 
-def run_case(fn, path: Path, *, memory: int = MEMORY_HEADROOM, seconds: int = TIME_LIMIT_S) -> tuple[str, str]:
-    """Run ``fn(path)`` in a forked child; return ``(outcome, detail)``."""
+def run_case(fn, path: Path, *, memory: int = MEMORY_HEADROOM, seconds: int = TIME_LIMIT_S,
+             names: tuple[str, ...] = ()) -> tuple[str, str]:
+    """Run ``fn(path)`` in a forked child; return ``(outcome, detail)``.
+
+    A GaitError is a clear error when its sentence names ``path`` or one of ``names`` (files read with it).
+    """
     r, w = os.pipe()
     pid = os.fork()
     if pid == 0:  # child
@@ -52,7 +56,7 @@ def run_case(fn, path: Path, *, memory: int = MEMORY_HEADROOM, seconds: int = TI
             limit = _address_space() + memory
             resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
             resource.setrlimit(resource.RLIMIT_CPU, (seconds, seconds + 1))
-            outcome = _classify(fn, path)
+            outcome = _classify(fn, path, (path.name,) + tuple(names))
         except BaseException as exc:  # noqa: BLE001 - the child reports everything to the parent
             outcome = ("crash", f"{type(exc).__name__}: {exc}"[:300])
         with os.fdopen(w, "wb") as fh:
@@ -70,13 +74,13 @@ def run_case(fn, path: Path, *, memory: int = MEMORY_HEADROOM, seconds: int = TI
     outcome = pickle.loads(data)
     if outcome[0] == "runaway" and memory < BIG_MEMORY:
         # one allocation past the limit: an impossible size (fails at any limit) is a refusal, not a runaway
-        again = run_case(fn, path, memory=BIG_MEMORY, seconds=seconds)
+        again = run_case(fn, path, memory=BIG_MEMORY, seconds=seconds, names=names)
         if again[0] == "error":
             return again
     return outcome
 
 
-def _classify(fn, path: Path) -> tuple[str, str]:
+def _classify(fn, path: Path, names: tuple[str, ...]) -> tuple[str, str]:
     from gaittool.errors import GaitError
 
     try:
@@ -87,7 +91,7 @@ def _classify(fn, path: Path) -> tuple[str, str]:
         text = str(exc)
         if "more memory than" in text or "bad_alloc" in text:  # an allocation hit the memory limit
             return "runaway", text
-        if path.name not in text:
+        if not any(name in text for name in names):
             return "crash", f"error without the file name: {text}"
         return "error", text
     problem = trial_is_sane(result) if hasattr(result, "markers") else ""
