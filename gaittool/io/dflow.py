@@ -31,7 +31,7 @@ import numpy as np
 from gaittool.errors import InputError
 from gaittool.io.frame import canonical_frame, rotate
 from gaittool.io.labels import apply_label_map
-from gaittool.io.plausibility import check_marker_units, check_unique_labels
+from gaittool.io.plausibility import check_marker_units, check_unique_labels, first_non_number
 from gaittool.io.mot import lab_force_plate, rotate_plate
 from gaittool.io.trial import Event, Trial, file_hash
 
@@ -117,7 +117,7 @@ def _numbers(path: Path, rows: list[list[str]], width: int) -> np.ndarray:
     try:
         return np.where(text == "", "nan", text).astype(float)
     except ValueError:
-        raise InputError(path, "has a value that is not a number in its data rows",
+        raise InputError(path, f"has {first_non_number(text)}, which is not a number",
                          "repair or re-export the D-Flow file") from None
 
 

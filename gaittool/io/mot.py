@@ -22,6 +22,7 @@ import numpy as np
 
 from gaittool.errors import InputError
 from gaittool.io.frame import rotate
+from gaittool.io.plausibility import first_non_number
 from gaittool.io.trial import ForcePlate
 
 COP_LOAD = 20.0
@@ -107,7 +108,8 @@ def _read_table(path: Path) -> tuple[list[str], np.ndarray]:
     try:
         data = np.array(rows, dtype=float)
     except ValueError:
-        raise InputError(path, "has a value that is not a number in its data rows", "repair or re-export the .mot file") from None
+        raise InputError(path, f"has {first_non_number(rows)}, which is not a number",
+                         "repair or re-export the .mot file") from None
     return names, data
 
 

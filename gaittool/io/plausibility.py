@@ -216,3 +216,15 @@ def check_marker_data(markers: Mapping[str, np.ndarray], source) -> None:
     if pelvis and not any(n in filled for n in pelvis):
         raise InputError(source, f"has the pelvis markers {', '.join(pelvis)} but none of them holds a position "
                                  "in any frame", "fill or relabel the pelvis markers in the capture software")
+
+
+def first_non_number(text: np.ndarray) -> str:
+    """Where the first field of a 2-D array of number strings that is not a number sits, for a message:
+    ``"'1x.5' on data row 7"`` (empty and ``nan`` fields count as numbers)."""
+    for r, row in enumerate(text):
+        for v in row:
+            try:
+                float(v or "nan")
+            except ValueError:
+                return f"{str(v)[:20]!r} on data row {r + 1}"
+    return "a field"

@@ -23,7 +23,7 @@ import numpy as np
 from gaittool.errors import InputError
 from gaittool.io.frame import canonical_frame, rotate
 from gaittool.io.labels import apply_label_map
-from gaittool.io.plausibility import check_marker_units, check_unique_labels
+from gaittool.io.plausibility import check_marker_units, check_unique_labels, first_non_number
 from gaittool.io.mot import lab_force_plate, read_grf_mot_timed, rotate_plate
 from gaittool.io.trial import Trial, file_hash
 
@@ -101,7 +101,8 @@ def read_trc(
     try:
         data = np.where(text == "", "nan", text).astype(float)
     except ValueError:
-        raise InputError(path, "has a value that is not a number in its data rows", "repair or re-export the TRC file") from None
+        raise InputError(path, f"has {first_non_number(text)}, which is not a number",
+                         "repair or re-export the TRC file") from None
     times = data[:, 1]
     xyz = data[:, 2:].reshape(len(data), n_markers, 3) * scale
     check_unique_labels(labels, path, label_map)

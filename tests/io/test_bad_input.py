@@ -207,6 +207,13 @@ def test_trc_cut_to_two_thirds_is_refused(tmp_path):
         read_trc(f)
 
 
+def test_a_flipped_digit_is_named_with_its_row(tmp_path):
+    f = _trc(tmp_path / "w.trc", T=10)
+    f.write_text(f.read_text().replace("\t112.0000\t", "\t11x.0000\t", 1))
+    with pytest.raises(InputError, match=r"w\.trc: has '11x\.0000' on data row 2, which is not a number"):
+        read_trc(f)
+
+
 def test_mot_cut_short_is_refused(tmp_path):
     from gaittool.io.mot import read_grf_mot
 
