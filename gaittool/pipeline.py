@@ -21,7 +21,7 @@ import numpy as np
 
 from gaittool._version import __version__
 from gaittool.errors import GaitError, GaitWarning, InputError, SolveError
-from gaittool.io.atomic import atomic_path
+from gaittool.io.atomic import atomic_path, output_errors
 from gaittool.io.read import read_trial
 from gaittool.io.plausibility import check_vertical_force
 from gaittool.io.trial import Trial, file_hash
@@ -264,7 +264,8 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
     results = _trial_results(session, model, model_file, model_hash, trial, name, inputs, options,
                              kin, grf, dyn, mus, gait)
     from gaittool.results.store import write_results
-    path = write_results(session.out_dir, results)
+    with output_errors(session.out_dir):
+        path = write_results(session.out_dir, results)
     progress(f"{name}: done", 1.0)
     return TrialOutputs(trial, kin, grf, dyn, mus, gait, results, path)
 
@@ -493,7 +494,8 @@ def report_session(session_dir: str | Path, *, out_pdf: str | Path | None = None
                       "warnings": model.calibration.get("warnings", [])},
             "conflicts": list(session.conflicts)}
     out = Path(out_pdf) if out_pdf else default_report_path(session)
-    path = write_report(results, session=info, template=tpl, normative=norm, out_pdf=out)
+    with output_errors(out):
+        path = write_report(results, session=info, template=tpl, normative=norm, out_pdf=out)
     if out_pdf is None:
         from gaittool.io.atomic import atomic_write_text
         atomic_write_text(out.with_suffix(".json"), json.dumps({"template": template, "gaittool_version": __version__}))

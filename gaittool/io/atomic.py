@@ -35,7 +35,8 @@ def output_error(path: str | os.PathLike, exc: OSError) -> OutputError:
 
 
 @contextlib.contextmanager
-def _as_output_error(path: Path) -> Iterator[None]:
+def output_errors(path: str | os.PathLike) -> Iterator[None]:
+    """Turn a disk OSError (full, read-only, denied, name too long) inside the block into an OutputError for ``path``."""
     try:
         yield
     except OutputError:
@@ -54,7 +55,7 @@ def atomic_write(path: str | os.PathLike, mode: str = "w", encoding: str | None 
     ``mode`` is ``"w"`` (text) or ``"wb"`` (binary).
     """
     path = Path(path)
-    with _as_output_error(path):
+    with output_errors(path):
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         os.chmod(tmp, _MODE)
@@ -88,7 +89,7 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     (ezc3d, matplotlib, reportlab); it is renamed over ``path`` on success.
     """
     path = Path(path)
-    with _as_output_error(path):
+    with output_errors(path):
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=suffix or path.suffix, dir=path.parent)
         os.close(fd)

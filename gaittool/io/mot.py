@@ -22,7 +22,7 @@ import numpy as np
 
 from gaittool.errors import InputError
 from gaittool.io.frame import rotate
-from gaittool.io.plausibility import first_non_number
+from gaittool.io.plausibility import check_vertical_force, first_non_number
 from gaittool.io.trial import ForcePlate
 
 COP_LOAD = 20.0
@@ -167,5 +167,6 @@ def read_grf_mot_timed(path: str | Path) -> tuple[tuple[ForcePlate, ...], float]
         if np.nanmedian(np.abs(p)) > 20.0:  # points written in mm
             p = p / 1000.0
         name = pre.rstrip("_") or f"plate{len(plates) + 1}"
+        check_vertical_force(f[:, 1], path, plate_names=[name])  # OpenSim: Y up
         plates.append(lab_force_plate(f, p, tq, analog_rate=rate, name=name, up_axis=1))
     return tuple(plates), float(t[0])

@@ -167,6 +167,18 @@ def test_plate_forces_times_1000_are_refused():
         check_vertical_force(1000 * fz[:, None], "w.mot", plate_names=["ground"])  # no mass: the 20 kN bound
 
 
+def test_mot_forces_times_1000_beside_a_trc_are_refused(tmp_path):
+    _trc(tmp_path / "w.trc")
+    rows = ["g", "version=1", "nRows=300", "nColumns=10", "inDegrees=yes", "endheader",
+            "time\tground_force_vx\tground_force_vy\tground_force_vz\tground_force_px\tground_force_py\t"
+            "ground_force_pz\tground_torque_x\tground_torque_y\tground_torque_z"]
+    fy = 1000 * np.clip(805.0 * np.sin(np.linspace(0, np.pi, 300)), 0, None)
+    rows += [f"{i / 1000:.4f}\t10\t{f:.2f}\t-5\t0.3\t0\t0.1\t0\t1.5\t0" for i, f in enumerate(fy)]
+    (tmp_path / "w_grf.mot").write_text("\n".join(rows) + "\n")
+    with pytest.raises(InputError, match=r"w_grf\.mot: has a mean vertical force of .* kN on ground .*peak 805 kN"):
+        read_trial(tmp_path / "w.trc")
+
+
 # ------------------------------------------------------------------------------------ 3. labels
 def test_trc_with_two_markers_of_one_name_is_refused(tmp_path):
     f = _trc(tmp_path / "w.trc", labels=("R.ASIS", "R.ASIS", "V.Sacral", "R.Heel"))
