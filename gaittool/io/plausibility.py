@@ -191,12 +191,15 @@ def check_vertical_force(vertical: np.ndarray, source, *, plate_names: Iterable[
                              "export the forces in newtons (check the plate calibration and ANALOG:SCALE)")
 
 
+INTER_ASIS_M = (0.08, 0.5)
+"""Plausible inter-ASIS distance (m), children to large adults (adults ≈ 0.2-0.3 m)."""
 PELVIS_MARKERS = ("LASIS", "RASIS", "LPSIS", "RPSIS")
 """HBM-Gait pelvis markers; every trial of a session needs at least one with data."""
 
 
 def check_marker_data(markers: Mapping[str, np.ndarray], source) -> None:
-    """Refuse a trial whose markers hold no position at all, or whose pelvis markers are all empty.
+    """Refuse a trial whose markers hold no position at all, or whose pelvis markers are all empty;
+    warn when the median inter-ASIS distance lies outside :data:`INTER_ASIS_M` (a swapped label).
 
     markers : HBM name -> (T, 3) float64 (NaN missing; readers already turned (0, 0, 0) into NaN).
 
@@ -216,6 +219,13 @@ def check_marker_data(markers: Mapping[str, np.ndarray], source) -> None:
     if pelvis and not any(n in filled for n in pelvis):
         raise InputError(source, f"has the pelvis markers {', '.join(pelvis)} but none of them holds a position "
                                  "in any frame", "fill or relabel the pelvis markers in the capture software")
+    if "LASIS" in filled and "RASIS" in filled:
+        d = np.linalg.norm(np.asarray(markers["LASIS"]) - np.asarray(markers["RASIS"]), axis=1)
+        width = float(np.nanmedian(d))
+        lo, hi = INTER_ASIS_M
+        if not lo <= width <= hi:
+            warnings.warn(f"{source}: the LASIS-RASIS distance is {width:.3g} m, outside the {lo}-{hi} m of a "
+                          "pelvis: check the pelvis marker labels and the unit", GaitWarning, stacklevel=3)
 
 
 def first_non_number(text: np.ndarray) -> str:

@@ -357,3 +357,12 @@ def test_empty_pelvis_markers_name_the_file(tmp_path):
     write_c3d(f, t.with_markers(markers))
     with pytest.raises(InputError, match=r"nopelvis\.c3d: has the pelvis markers LASIS, RASIS, LPSIS, RPSIS but none"):
         read_trial(f)
+
+
+def test_implausible_pelvis_width_warns_naming_the_file(tmp_path):
+    t = read_c3d(WALK)
+    markers = dict(t.markers, RASIS=t.markers["RHEE"])  # the heel labelled as the right ASIS
+    f = tmp_path / "swap.c3d"
+    write_c3d(f, t.with_markers(markers))
+    with pytest.warns(GaitWarning, match=r"swap\.c3d: the LASIS-RASIS distance is 0\.\d+ m, outside the 0\.08-0\.5 m"):
+        read_trial(f)
