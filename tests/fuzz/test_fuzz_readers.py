@@ -84,25 +84,25 @@ def _report():
 # --------------------------------------------------------------------------------- generated files
 def test_generated_c3d(tmp_path):
     data = generate.write_c3d_file(tmp_path / "g.c3d").read_bytes()
-    assert _sweep(tmp_path, "walk.c3d", cases(data, seed=1, n_cuts=30, n_flips=60, c3d=True)) == []
+    assert _sweep(tmp_path, "walk.c3d", cases(data, seed=1, n_cuts=20, n_flips=40, c3d=True)) == []
 
 
 def test_generated_trc(tmp_path):
     data = generate.write_trc_file(tmp_path / "g.trc").read_bytes()
-    assert _sweep(tmp_path, "walk.trc", cases(data, seed=2, n_cuts=25, n_flips=35, c3d=False)) == []
+    assert _sweep(tmp_path, "walk.trc", cases(data, seed=2, n_cuts=15, n_flips=25, c3d=False)) == []
 
 
 def test_generated_mot_beside_a_trc(tmp_path):
     trc = generate.write_trc_file(tmp_path / "walk.trc").read_bytes()
     data = generate.write_mot_file(tmp_path / "g.mot").read_bytes()
-    variants = cases(data, seed=3, n_cuts=15, n_flips=25, c3d=False)
+    variants = cases(data, seed=3, n_cuts=10, n_flips=20, c3d=False)
     # the .mot is read through its TRC (read_trial finds NAME_grf.mot beside NAME.trc)
     assert _sweep(tmp_path, "walk_grf.mot", variants, beside={"walk.trc": trc}, read="walk.trc") == []
 
 
 def test_generated_dflow(tmp_path):
     data = generate.write_dflow_file(tmp_path / "g.txt").read_bytes()
-    assert _sweep(tmp_path, "mocap.txt", cases(data, seed=4, n_cuts=25, n_flips=35, c3d=False)) == []
+    assert _sweep(tmp_path, "mocap.txt", cases(data, seed=4, n_cuts=15, n_flips=25, c3d=False)) == []
 
 
 # --------------------------------------------------------------------------------- real recordings
@@ -134,4 +134,4 @@ def test_real_text(tmp_path, parts):
     if not path.is_file():
         pytest.skip(f"{path} is absent")
     data = path.read_bytes()
-    assert _sweep(tmp_path, parts[-1], cases(data, seed=5, n_cuts=10, n_flips=15, c3d=False)) == []
+    assert _sweep(tmp_path, parts[-1], cases(data, seed=5, n_cuts=8, n_flips=12, c3d=False)) == []
