@@ -171,6 +171,9 @@ def _check_value(path, section: str, key: str, value, typ):
             raise InputError(path, f"has {where} = {value!r}, not a number", f"write {key} as a number in {_RANGES[key][2]}")
         lo, hi, unit = _RANGES[key]
         if not lo < value <= hi:
+            if key == "cutoff_hz":  # the filter's own limit (manual §5.1), so the TOML check and the filter agree
+                raise InputError(path, f"has {where} = {value}, outside the (0, {hi:g}] Hz the HBM filter allows",
+                                 f"choose a cutoff of at most {hi:g} Hz (6 Hz is the gait default)")
             raise InputError(path, f"has {where} = {value}, outside the plausible range ({lo}, {hi}] {unit}",
                              f"give {key} in {unit}" + (" (SI units, not mm or cm)" if unit == "m" else ""))
         return float(value)

@@ -256,7 +256,8 @@ def test_toml_cutoff_above_the_filter_limit_is_refused_naming_the_file(tmp_path)
     f.write_text(f"[filter]\ncutoff_hz = {MAX_CUTOFF_HZ}\n")
     assert parse_session_toml(f).filter.cutoff_hz == MAX_CUTOFF_HZ
     f.write_text("[filter]\ncutoff_hz = 100\n")
-    with pytest.raises(InputError, match=r"session\.toml: has \[filter\] cutoff_hz = 100, outside .*20\.0\] Hz"):
+    with pytest.raises(InputError, match=r"session\.toml: has \[filter\] cutoff_hz = 100, outside the \(0, 20\] Hz the HBM filter allows; "
+                                         r"choose a cutoff of at most 20 Hz"):
         parse_session_toml(f)
 
 
