@@ -140,6 +140,12 @@ def read_c3d_layout(path: str | Path) -> C3DLayout:
     for what, rate in (("POINT:RATE", point_rate), ("ANALOG:RATE", analog_rate)):
         if not (np.isfinite(rate) and 0 <= rate <= 1e6):
             raise _refuse(path, f"its {what} is {rate:g} Hz")
+    if analog_used and analog_rate > 0 and point_rate > 0:
+        per_frame = analog_per_frame // analog_used
+        if abs(analog_rate - per_frame * point_rate) > 0.01 * analog_rate:
+            raise _refuse(path, f"its {analog_per_frame} analog values a frame make {per_frame} samples of "
+                                f"{analog_used} channels (ANALOG:USED), which at {point_rate:g} Hz is not its "
+                                f"ANALOG:RATE {analog_rate:g} Hz")
     layout = C3DLayout(n_points=n_points, analog_per_frame=analog_per_frame, n_frames=n_frames,
                        data_start=data_start, is_float=scale < 0, point_rate=point_rate,
                        analog_rate=analog_rate, analog_used=analog_used)

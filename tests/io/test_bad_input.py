@@ -96,6 +96,18 @@ def test_c3d_char_parameter_without_dimensions_is_refused(tmp_path):
         read_c3d(f)
 
 
+@pytest.mark.parametrize("used, words", [
+    (17, "its header has 180 analog values a frame, not a multiple of ANALOG:USED 17"),
+    (36, "ANALOG:SCALE has 18 values for 36 analog channels"),
+    (9, r"its 180 analog values a frame make 20 samples of 9 channels \(ANALOG:USED\), which at 100 Hz is not "
+        r"its ANALOG:RATE 1000 Hz")])
+def test_c3d_analog_used_disagreeing_with_the_header_is_refused(tmp_path, used, words):
+    # walk01: 18 channels x 10 samples a frame at 100 Hz = ANALOG:RATE 1000 Hz
+    f = _patched(tmp_path, "aused.c3d", "ANALOG", "USED", struct.pack("<h", used))
+    with pytest.raises(InputError, match=rf"aused\.c3d: is truncated or corrupt: {words}"):
+        read_c3d(f)
+
+
 # ------------------------------------------------------------------------------------ 2. units
 def test_c3d_millimetres_under_metres_is_refused_naming_the_unit(tmp_path):
     f = _patched(tmp_path, "units.c3d", "POINT", "UNITS", b"m ")
