@@ -380,8 +380,11 @@ def read_c3d(
     check_unique_labels([strip_prefix(s) for s in _strings(params, "POINT", "LABELS")[: len(labels)]
                          if strip_prefix(s) not in model], path, label_map)
     units = _pvalue(params, "POINT", "UNITS")
+    tagged = _strings(params, _CANONICAL_TAG[0], _CANONICAL_TAG[1])
+    written_by_gaittool = bool(tagged) and tagged[0].strip().lower() == _CANONICAL_TAG[2]
     check_marker_units(raw_markers, path, unit=str(units[0]).strip() if units and str(units[0]).strip() else "mm",
-                       fix="set POINT:UNITS to the unit the capture system wrote, or re-export the trial")
+                       fix="set POINT:UNITS to the unit the capture system wrote, or re-export the trial",
+                       size=not written_by_gaittool)
     markers, original = apply_label_map(raw_markers, label_map)
 
     # analogs and plates (file frame)
@@ -413,9 +416,8 @@ def read_c3d(
             other[name] = analogs[i].copy()
 
     # canonical frame
-    tagged = _strings(params, _CANONICAL_TAG[0], _CANONICAL_TAG[1])
     y_screen = _strings(params, "POINT", "Y_SCREEN")
-    if tagged and tagged[0].strip().lower() == _CANONICAL_TAG[2] and vertical is None and forward is None:
+    if written_by_gaittool and vertical is None and forward is None:
         R = np.eye(3)
     else:
         R = canonical_frame(markers, vertical=vertical, forward=forward,

@@ -111,7 +111,7 @@ def marker_extent(markers: Mapping[str, np.ndarray]) -> float:
     return float(np.median((hi - lo).max(axis=1)))
 
 
-def check_marker_units(markers: Mapping[str, np.ndarray], source, *, unit: str, fix: str) -> None:
+def check_marker_units(markers: Mapping[str, np.ndarray], source, *, unit: str, fix: str, size: bool = True) -> None:
     """Refuse markers (already scaled to metres by the declared ``unit``) whose size is not a person's.
 
     Parameters
@@ -122,6 +122,10 @@ def check_marker_units(markers: Mapping[str, np.ndarray], source, *, unit: str, 
         The unit the file declared (``"mm"``, ``"cm"``, ``"m"``), for the message.
     fix : str
         How to set the unit in this format (``"set POINT:UNITS to mm"``).
+    size : bool
+        Check the size against a person's (False for files gaittool wrote itself, whose unit
+        comes from SI data; the 100 m bound still applies). A cloud of extent 0 (all markers
+        at one point) says nothing about the unit and passes.
 
     Raises
     ------
@@ -131,7 +135,7 @@ def check_marker_units(markers: Mapping[str, np.ndarray], source, *, unit: str, 
     """
     extent = marker_extent(markers)
     lo, hi = BODY_EXTENT_M
-    if np.isfinite(extent) and not lo <= extent <= hi:
+    if size and np.isfinite(extent) and extent > 0 and not lo <= extent <= hi:
         factor = 10.0 ** np.round(np.log10(extent / 1.0))
         declared = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}.get(unit, 1.0)
         likely = min(_LENGTH_UNITS, key=lambda s: abs(np.log10(s) - np.log10(declared / factor)))

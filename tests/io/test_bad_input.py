@@ -43,8 +43,8 @@ def _records(data: bytes):
         pos = pos + 2 + abs(nchar) + off
 
 
-def _patched(tmp_path, name, group, param, raw: bytes) -> Path:
-    data = bytearray(WALK.read_bytes())
+def _patched(tmp_path, name, group, param, raw: bytes, source: Path = WALK) -> Path:
+    data = bytearray(source.read_bytes())
     at = next(d for g, n, d, _ in _records(bytes(data)) if g == group and n == param)
     data[at:at + len(raw)] = raw
     out = tmp_path / name
@@ -110,7 +110,9 @@ def test_c3d_analog_used_disagreeing_with_the_header_is_refused(tmp_path, used, 
 
 # ------------------------------------------------------------------------------------ 2. units
 def test_c3d_millimetres_under_metres_is_refused_naming_the_unit(tmp_path):
-    f = _patched(tmp_path, "units.c3d", "POINT", "UNITS", b"m ")
+    plain = tmp_path / "plain.c3d"  # not tagged as written by gaittool (whose own files skip the size check)
+    write_c3d(plain, read_c3d(WALK), mark_canonical=False)
+    f = _patched(tmp_path, "units.c3d", "POINT", "UNITS", b"m ", source=plain)
     with pytest.raises(InputError, match=r"units\.c3d: holds markers spanning 1\.\d+e\+03 m .*look like mm, not m"):
         read_c3d(f)
 
