@@ -33,6 +33,8 @@ from gaittool.errors import InputError
 
 _BLOCK = 512
 _PROCESSORS = {84: "<", 85: "<", 86: ">"}
+_MAX_DIMS = 7
+"""Most dimensions a C3D parameter may have (C3D user guide, ch. 3); ezc3d spins on more."""
 _MAX_RECORDS = 10_000
 """More parameter records than any capture system writes: a corrupt section, not a file."""
 
@@ -197,7 +199,7 @@ def _parameters(section: bytes, order: str, processor: int, path: Path) -> dict[
             if body + 2 > nxt:
                 raise _refuse(path, f"parameter {name} runs past its record")
             typ, ndims = struct.unpack("bb", section[body:body + 2])
-            if typ not in (-1, 1, 2, 4) or ndims < 0 or (typ == -1 and ndims == 0):
+            if typ not in (-1, 1, 2, 4) or not 0 <= ndims <= _MAX_DIMS or (typ == -1 and ndims == 0):
                 raise _refuse(path, f"parameter {name} has data type {typ} and {ndims} dimensions")
             dims = tuple(section[body + 2:body + 2 + ndims])
             param = _Param(typ, dims, None)

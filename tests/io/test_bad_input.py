@@ -108,6 +108,18 @@ def test_c3d_analog_used_disagreeing_with_the_header_is_refused(tmp_path, used, 
         read_c3d(f)
 
 
+def test_c3d_parameter_with_more_than_seven_dimensions_is_refused(tmp_path):
+    # FORCE_PLATFORM:CORNERS (3 x 4 x 3) with its dimension count flipped from 3 to 19: ezc3d spun for > 10 s
+    data = bytearray(WALK.read_bytes())
+    at = next(d for g, n, d, _ in _records(bytes(data)) if g == "FORCE_PLATFORM" and n == "CORNERS")
+    data[at - 4] = 19
+    f = tmp_path / "dims.c3d"
+    f.write_bytes(bytes(data))
+    with pytest.raises(InputError, match=r"dims\.c3d: is truncated or corrupt: parameter CORNERS has data type 4 "
+                                         r"and 19 dimensions"):
+        read_c3d(f)
+
+
 # ------------------------------------------------------------------------------------ 2. units
 def test_c3d_millimetres_under_metres_is_refused_naming_the_unit(tmp_path):
     plain = tmp_path / "plain.c3d"  # not tagged as written by gaittool (whose own files skip the size check)
