@@ -21,8 +21,9 @@ import numpy as np
 
 from gaittool._version import __version__
 from gaittool.errors import GaitError, GaitWarning, InputError, SolveError
-from gaittool.io.atomic import atomic_path
+from gaittool.io.atomic import atomic_path, output_errors
 from gaittool.io.read import read_trial
+from gaittool.io.plausibility import check_vertical_force
 from gaittool.io.trial import Trial, file_hash
 from gaittool.model.skeleton import Model
 from gaittool.results.data import Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult, TrialResults
@@ -83,9 +84,20 @@ def _read(session: Session, path: Path) -> Trial:
     return with_belt_speed(trial, session.config)
 
 
+_NAME_CHARS = 64
+"""Longest subject part of a file name (a 100,000-character name must not reach the file system)."""
+
+
 def _subject_name(session: Session) -> str:
-    name = session.subject.get("name") or session.folder.name
-    return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in str(name)) or "subject"
+    """The subject's name as a safe file-name part: ASCII letters, digits, ``-`` and ``_``, at most 64
+    characters (a longer name is cut and given 8 hex digits of its SHA-256, so names stay distinct)."""
+    import hashlib
+
+    name = str(session.subject.get("name") or session.folder.name)
+    safe = "".join(ch if (ch.isascii() and ch.isalnum()) or ch in "-_" else "_" for ch in name) or "subject"
+    if len(safe) > _NAME_CHARS:
+        safe = safe[: _NAME_CHARS - 9] + "_" + hashlib.sha256(name.encode("utf-8", "surrogatepass")).hexdigest()[:8]
+    return safe
 
 
 def model_path(session: Session) -> Path:
@@ -272,6 +284,8 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
                             "threshold": options.threshold_n, "version": __version__}, sort_keys=True)
     cache = _cache_path(session, trial_path)
     grf = _plate_loads(session, trial, options)
+    if grf is not None:
+        check_vertical_force(grf.force[..., 2], trial.source, plate_names=grf.plate_names, mass=model.body_mass)
     cached = None if force else _load_cache(cache, solve_key, trial, model.body_mass)
     if cached is not None:
         kin, dyn, mus = cached
@@ -285,7 +299,8 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
     results = _trial_results(session, model, model_file, model_hash, trial, name, inputs, options,
                              kin, grf, dyn, mus, gait)
     from gaittool.results.store import write_results
-    path = write_results(session.out_dir, results)
+    with output_errors(session.out_dir):
+        path = write_results(session.out_dir, results)
     progress(f"{name}: done", 1.0)
     return TrialOutputs(trial, kin, grf, dyn, mus, gait, results, path)
 
@@ -556,7 +571,8 @@ def report_session(session_dir: str | Path, *, out_pdf: str | Path | None = None
     if out_pdf is None and not force and _report_is_current(session, out, template, normative):
         progress("report up to date", 1.0)  # nothing changed: the PDF is left as it is
         return out
-    path = write_report(results, session=info, template=tpl, normative=norm, out_pdf=out)
+    with output_errors(out):
+        path = write_report(results, session=info, template=tpl, normative=norm, out_pdf=out)
     if out_pdf is None:
         from gaittool.io.atomic import atomic_write_text
         atomic_write_text(_stamp_path(out), json.dumps(_report_stamp(session, template, normative), indent=1))

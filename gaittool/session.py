@@ -38,6 +38,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from gaittool.errors import InputError
+from gaittool.signal.butterworth import MAX_CUTOFF_HZ
 
 SESSION_FILE = "session.toml"
 OUTPUT_DIR = "gaittool"
@@ -165,7 +166,7 @@ _SECTIONS = {"subject": SubjectConfig, "trials": TrialsConfig, "treadmill": Trea
 _RANGES = {"mass": (0.0, 500.0, "kg"), "height": (0.3, 3.0, "m"), "left_knee_width": (0.0, 0.4, "m"),
            "right_knee_width": (0.0, 0.4, "m"), "left_ankle_width": (0.0, 0.3, "m"),
            "right_ankle_width": (0.0, 0.3, "m"), "marker_diameter": (0.0, 0.05, "m"),
-           "belt_speed": (0.0, 10.0, "m/s"), "cutoff_hz": (0.0, 1000.0, "Hz")}
+           "belt_speed": (0.0, 10.0, "m/s"), "cutoff_hz": (0.0, MAX_CUTOFF_HZ, "Hz")}
 _CHOICES = {"sex": ("male", "female"), "mode": ("zero-lag", "state-variable"),
             "hip_method": ("harrington", "functional"), "angle_convention": ("hbm", "pig")}
 
@@ -183,6 +184,9 @@ def _check_value(path, section: str, key: str, value, typ):
             raise InputError(path, f"has {where} = {value!r}, not a number", f"write {key} as a number in {_RANGES[key][2]}")
         lo, hi, unit = _RANGES[key]
         if not lo < value <= hi:
+            if key == "cutoff_hz":  # the filter's own limit (manual §5.1), so the TOML check and the filter agree
+                raise InputError(path, f"has {where} = {value}, outside the (0, {hi:g}] Hz the HBM filter allows",
+                                 f"choose a cutoff of at most {hi:g} Hz (6 Hz is the gait default)")
             raise InputError(path, f"has {where} = {value}, outside the plausible range ({lo}, {hi}] {unit}",
                              f"give {key} in {unit}" + (" (SI units, not mm or cm)" if unit == "m" else ""))
         return float(value)
@@ -229,6 +233,9 @@ def parse_session_toml(path: str | Path) -> SessionConfig:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise InputError(path, f"is not valid TOML ({exc})", "fix the syntax (key = value, [section])") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(path, f"is not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset {exc.start})",
+                         "save it as UTF-8 in your editor") from None
     except OSError as exc:
         raise InputError(path, f"cannot be read ({exc.strerror})", "check the file and its permissions") from None
     parts: dict = {}

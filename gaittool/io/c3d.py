@@ -39,8 +39,10 @@ import numpy as np
 
 from gaittool.errors import InputError
 from gaittool.io.atomic import atomic_path
+from gaittool.io.c3d_header import read_c3d_layout
 from gaittool.io.frame import canonical_frame, rotate
 from gaittool.io.labels import apply_label_map, strip_prefix
+from gaittool.io.plausibility import check_marker_units, check_unique_labels
 from gaittool.io.trial import Event, ForcePlate, Trial, file_hash
 
 SUPPORTED_PLATE_TYPES = (2, 3, 4)
@@ -83,46 +85,26 @@ def _load(path: str | Path):
     p = Path(path)
     if not p.is_file():
         raise InputError(p, "does not exist", "check the file name and folder")
-    with open(p, "rb") as fh:
-        head = fh.read(512)
-    if len(head) < 512 or head[1] != 0x50:  # byte 2 of every C3D header is 0x50
-        raise InputError(p, "is not a C3D file (its header lacks the C3D signature)",
-                         "check that you picked the right file, or re-export it as C3D")
+    read_c3d_layout(p)  # bounded check of the counts against the file size before ezc3d allocates
     try:
         c = ezc3d.c3d(str(p), extract_forceplat_data=False)
     except (RuntimeError, ValueError, IndexError, OverflowError, MemoryError, TypeError, OSError) as exc:
         msg = str(exc).strip().splitlines()[0][:120] if str(exc).strip() else type(exc).__name__
+        if "bad_alloc" in msg or isinstance(exc, MemoryError):
+            raise InputError(p, "is corrupt: one of its counts asks for more memory than any trial needs",
+                             "re-export the trial from the capture software") from None
         raise InputError(p, f"is truncated or corrupt and ezc3d cannot read it ({msg})",
                          "re-export the trial from the capture software") from None
-    _check_size(p, c)
     return c
 
 
-def _check_size(p: Path, c) -> None:
-    """ezc3d stops quietly at the end of a file cut inside its data: compare the size the raw header promises.
-
-    C3D header words (16-bit): 2 points, 3 analog values per frame, 4/5 first/last
-    frame, 9 first data block; the parameter section's 4th byte gives the processor
-    (86 = MIPS, big-endian). Float data (POINT:SCALE < 0) use 4 bytes a value, integers 2.
-    """
-    import struct
-
-    with open(p, "rb") as fh:
-        head = fh.read(512)
-        fh.seek((head[0] - 1) * 512)
-        proc = fh.read(4)
-    order = ">" if len(proc) == 4 and proc[3] == 86 else "<"
-    n_points, n_analog, first, last = struct.unpack(order + "4H", head[2:10])
-    data_start = struct.unpack(order + "H", head[16:18])[0]
-    scale = _pvalue(c["parameters"], "POINT", "SCALE")
-    if last < first or data_start < 2 or scale is None or np.size(scale) == 0:
-        return
-    word = 4 if float(np.ravel(scale)[0]) < 0 else 2
-    need = (data_start - 1) * 512 + (last - first + 1) * word * (4 * n_points + n_analog)
-    have = p.stat().st_size
-    if have < need:
-        raise InputError(p, f"is truncated: it has {have} bytes where its header promises {need}",
-                         "copy the file again or re-export the trial from the capture software")
+def _parsed(path: Path, group: str, fn, *args):
+    """``fn(*args)``, with a parameter array of the wrong size or type (a corrupt group) as one InputError."""
+    try:
+        return fn(*args)
+    except (ValueError, IndexError, TypeError) as exc:
+        raise InputError(path, f"has {group} parameters of inconsistent sizes or types ({exc})",
+                         "re-export the trial from the capture software") from None
 
 
 def _pvalue(params, group: str, name: str, default=None):
@@ -221,8 +203,17 @@ def _read_plates(params, analogs: np.ndarray, units: list[str], length_scale: fl
                                      "cannot convert (types 2, 3, 4 and 5 only)",
                              "re-export the plates as type 2 (forces and moments) from the capture software")
         k = 8 if typ in (3, 5) else 6
+        listed = idx[idx > 0]
+        if len(listed) < k:
+            raise InputError(source, f"has force plate {i + 1} of FORCE_PLATFORM:TYPE {typ}, which needs {k} "
+                                     f"analog channels, but FORCE_PLATFORM:CHANNEL lists {len(listed)} "
+                                     f"({listed.tolist()})",
+                             "set the plate's TYPE to match its channels (2 or 4 for 6, 3 for 8) and export again")
+        if n_ch == 0:
+            raise InputError(source, f"has {n} force plates but no analog data (ANALOG:RATE {rate_a:g} Hz)",
+                             "re-export the trial with its analog (force plate) data and ANALOG:RATE")
         idx = idx[:k] - 1
-        if len(idx) < k or np.any(idx < 0) or np.any(idx >= n_ch):
+        if np.any(idx < 0) or np.any(idx >= n_ch):
             raise InputError(source, f"has force plate {i + 1} with FORCE_PLATFORM:CHANNEL {(idx + 1).tolist()} "
                                      f"outside the {n_ch} analog channels",
                              "re-export the trial with its force-plate channels")
@@ -398,16 +389,27 @@ def read_c3d(
     xyz[zero] = np.nan
     raw_markers = {lab: xyz[i] for i, lab in enumerate(labels)
                    if lab not in model and not lab.startswith("*")}
+    check_unique_labels([strip_prefix(s) for s in _strings(params, "POINT", "LABELS")[: len(labels)]
+                         if strip_prefix(s) not in model], path, label_map)
+    units = _pvalue(params, "POINT", "UNITS")
+    tagged = _strings(params, _CANONICAL_TAG[0], _CANONICAL_TAG[1])
+    written_by_gaittool = bool(tagged) and tagged[0].strip().lower() == _CANONICAL_TAG[2]
+    check_marker_units(raw_markers, path, unit=str(units[0]).strip() if units and str(units[0]).strip() else "mm",
+                       fix="set POINT:UNITS to the unit the capture system wrote, or re-export the trial",
+                       size=not written_by_gaittool)
     markers, original = apply_label_map(raw_markers, label_map)
 
     # analogs and plates (file frame)
     analogs = np.asarray(c["data"]["analogs"], dtype=float)
     analogs = analogs[0] if analogs.ndim == 3 else np.zeros((0, 0))
     rate_a = float(header["analogs"]["frame_rate"]) if analogs.shape[0] else 0.0
+    if analogs.shape[0] and analogs.shape[1] and not rate_a > 0:
+        raise InputError(path, f"has {analogs.shape[0]} analog channels but ANALOG:RATE {rate_a:g} Hz",
+                         "set ANALOG:RATE to the analog sampling rate (a multiple of the marker rate) and export again")
     a_labels = _strings(params, "ANALOG", "LABELS")
     a_labels = [s.strip() for s in a_labels] + [f"analog_{i}" for i in range(len(a_labels), analogs.shape[0])]
     a_units = [s.strip() for s in _strings(params, "ANALOG", "UNITS")]
-    plates, taken = _read_plates(params, analogs, a_units, ls, rate_a, path)
+    plates, taken = _parsed(path, "FORCE_PLATFORM", _read_plates, params, analogs, a_units, ls, rate_a, path)
     free = [i for i in range(analogs.shape[0]) if i not in taken]
     names = _unique([a_labels[i] for i in free])
     other: dict[str, np.ndarray] = {}
@@ -426,9 +428,8 @@ def read_c3d(
             other[name] = analogs[i].copy()
 
     # canonical frame
-    tagged = _strings(params, _CANONICAL_TAG[0], _CANONICAL_TAG[1])
     y_screen = _strings(params, "POINT", "Y_SCREEN")
-    if tagged and tagged[0].strip().lower() == _CANONICAL_TAG[2] and vertical is None and forward is None:
+    if written_by_gaittool and vertical is None and forward is None:
         R = np.eye(3)
     else:
         R = canonical_frame(markers, vertical=vertical, forward=forward,
@@ -438,10 +439,10 @@ def read_c3d(
     plates = [replace(p, corners=rotate(R, p.corners)) for p in plates]
 
     first_frame = int(header["points"]["first_frame"])
-    events = _read_events(params, first_frame / rate)
+    events = _parsed(path, "EVENT", _read_events, params, first_frame / rate)
     return Trial(
         markers=markers, rate=rate, analogs=other, analog_rate=rate_a, force_plates=tuple(plates),
-        events=events, belt_speeds=belts, subject=_read_subject(params), rotation=R,
+        events=events, belt_speeds=belts, subject=_parsed(path, "PROCESSING", _read_subject, params), rotation=R,
         source=str(path), source_hash=file_hash(path), original_labels=original,
     )
 

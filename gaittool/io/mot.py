@@ -22,6 +22,7 @@ import numpy as np
 
 from gaittool.errors import InputError
 from gaittool.io.frame import rotate
+from gaittool.io.plausibility import check_vertical_force, first_non_number
 from gaittool.io.trial import ForcePlate
 
 COP_LOAD = 20.0
@@ -73,6 +74,17 @@ def rotate_plate(plate: ForcePlate, R: np.ndarray) -> ForcePlate:
                            analog_rate=plate.analog_rate, name=plate.name, up_axis=2)
 
 
+_ROWS = re.compile(r"^\s*(?:datarows|nrows)\s*[=\s]\s*(\d+)\s*$", re.IGNORECASE)
+
+
+def _declared_rows(header: list[str]) -> int | None:
+    """The row count an OpenSim header declares (``nRows=N`` or ``datarows N``), or None."""
+    for line in header:
+        if (m := _ROWS.match(line)):
+            return int(m.group(1))
+    return None
+
+
 def _read_table(path: Path) -> tuple[list[str], np.ndarray]:
     if not path.is_file():
         raise InputError(path, "does not exist", "check the file name and folder")
@@ -85,6 +97,10 @@ def _read_table(path: Path) -> tuple[list[str], np.ndarray]:
     rows = [ln.split() for ln in lines[end + 2:] if ln.strip()]
     if not rows:
         raise InputError(path, "has no data rows", "export the ground reaction forces again")
+    declared = _declared_rows(lines[:end])
+    if declared is not None and len(rows) < declared:
+        raise InputError(path, f"has {len(rows)} data rows where its header says {declared}, so it looks truncated",
+                         "copy the file again or export the ground reaction forces again")
     bad = next((i for i, r in enumerate(rows) if len(r) != len(names)), None)
     if bad is not None:
         raise InputError(path, f"has {len(rows[bad])} values on data row {bad + 1} but {len(names)} column names",
@@ -92,7 +108,8 @@ def _read_table(path: Path) -> tuple[list[str], np.ndarray]:
     try:
         data = np.array(rows, dtype=float)
     except ValueError:
-        raise InputError(path, "has a value that is not a number in its data rows", "repair or re-export the .mot file") from None
+        raise InputError(path, f"has {first_non_number(rows)}, which is not a number",
+                         "repair or re-export the .mot file") from None
     return names, data
 
 
@@ -150,5 +167,6 @@ def read_grf_mot_timed(path: str | Path) -> tuple[tuple[ForcePlate, ...], float]
         if np.nanmedian(np.abs(p)) > 20.0:  # points written in mm
             p = p / 1000.0
         name = pre.rstrip("_") or f"plate{len(plates) + 1}"
+        check_vertical_force(f[:, 1], path, plate_names=[name])  # OpenSim: Y up
         plates.append(lab_force_plate(f, p, tq, analog_rate=rate, name=name, up_axis=1))
     return tuple(plates), float(t[0])
