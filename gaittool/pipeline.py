@@ -88,16 +88,20 @@ _NAME_CHARS = 64
 """Longest subject part of a file name (a 100,000-character name must not reach the file system)."""
 
 
-def _subject_name(session: Session) -> str:
-    """The subject's name as a safe file-name part: ASCII letters, digits, ``-`` and ``_``, at most 64
-    characters (a longer name is cut and given 8 hex digits of its SHA-256, so names stay distinct)."""
+def _safe_name(text: str) -> str:
+    """``text`` as a safe file-name part: ASCII letters, digits, ``-`` and ``_``, at most 64 characters
+    (a longer text is cut and given 8 hex digits of its SHA-256, so names stay distinct)."""
     import hashlib
 
-    name = str(session.subject.get("name") or session.folder.name)
-    safe = "".join(ch if (ch.isascii() and ch.isalnum()) or ch in "-_" else "_" for ch in name) or "subject"
+    safe = "".join(ch if (ch.isascii() and ch.isalnum()) or ch in "-_" else "_" for ch in text) or "subject"
     if len(safe) > _NAME_CHARS:
-        safe = safe[: _NAME_CHARS - 9] + "_" + hashlib.sha256(name.encode("utf-8", "surrogatepass")).hexdigest()[:8]
+        safe = safe[: _NAME_CHARS - 9] + "_" + hashlib.sha256(text.encode("utf-8", "surrogatepass")).hexdigest()[:8]
     return safe
+
+
+def _subject_name(session: Session) -> str:
+    """The subject's name (else the session folder's) as a safe file-name part (:func:`_safe_name`)."""
+    return _safe_name(str(session.subject.get("name") or session.folder.name))
 
 
 def model_path(session: Session) -> Path:
@@ -487,7 +491,11 @@ def trial_is_up_to_date(session: Session, trial_path: Path, options: SolveOption
 
 
 def default_report_path(session: Session) -> Path:
-    return session.out_dir / f"{session.folder.name}_report.pdf"
+    """``SESSION/gaittool/<who>_<session folder>_report.pdf``, <who> the subject's id, else name, else the
+    folder holding the session: two patients' ``v1`` sessions never give two ``v1_report.pdf``."""
+    who = str(session.subject.get("id") or session.subject.get("name") or session.folder.parent.name or "")
+    parts = [p for p in dict.fromkeys((who, session.folder.name)) if p]
+    return session.out_dir / f"{_safe_name('_'.join(parts))}_report.pdf"
 
 
 def _report_stamp(session: Session, template: str, normative: str | Path | None) -> dict:

@@ -199,3 +199,20 @@ def test_cli_json_and_quiet(tmp_path, monkeypatch, capsys):
     assert main(["batch", str(root), "--quiet"]) == 1
     cap = capsys.readouterr()
     assert cap.out == "" and "1 of 2 sessions failed" in cap.err
+
+
+def test_two_patients_v1_sessions_get_distinct_report_names(tmp_path):
+    """Issue 14: every patient's first visit is a folder v1; the reports must not both be v1_report.pdf.
+    The name is the subject id, else name, else the patient folder, then the session folder."""
+    from types import SimpleNamespace
+
+    from gaittool.pipeline import default_report_path
+
+    def name(folder, **subject):
+        return default_report_path(SimpleNamespace(subject=subject, folder=folder, out_dir=folder / "gaittool")).name
+
+    assert name(tmp_path / "patient1" / "v1") == "patient1_v1_report.pdf"
+    assert name(tmp_path / "patient2" / "v1") == "patient2_v1_report.pdf"
+    assert name(tmp_path / "x" / "v1", name="Jane Doe", id="P-0042") == "P-0042_v1_report.pdf"
+    assert name(tmp_path / "x" / "v1", name="Jane Doe") == "Jane_Doe_v1_report.pdf"
+    assert name(tmp_path / "v1" / "v1") == "v1_report.pdf"

@@ -57,8 +57,7 @@ def test_cluster_batch_equals_local_batch_and_reports_the_broken_session(roots, 
         assert a.channels.keys() == b.channels.keys()
         for label, ch in a.channels.items():
             np.testing.assert_array_equal(ch.data, b.channels[label].data, err_msg=label)
-        assert (remote / name / "gaittool" / f"{name}_report.pdf").is_file() or \
-            any((remote / name / "gaittool").glob("*.pdf"))
+        assert len(list((remote / name / "gaittool").glob(f"*_{name}_report.pdf"))) == 1
 
 
 def test_unreachable_scheduler_is_one_sentence(roots, capsys):

@@ -111,7 +111,11 @@ def test_second_report_leaves_the_pdf_as_it_is(session, capsys):
     import hashlib
 
     assert main(["report", str(session), "--template", "summary"]) == 0
-    pdf = session / "gaittool" / f"{session.name}_report.pdf"
+    from gaittool.pipeline import default_report_path
+    from gaittool.session import load_session
+
+    pdf = default_report_path(load_session(session))
+    assert pdf.name == f"{load_session(session).subject['name']}_{session.name}_report.pdf"
     assert capsys.readouterr().out == f"wrote {pdf}\n"
     first, stamp = hashlib.sha256(pdf.read_bytes()).hexdigest(), pdf.stat().st_mtime_ns
     assert main(["report", str(session), "--template", "summary", "--json"]) == 0

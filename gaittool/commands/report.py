@@ -17,7 +17,8 @@ def register(app: typer.Typer) -> None:
         sessions: Annotated[list[Path], typer.Argument(metavar="SESSION",
                                                        help="Session folder(s) (or their session.toml).")],
         out: Annotated[Optional[Path], typer.Option("--out", "-o", help="PDF path (one session only; "
-                                                    "default SESSION/gaittool/SESSIONFOLDER_report.pdf).")] = None,
+                                                    "default SESSION/gaittool/SUBJECT_SESSIONFOLDER_report.pdf, SUBJECT the "
+                                                    "subject id or name).")] = None,
         template: Annotated[str, typer.Option("--template", "-t", help="Bundled template name (clinical, summary) "
                                               "or a template .toml file.")] = "clinical",
         normative: Annotated[Optional[str], typer.Option("--normative", "-n", help="Normative data file "
