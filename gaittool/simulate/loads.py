@@ -24,14 +24,10 @@ import numpy as np
 from gaittool.kinematics.fk import forward_kinematics
 from gaittool.model.dofs import N_DOF, SEGMENT
 from gaittool.model.skeleton import Model
+from gaittool.simulate.spectral import spectral_derivative
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 FOOT = (SEGMENT["RFoot"], SEGMENT["LFoot"])
-
-
-def _spectral(x, period, order):
-    from gaittool.simulate.motion import spectral_derivative
-    return spectral_derivative(x, period=period, order=order)
 
 
 def whole_body_wrench(model: Model, q: np.ndarray, *, period: float, speed: float = 0.0) -> dict:
@@ -49,13 +45,13 @@ def whole_body_wrench(model: Model, q: np.ndarray, *, period: float, speed: floa
     c = P.o + np.einsum("nsij,sj->nsi", P.R, model.com)
     trend = np.zeros((N, 1, 3))
     trend[:, 0, 0] = speed * t
-    a = _spectral(c - trend, period, 2)
-    Rd = _spectral(P.R, period, 1)
+    a = spectral_derivative(c - trend, period=period, order=2)
+    Rd = spectral_derivative(P.R, period=period, order=1)
     w_hat = Rd @ np.swapaxes(P.R, -1, -2)
     w = np.stack([w_hat[..., 2, 1], w_hat[..., 0, 2], w_hat[..., 1, 0]], -1)
     Iw = P.R @ model.inertia[None] @ np.swapaxes(P.R, -1, -2)
     H = np.einsum("nsij,nsj->nsi", Iw, w)
-    Hdot = _spectral(H, period, 1)
+    Hdot = spectral_derivative(H, period=period, order=1)
     m = model.mass[None, :, None]
     f = m * (a - GRAVITY)
     F = f.sum(1)
@@ -67,13 +63,17 @@ def whole_body_wrench(model: Model, q: np.ndarray, *, period: float, speed: floa
             "f": f, "poses": P}
 
 
-def split_loads(wrench: dict, share: np.ndarray, cop_design: np.ndarray) -> dict:
+def split_loads(wrench: dict, share: np.ndarray, cop_design: np.ndarray, fore_aft_design: np.ndarray) -> dict:
     """Share the total wrench between the feet.
 
-    Single support: the whole wrench at the dynamic COP. Double support: F_s = w_s F,
-    p_s = p_s,design + (p - sum_s w_s p_s,design), T_s = w_s T_z, which reproduces the total
-    wrench exactly (sum_s w_s = 1). Returns ``force`` (N, 2, 3), ``cop`` (N, 2, 3) (NaN
-    without load), ``free_moment`` (N, 2).
+    Vertical force and free moment by the load shares w_s (sum_s w_s = 1): F_z,s = w_s F_z,
+    T_s = w_s T_z; the centres of pressure p_s = p_s,design + (p - sum_s w_s p_s,design), so that
+    sum_s w_s p_s = p. Horizontal force: w_s F_h plus, in double support, an internal pair along
+    the line joining the two centres of pressure (equal and opposite: no net force, no moment),
+    sized so that each foot's fore-aft force is its design's, d_R = f_x,R - w_R (f_x,R + f_x,L):
+    the leading foot brakes while the trailing one propels. The split reproduces the total wrench
+    exactly. ``fore_aft_design`` (N, 2) N per foot. Returns ``force`` (N, 2, 3), ``cop``
+    (N, 2, 3) (NaN without load), ``free_moment`` (N, 2).
     """
     F, p, Tz = wrench["force"], wrench["cop"], wrench["free_moment"]
     force = share[:, :, None] * F[:, None, :]
@@ -83,8 +83,22 @@ def split_loads(wrench: dict, share: np.ndarray, cop_design: np.ndarray) -> dict
     cop = design + delta[:, None, :]
     cop[:, :, 2] = 0.0
     loaded = share > 0
+    both = loaded.all(1)
+    d = np.where(both, fore_aft_design[:, 0] - share[:, 0] * fore_aft_design.sum(1), 0.0)
+    line = cop[:, 0] - cop[:, 1]
+    ratio = np.where(both, line[:, 1] / np.where(both, line[:, 0], 1.0), 0.0)
+    pair = np.stack([d, d * ratio, np.zeros_like(d)], 1)
+    force[:, 0] += pair
+    force[:, 1] -= pair
     cop = np.where(loaded[:, :, None], cop, np.nan)
     return {"force": force, "cop": cop, "free_moment": share * Tz[:, None], "loaded": loaded}
+
+
+def centre_of_mass(model: Model, q: np.ndarray) -> np.ndarray:
+    """Whole-body centre of mass (N, 3), m, of poses q (N, 21): sum_i m_i c_i / sum_i m_i."""
+    P = forward_kinematics(model, q)
+    c = P.o + np.einsum("nsij,sj->nsi", P.R, model.com)
+    return np.einsum("s,nsi->ni", model.mass, c) / model.mass.sum()
 
 
 def true_joint_forces(model: Model, q: np.ndarray, wrench: dict, loads: dict, *, h: float = 1e-6) -> np.ndarray:

@@ -13,17 +13,32 @@ The gait pattern (``gait.py``) gives every joint angle; then (s: stance fraction
    own foot path over the first and last 10 % of stance; the corrections are kept to
    ``CORRECTION_HARMONICS`` harmonics and the solve is repeated with the corrected path as
    the pattern (a fixed point), which leaves a few millimetres of foot motion in stance.
-3. **Pelvis.** Constant progression, lateral sway towards the stance foot, height such that
-   the binding stance knee keeps its pattern flexion (at least 6 deg).
+3. **Pelvis.** Lateral sway towards the stance foot; a first height that keeps the binding
+   stance knee at its pattern flexion (at least 6 deg). Each swing heel is brought onto its
+   footprint's lateral position at contact by a hip ab/adduction offset faded over the swing
+   and the following stance (no sideways slide of the landing heel).
 4. **Swing clearance.** Knee (and half as much hip) flexion is added over the swing with a
    sin^2 window until the heel and forefoot pivots clear the floor by ``CLEARANCE`` mid-swing.
-5. **Balance.** The trunk's tilt and lateral flexion are iterated so that the centre of
+5. **Centre of mass.** The designed ground reaction of each foot over its stance (Winter 1991
+   means, ``gait.foot_grf``) sums to a total force F_d; the whole-body centre of mass must then
+   follow c'' = F_d / M + g, integrated spectrally (harmonics >= 1). The pelvis X and Z
+   translations are corrected by the centre-of-mass error and the stance feet re-planted, a
+   fixed point; the mean height is set so that the stance knees keep their pattern flexion
+   on average over s = 0.2-0.85. The ground reaction that results is exactly that of the
+   motion (``loads.py``), and close to the design: one braking-to-propulsion change at ~30 %
+   of the cycle, a double-humped vertical force.
+6. **Balance.** The trunk's tilt and lateral flexion are iterated so that the centre of
    pressure of the whole-body Newton-Euler wrench (``loads.py``) follows a designed
    heel-to-toe path: harmonic k of the error e gets dth_k = e_k / G(w_k) with the linear
    response G(w) = (m_t d / M)(1 + z_t w^2 / g) + I_t w^2 / (M g) of an upper body of mass
-   m_t (inverted pendulum, Kajita et al. 2003, plus its pitch inertia). The stride mean of
-   the error (the body ahead of or behind its feet) is removed by :func:`build_stride` with a
+   m_t (inverted pendulum, Kajita et al. 2003, plus its pitch inertia). Steps 5 and 6
+   alternate (``COM_ROUNDS``), and 5 comes last. The stride mean of the centre-of-pressure
+   error (the body ahead of or behind its feet) is removed by :func:`build_stride` with a
    hip flexion offset.
+7. **Feet.** The vertical load passes from the trailing to the landing foot in double support
+   by the designed vertical forces' shares; the fore-aft force of each foot follows its design
+   (the leading foot brakes while the trailing one propels) through an internal pair of forces
+   along the line joining the two centres of pressure (``loads.split_loads``).
 
 Everything is periodic over the stride (overground: plus the constant progression v t), so
 derivatives are spectral: d/dt <-> i w_k on the grid's FFT (exact for the trigonometric
@@ -39,7 +54,9 @@ import numpy as np
 from gaittool.errors import SolveError
 from gaittool.kinematics.fk import forward_kinematics
 from gaittool.model.dofs import DOF, SEGMENT
-from gaittool.simulate.gait import GaitPattern, make_pattern
+from gaittool.simulate.loads import centre_of_mass, split_loads, true_joint_forces, whole_body_wrench
+from gaittool.simulate.gait import GaitPattern, foot_grf, make_pattern
+from gaittool.simulate.spectral import lowpass, spectral_derivative
 from gaittool.simulate.subject import Subject
 
 G = 9.81
@@ -53,10 +70,22 @@ PELVIS_HARMONICS = 4
 CLEARANCE = 0.008
 #: harmonics of the trunk's balance corrections
 BALANCE_HARMONICS = 12
+#: harmonics of the pelvis corrections that make the centre of mass follow its designed path
+COM_HARMONICS = 20
+#: rounds of (centre of mass, balance), and centre-of-mass passes per round
+COM_ROUNDS, COM_PASSES = 3, 2
+#: factor on the designed vertical excursion of the centre of mass
+VERTICAL_GAIN = 1.0
 #: harmonics kept in the stance-leg corrections
 CORRECTION_HARMONICS = 6
 #: stance fractions: end of the heel rocker (foot flat) and heel off
 S_FOOT_FLAT, S_HEEL_OFF = 0.12, 0.55
+#: the forefoot rocker's pivot on the sole, FOREFOOT_AT of the way from the metatarsal heads to the toe
+#: tip (the rigid foot has no toe joint: a pivot under the metatarsal heads pushes the toes through
+#: the floor in terminal stance, one at the toe tip lifts the metatarsal heads)
+FOREFOOT, FOREFOOT_AT = "forefoot", 0.3
+#: how far from the metatarsal heads towards the toe tip the designed centre of pressure ends
+COP_END = 0.45
 #: R0: foot frame of a level foot pointing along +X (X up, Y left, Z backwards)
 R0 = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
 
@@ -79,6 +108,7 @@ class Stride:
     tau : (N, 21) true generalised forces (pelvis: Cartesian residual wrench, ~0)
     footprint : dict side -> {"heel": (3,), "yaw": float} for the stance starting in [0, T)
     cop_design : (N, 2, 3) designed COP path (NaN out of stance)
+    fore_aft_design : (N, 2) N, designed fore-aft force of each foot (``loads.split_loads``)
     """
 
     pattern: GaitPattern
@@ -97,36 +127,12 @@ class Stride:
     tau: np.ndarray
     footprint: dict
     cop_design: np.ndarray
+    fore_aft_design: np.ndarray
     info: dict
 
     @property
     def N(self) -> int:
         return self.q.shape[0]
-
-
-def spectral_derivative(x: np.ndarray, *, period: float, order: int = 1) -> np.ndarray:
-    """d^order x / dt^order of periodic samples x (N, ...) over one period (s), by FFT.
-
-    (d/dt)^n <-> (i 2 pi k / T)^n on the discrete Fourier transform (Trefethen 2000, ch. 3);
-    the Nyquist term is dropped for odd orders.
-    """
-    N = x.shape[0]
-    X = np.fft.rfft(x, axis=0)
-    k = np.arange(X.shape[0])
-    w = (2j * np.pi * k / period) ** order
-    if order % 2 and N % 2 == 0:
-        w[-1] = 0.0
-    return np.fft.irfft(X * w.reshape((-1,) + (1,) * (x.ndim - 1)), n=N, axis=0)
-
-
-def _transfer(u):
-    """Load transfer in double support, f(u) = u - sin(2 pi u) / (4 pi): monotonic, with half the
-    mean slope at contact and at toe off, so the landing foot's force rises through 20 N within a
-    few milliseconds of contact, as a real heel strike's does (a zero-slope ramp would put the
-    threshold crossing one to two frames after the true contact). Steeper ends push the landing
-    heel's centre of pressure a few mm behind the footprint."""
-    u = np.clip(u, 0.0, 1.0)
-    return u - np.sin(2 * np.pi * u) / (4 * np.pi)
 
 
 def _smootherstep(u):
@@ -188,22 +194,24 @@ class _Builder:
         return np.where(tau < self.to, tau / self.to, np.nan)
 
     def shares(self) -> np.ndarray:
-        """(N, 2) load shares of the right and left feet (smooth transfer in double support)."""
-        w = np.zeros((self.N, 2))
-        for i, side in enumerate("RL"):
-            other = "L" if side == "R" else "R"
-            s = self.stance_fraction(side)
-            so = self.stance_fraction(other)
-            ds = np.isfinite(s) & np.isfinite(so)
-            single = np.isfinite(s) & ~np.isfinite(so)
-            w[single, i] = 1.0
-            tau = (self.phase - HS_PHASE[side]) % 1.0
-            lead = ds & (tau < 0.5)          # this foot has just landed
-            ds_len = self.to - 0.5
-            w[lead, i] = _transfer(tau[lead] / ds_len)
-            trail = ds & (tau >= 0.5)
-            w[trail, i] = 1.0 - _transfer((tau[trail] - 0.5) / ds_len)
-        return w
+        """(N, 2) vertical load shares of the right and left feet: w_s = f_s / (f_R + f_L), f the
+        designed vertical force of each foot (Winter 1991, ``gait.foot_grf``): the landing foot takes
+        the load over the double support as the trailing one gives it up."""
+        f = np.stack([foot_grf(self.stance_fraction(s), "vertical") for s in "RL"], 1)
+        return f / f.sum(1, keepdims=True)
+
+    def designed_grf(self) -> tuple[np.ndarray, np.ndarray]:
+        """Designed ground reaction per body weight: total (N, 3) and each foot's fore-aft force (N, 2).
+
+        The vertical total is scaled to a stride mean of 1 (the centre of mass returns to its height)
+        and the fore-aft total has its mean removed (constant mean speed)."""
+        s = {side: self.stance_fraction(side) for side in "RL"}
+        fz_foot = np.stack([foot_grf(s[side], "vertical") for side in "RL"], 1)
+        fz = fz_foot.sum(1)
+        fx_foot = np.stack([foot_grf(s[side], "fore_aft") for side in "RL"], 1)
+        fx_foot -= fx_foot.sum(1).mean() * fz_foot / fz.mean()
+        total = np.stack([fx_foot.sum(1), np.zeros(self.N), fz / fz.mean()], 1)
+        return total, fx_foot
 
     # -- pattern kinematics -----------------------------------------------------------------
     def pattern_q(self, pattern: GaitPattern) -> np.ndarray:
@@ -211,12 +219,13 @@ class _Builder:
 
     def sole_world(self, P, side, key):
         Rf, of = P.R[:, FOOT_SEG[side]], P.o[:, FOOT_SEG[side]]
-        return of + Rf @ self.subject.sole[side][key]
+        sole = self.subject.sole[side]
+        return of + Rf @ (_forefoot(sole) if key == FOREFOOT else sole[key])
 
     def flat_offset(self, side, yaw):
         """World vector heel pivot -> forefoot pivot of a level foot with this yaw."""
         sole = self.subject.sole[side]
-        return (_rz(yaw) @ R0) @ (sole["mt"] - sole["heel"])
+        return (_rz(yaw) @ R0) @ (_forefoot(sole) - sole["heel"])
 
     def natural_stride(self, pattern: GaitPattern) -> tuple[float, dict]:
         """Stride length (m) that the pattern implies, and the footprints' relative x.
@@ -229,8 +238,8 @@ class _Builder:
         q = self.pattern_q(pattern)
         P = forward_kinematics(self.model, q)
         N = self.N
-        lead = "heel" if pattern.contact == "heel" else "mt"
-        rel = {(s, k): self.sole_world(P, s, k) for s in "RL" for k in ("heel", "mt")}
+        lead = "heel" if pattern.contact == "heel" else FOREFOOT
+        rel = {(s, k): self.sole_world(P, s, k) for s in "RL" for k in ("heel", FOREFOOT)}
         i1, i2 = 0, N // 2     # at each initial contact (the leading leg is nearly straight)
         yaw = {}
         for side in "RL":
@@ -239,8 +248,8 @@ class _Builder:
         d = {s: self.flat_offset(s, yaw[s]) for s in "RL"}
         lead_off = {s: (np.zeros(3) if lead == "heel" else d[s]) for s in "RL"}
         # heel_L = heel_R + d_R + (r_L,lead - r_R,mt)(t2) - lead_off_L
-        step_rl = d["R"][0] + rel[("L", lead)][i2, 0] - rel[("R", "mt")][i2, 0] - lead_off["L"][0]
-        step_lr = d["L"][0] + rel[("R", lead)][i1, 0] - rel[("L", "mt")][i1, 0] - lead_off["R"][0]
+        step_rl = d["R"][0] + rel[("L", lead)][i2, 0] - rel[("R", FOREFOOT)][i2, 0] - lead_off["L"][0]
+        step_lr = d["L"][0] + rel[("R", lead)][i1, 0] - rel[("L", FOREFOOT)][i1, 0] - lead_off["R"][0]
         return float(step_rl + step_lr), {"step_rl": float(step_rl), "yaw": yaw, "P": P, "rel": rel}
 
     # -- designed stance foot pose and COP --------------------------------------------------
@@ -262,23 +271,27 @@ class _Builder:
         rel = _vee_log(np.einsum("ji,njk->nik", Rflat, R_pat))
         R = Rflat @ _exp(alpha[:, None] * rel)
         heel_w = fp["heel"]
-        mt_w = heel_w + Rflat @ (sole["mt"] - sole["heel"])
+        mt_w = heel_w + Rflat @ (_forefoot(sole) - sole["heel"])
         use_heel = (s < 0.35) if contact == "heel" else np.zeros_like(s, bool)
         pivot_w = np.where(use_heel[:, None], heel_w, mt_w)
-        pivot_l = np.where(use_heel[:, None], sole["heel"], sole["mt"])
+        pivot_l = np.where(use_heel[:, None], sole["heel"], _forefoot(sole))
         o = pivot_w - np.einsum("nij,nj->ni", R, pivot_l)
         return R, o
 
     def cop_path(self, side, fp, s, contact):
-        """Designed centre of pressure (n, 3) on the floor under the stance foot."""
+        """Designed centre of pressure (n, 3) on the floor under the stance foot.
+
+        Heel contact: from the heel pivot forward along the sole,
+        f(u) = (smootherstep(u) + u) / 2 with u = (s - S_FOOT_FLAT / 2) / (0.9 - S_FOOT_FLAT / 2),
+        to COP_END of the way from the metatarsal heads to the toe tip (e.g. Winter 2009 ch. 5). Forefoot contact: from the forefoot pivot, smootherstep.
+        Lateral in mid-stance, medial under the first rays at push-off."""
         sole = self.subject.sole[side]
         sgn = 1.0 if side == "R" else -1.0
         W = np.ptp(sole["outline"][:, 1])
-        z_end = sole["mt"][2] + 0.45 * (sole["toe"][2] - sole["mt"][2])
+        z_end = sole["mt"][2] + COP_END * (sole["toe"][2] - sole["mt"][2])
         if contact == "heel":
             u = np.clip((s - 0.5 * S_FOOT_FLAT) / (0.9 - 0.5 * S_FOOT_FLAT), 0, 1)
-            f = 0.5 * _smootherstep(u) + 0.5 * u
-            z = sole["heel"][2] + (z_end - sole["heel"][2]) * f
+            z = sole["heel"][2] + (z_end - sole["heel"][2]) * (0.5 * _smootherstep(u) + 0.5 * u)
         else:
             z = sole["mt"][2] + (z_end - sole["mt"][2]) * _smootherstep(s)
         # lateral (-sgn Y) in mid-stance, medial under the first rays at push-off
@@ -290,6 +303,120 @@ class _Builder:
         return p
 
     # -- solver pieces ----------------------------------------------------------------------
+    def land_laterally(self, q, footprint):
+        """Hip ab/adduction offsets that bring each swing heel onto its footprint's lateral position
+        at contact, so the heel does not slide sideways as it lands: d = e_y / (d y_heel / d q_abad)
+        (finite difference), faded in over the swing and out over the stance,
+        w = smootherstep((tau - t_o) / (1 - t_o)) in swing, 1 - smootherstep(tau / t_o) in stance
+        (tau the time since this side's contact, t_o the toe off, fractions of the cycle)."""
+        q = q.copy()
+        for side in "RL":
+            i = int(round(HS_PHASE[side] * self.N)) % self.N
+            dof = DOF[f"{side}HipAbAd"]
+            pair = np.repeat(q[i:i + 1], 2, 0)
+            pair[1, dof] += 1e-4
+            y = self.sole_world(forward_kinematics(self.model, pair), side, "heel")[:, 1]
+            delta = (footprint[side]["heel"][1] - y[0]) / ((y[1] - y[0]) / 1e-4)
+            tau = (self.phase - HS_PHASE[side]) % 1.0
+            w = np.where(tau >= self.to, _smootherstep((tau - self.to) / (1 - self.to)), 1 - _smootherstep(tau / self.to))
+            q[:, dof] += delta * w
+        return q
+
+    def clear_swing(self, q):
+        """Swing clearance: where the sole's heel or forefoot pivot comes closer to the floor
+        than CLEARANCE in mid-swing (sin^2(pi u) > 1/4, u the swing fraction), add knee flexion (and
+        half as much hip flexion, keeping the foot's fore-aft path) over the swing with a sin^2 window.
+        Returns q and the added peak knee flexion per side (deg)."""
+        q = q.copy()
+        boost = {}
+        for side in "RL":
+            sole = self.subject.sole[side]
+            points = np.stack([sole["heel"], _forefoot(sole)])
+            swing = ~np.isfinite(self.stance_fraction(side))
+            u = np.clip(((self.phase - HS_PHASE[side] - self.to) % 1.0) / (1.0 - self.to), 0, 1)
+            window = np.where(swing, np.sin(np.pi * u) ** 2, 0.0)
+            mid = window > 0.25
+            total, last = 0.0, -np.inf
+            for _ in range(6):
+                Pq = forward_kinematics(self.model, q[mid])
+                low = float((Pq.o[:, FOOT_SEG[side], None]
+                             + np.einsum("nij,kj->nki", Pq.R[:, FOOT_SEG[side]], points))[..., 2].min())
+                if low >= CLEARANCE or low <= last:
+                    break
+                last = low
+                step = np.radians(min(10.0, 600.0 * (CLEARANCE - low)))
+                total += step
+                q[:, DOF[f"{side}KneeFlex"]] += step * window
+                q[:, DOF[f"{side}HipFlex"]] -= 0.5 * step * window
+            boost[side] = float(np.degrees(total))
+        return q, boost
+
+    def follow_com(self, q, com_design, targets, s_frac, q_pat):
+        """Pelvis X and Z moved so the whole-body centre of mass follows v t + com_design (harmonics >= 1).
+
+        Fixed point: each pass shifts the pelvis by the centre-of-mass error (``COM_HARMONICS``
+        harmonics) and re-plants the stance feet, which moves the legs' share of the mass back a
+        little; ``COM_PASSES`` passes. The mean height is raised or lowered by the leg-length
+        change that brings the stance knees' flexion over s = 0.2-0.85 to the pattern's on average:
+        dL = L(k_solved) - L(k_pattern), L(k) = sqrt(L1^2 + L2^2 + 2 L1 L2 cos k).
+        """
+        g = self.subject.geometry
+        for _ in range(COM_PASSES):
+            rel = centre_of_mass(self.model, q) - np.outer(self.t, [self.v, 0.0, 0.0])
+            d = com_design - (rel - rel.mean(0))
+            lift = []
+            for side in "RL":
+                mid = (s_frac[side] > 0.2) & (s_frac[side] < 0.85)
+                L1, L2 = g.thigh_length[side], g.shank_length[side]
+                k_now, k_pat = q[mid, DOF[f"{side}KneeFlex"]], q_pat[mid, DOF[f"{side}KneeFlex"]]
+                leg = lambda k: np.sqrt(L1**2 + L2**2 + 2 * L1 * L2 * np.cos(k))
+                lift.append(np.mean(leg(k_pat) - leg(k_now)))
+            q = q.copy()
+            q[:, 0] += lowpass(d[:, 0], COM_HARMONICS)
+            q[:, 2] += lowpass(d[:, 2], COM_HARMONICS) + float(np.mean(lift))
+            q = self.plant(q, targets, s_frac, 1)
+        return q
+
+    def balance(self, q, corr, cop_target, iterations):
+        """Trunk tilt and lateral flexion corrections (N, 2), rad, that put the whole-body centre of
+        pressure on ``cop_target`` (harmonics 1..BALANCE_HARMONICS; module docstring).
+
+        Harmonic k of the error e gets dth_k = e_k / G(w_k), G(w) = (m_t d / M)(1 + z_t w^2 / g)
+        + I_t w^2 / (M g) (upper body of mass m_t, centre of mass d above S1/L5 and z_t above the
+        floor, pitch inertia I_t; body mass M); an iterate that does not lower the worst error is
+        not taken. Returns q, the corrections and the worst remaining error (m).
+        """
+        trunk = [DOF["TrunkTilt"], DOF["TrunkFlex"]]
+        base = q[:, trunk] - corr
+        model = self.model
+        wrench = whole_body_wrench(model, q, period=self.T, speed=self.v)
+        err = cop_target[:, :2] - wrench["cop"][:, :2]
+        worst = float(np.max(np.abs(err)))
+        th, ab = SEGMENT["Thorax"], SEGMENT["Abdomen"]
+        M_body = float(model.mass.sum())
+        m_t = float(model.mass[th] + 0.5 * model.mass[ab])
+        I_t = float(model.inertia[th, 1, 1] + model.inertia[ab, 1, 1])
+        for _ in range(iterations):
+            P = wrench["poses"]
+            d = float(np.mean(wrench["c"][:, th, 2] - P.o[:, ab, 2]))
+            z_t = float(np.mean(wrench["c"][:, th, 2]))
+            E = np.fft.rfft(err, axis=0)
+            w = 2 * np.pi * np.arange(E.shape[0]) / self.T
+            gain = (m_t * d / M_body) * (1 + z_t * w**2 / G) + I_t * w**2 / (M_body * G)
+            dth = E / gain[:, None]
+            dth[0] = 0.0
+            dth[BALANCE_HARMONICS + 1:] = 0.0
+            step = np.fft.irfft(dth, n=self.N, axis=0)
+            c_try = np.clip(corr + 0.8 * step * [1.0, -1.0], -np.radians(12), np.radians(12))
+            q_try = q.copy()
+            q_try[:, trunk] = base + c_try
+            w_try = whole_body_wrench(model, q_try, period=self.T, speed=self.v)
+            e_try = cop_target[:, :2] - w_try["cop"][:, :2]
+            if not np.max(np.abs(e_try)) < worst:
+                break
+            q, corr, wrench, err, worst = q_try, c_try, w_try, e_try, float(np.max(np.abs(e_try)))
+        return q, corr, worst
+
     def pelvis_height(self, q, q_pat, R_pelvis, targets, *, min_knee_deg: float = 6.0, harmonics: int = 30):
         """Pelvis height (N,) that keeps each stance knee at its pattern flexion (at least min_knee).
 
@@ -315,7 +442,7 @@ class _Builder:
         kk = 400.0
         zmin = zs.min(1, keepdims=True)
         z = zmin[:, 0] - np.log(np.exp(-kk * (zs - zmin)).sum(1)) / kk
-        return _lowpass(z, harmonics)
+        return lowpass(z, harmonics)
 
     def ik_stance(self, q, side, R_t, o_t, idx):
         """Solve the 6 leg DOFs at frames idx for the foot pose (R_t, o_t); returns q updated.
@@ -379,7 +506,7 @@ class _Builder:
                 o_tt = o_t + lam[:, None] * (P_pat.o[idx, FOOT_SEG[side]] - o_t)
                 rel = _vee_log(np.einsum("nji,njk->nik", R_t, P_pat.R[idx, FOOT_SEG[side]]))
                 q = self.ik_stance(q, side, R_t @ _exp(lam[:, None] * rel), o_tt, idx)
-            q[:, legs] = q_pat[:, legs] + _lowpass(q[:, legs] - q_pat[:, legs], CORRECTION_HARMONICS)
+            q[:, legs] = q_pat[:, legs] + lowpass(q[:, legs] - q_pat[:, legs], CORRECTION_HARMONICS)
         return q
 
 
@@ -452,8 +579,6 @@ def _build_stride_once(subject: Subject, pattern: GaitPattern, *, rate: float = 
     -------
     Stride
     """
-    from gaittool.simulate.loads import whole_body_wrench, split_loads, true_joint_forces
-
     b = _Builder(subject, pattern, rate)
     # 1. speed: scale the sagittal hip excursion until the natural stride is speed x T
     scale = pattern.hip_scale
@@ -479,7 +604,7 @@ def _build_stride_once(subject: Subject, pattern: GaitPattern, *, rate: float = 
     # 2. footprints: right heel pivot under its pattern position at contact, left one natural step on;
     x0 = float(nat["rel"][("R", "heel")][0, 0])
     if pattern.contact != "heel":
-        x0 = float(nat["rel"][("R", "mt")][0, 0] - b.flat_offset("R", nat["yaw"]["R"])[0])
+        x0 = float(nat["rel"][("R", FOREFOOT)][0, 0] - b.flat_offset("R", nat["yaw"]["R"])[0])
     x_heel = {"R": x0, "L": x0 + nat["step_rl"]}
     # lateral: footprints at +-step_width/2 about the progression line
     footprint = {side: {"heel": np.array([x_heel[side], (-0.5 if side == "R" else 0.5) * pattern.step_width, 0.0]),
@@ -524,69 +649,26 @@ def _build_stride_once(subject: Subject, pattern: GaitPattern, *, rate: float = 
     q[:, 0] = v * b.t
     q[:, 1] = -0.018 * np.cos(2 * np.pi * (ph - 0.5 * b.to))
     q[:, 2] = b.pelvis_height(q, q, P0.R[:, 0], targets, harmonics=PELVIS_HARMONICS) - 0.004
+    q = b.land_laterally(q, footprint)
     q = b.plant(q, targets, s_frac, plant_passes)
-    history = []
-    info_clearance = {}
-    # swing clearance: where the sole dips below CLEARANCE in mid-swing, add knee flexion (and half
-    # as much hip flexion, keeping the foot's fore-aft path) over the swing with a sin^2 window
-    for i, side in enumerate("RL"):
-        swing = ~stance[:, i]
-        tau = (b.phase - HS_PHASE[side] - b.to) % 1.0
-        u = np.clip(tau / (1.0 - b.to), 0, 1)
-        window = np.where(swing, np.sin(np.pi * u) ** 2, 0.0)
-        bump = 0.0
-        mid = window > 0.25
-        last = -np.inf
-        for _ in range(6):
-            Pq = forward_kinematics(b.model, q[mid])
-            low = min(float((Pq.o[:, FOOT_SEG[side]] + Pq.R[:, FOOT_SEG[side]] @ subject.sole[side][k])[:, 2].min())
-                      for k in ("heel", "mt"))
-            if low >= CLEARANCE or low <= last:
-                break
-            last = low
-            step = np.radians(min(10.0, 600.0 * (CLEARANCE - low)))
-            bump += step
-            q[:, DOF[f"{side}KneeFlex"]] += step * window
-            q[:, DOF[f"{side}HipFlex"]] -= 0.5 * step * window
-        info_clearance[side] = float(np.degrees(bump))
-    wrench = whole_body_wrench(b.model, q, period=T, speed=v)
-    err = cop_total_d[:, :2] - wrench["cop"][:, :2]
-    history.append(float(np.max(np.abs(err))))
-
-    # 6. balance: the trunk's tilt and lateral flexion move the centre of pressure onto its
-    # designed path (harmonics k >= 1); the mean offset is removed by shifting the pelvis.
-    # Linear response of the COP to a trunk angle th at frequency w (upper body of mass m_t,
-    # centre of mass d above S1/L5 and z_t above the floor, pitch inertia I_t; body mass M):
-    # dp = [(m_t d / M)(1 + z_t w^2 / g) + I_t w^2 / (M g)] th   (x; the negative for y)
-    trunk = [DOF["TrunkTilt"], DOF["TrunkFlex"]]
-    base_trunk = q[:, trunk].copy()
-    corr = np.zeros((N, 2))
-    th, ab = SEGMENT["Thorax"], SEGMENT["Abdomen"]
+    q, info_clearance = b.clear_swing(q)
+    # 6. centre of mass: the pelvis translation makes the whole-body centre of mass follow the path
+    # whose accelerations give the designed ground reaction, c'' = F_design / M + g (harmonics >= 1);
+    # 7. balance: the trunk's tilt and lateral flexion move the centre of pressure onto its designed
+    # path. The two alternate (each moves what the other set), with the stance feet re-planted;
+    # the swing clearance is restored last (the pelvis moved), then the centre of mass once more.
+    grf_d, fx_foot_d = b.designed_grf()
     M_body = float(subject.model.mass.sum())
-    for it in range(balance_iterations):
-        P = wrench["poses"]
-        m_t = float(subject.model.mass[th] + 0.5 * subject.model.mass[ab])
-        d = float(np.mean(wrench["c"][:, th, 2] - P.o[:, ab, 2]))
-        z_t = float(np.mean(wrench["c"][:, th, 2]))
-        I_t = float(subject.model.inertia[th, 1, 1] + subject.model.inertia[ab, 1, 1])
-        E = np.fft.rfft(err, axis=0)
-        w = 2 * np.pi * np.arange(E.shape[0]) / T
-        gain = (m_t * d / M_body) * (1 + z_t * w**2 / G) + I_t * w**2 / (M_body * G)
-        dth = E / gain[:, None]
-        dth[0] = 0.0
-        dth[BALANCE_HARMONICS + 1:] = 0.0
-        step = np.fft.irfft(dth, n=N, axis=0)
-        corr[:, 0] += 0.8 * step[:, 0]
-        corr[:, 1] -= 0.8 * step[:, 1]
-        corr = np.clip(corr, -np.radians(12), np.radians(12))
-        q_try = q.copy()
-        q_try[:, trunk] = base_trunk + corr
-        w_try = whole_body_wrench(b.model, q_try, period=T, speed=v)
-        e_try = cop_total_d[:, :2] - w_try["cop"][:, :2]
-        if not np.max(np.abs(e_try)) < history[-1]:
-            break                      # no further improvement: keep the best iterate
-        q, wrench, err = q_try, w_try, e_try
-        history.append(float(np.max(np.abs(err))))
+    com_d = spectral_derivative(G * (grf_d - [0.0, 0.0, 1.0]), period=T, order=-2) * [1.0, 1.0, VERTICAL_GAIN]
+    q_pattern = b.pattern_q(pattern)
+    history = []
+    corr = np.zeros((N, 2))
+    for _ in range(COM_ROUNDS):
+        q = b.follow_com(q, com_d, targets, s_frac, q_pattern)
+        q, corr, err = b.balance(q, corr, cop_total_d, balance_iterations)
+        history.append(err)
+    q = b.follow_com(q, com_d, targets, s_frac, q_pattern)
+    wrench = whole_body_wrench(b.model, q, period=T, speed=v)
     BW = M_body * G
     peak = float(np.max(np.abs(wrench["force"]))) / BW
     if not peak < 3.0:
@@ -594,13 +676,13 @@ def _build_stride_once(subject: Subject, pattern: GaitPattern, *, rate: float = 
                          f"{peak:.1f} x body weight", "choose a speed and cadence closer to the preset's defaults")
     qd = spectral_derivative(q - np.outer(b.t, _e0(v)), period=T) + _e0(v)
     qdd = spectral_derivative(q - np.outer(b.t, _e0(v)), period=T, order=2)
-    loads = split_loads(wrench, share, cop_d)
+    loads = split_loads(wrench, share, cop_d, fx_foot_d * BW)
     tau = true_joint_forces(b.model, q, wrench, loads)
     info = {"cop_error_history_m": history, "hip_scale": scale, "natural_stride": stride_nat,
             "swing_knee_boost_deg": info_clearance}
     return Stride(pattern=pattern, rate=rate, T=T, speed=v, q=q, qd=qd, qdd=qdd, toe_off=b.to, stance=stance,
                   share=share, force=loads["force"], cop=loads["cop"], free_moment=loads["free_moment"], tau=tau,
-                  footprint=footprint, cop_design=cop_d, info=info)
+                  footprint=footprint, cop_design=cop_d, fore_aft_design=fx_foot_d * BW, info=info)
 
 
 #: stance fraction over which the foot joins (touch-down) and leaves (lift-off) the pattern's path
@@ -612,14 +694,12 @@ def _landing(s):
     return (1 - _smootherstep(s / S_LANDING)) + _smootherstep((s - 1 + S_LANDING) / S_LANDING)
 
 
+def _forefoot(sole: dict) -> np.ndarray:
+    """Forefoot rocker pivot (3,) in the foot frame."""
+    return sole["mt"] + FOREFOOT_AT * (sole["toe"] - sole["mt"])
+
+
 def _e0(v):
     e = np.zeros(21)
     e[0] = v
     return e
-
-
-def _lowpass(x: np.ndarray, harmonics: int) -> np.ndarray:
-    """Keep the first ``harmonics`` Fourier harmonics of periodic samples."""
-    X = np.fft.rfft(x, axis=0)
-    X[harmonics + 1:] = 0
-    return np.fft.irfft(X, n=x.shape[0], axis=0)

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from gaittool._version import __version__
 from gaittool.errors import InputError
@@ -36,7 +37,9 @@ from gaittool.kinematics.fk import forward_kinematics, joint_centres, marker_pos
 from gaittool.model.dofs import DOF, SEGMENT_NAMES
 from gaittool.simulate import effects as fx
 from gaittool.simulate.gait import make_pattern
+from gaittool.simulate.loads import split_loads, true_joint_forces, whole_body_wrench
 from gaittool.simulate.motion import Stride, build_stride
+from gaittool.simulate.spectral import spectral_derivative
 from gaittool.simulate.subject import Subject, make_subject, offset_markers
 
 MARKER_RATE = 100.0
@@ -160,40 +163,90 @@ def functional_q(subject: Subject, kind: str, side: str, t: np.ndarray) -> np.nd
     return q
 
 
-def tile(stride: Stride, *, t0: float, duration: float, treadmill: bool) -> dict:
-    """The periodic stride repeated over [t0, t0 + duration) at the grid (analog) rate.
+#: stride-to-stride coefficient of variation of the stride time (healthy adults walking at their
+#: own speed: 1.5-3 %; Hausdorff et al. 1996, J Appl Physiol 80:1448-1457; Beauchet et al. 2009,
+#: Gait Posture 30:323-326)
+STRIDE_TIME_CV = 0.025
 
-    Returns q, qd, qdd, tau (Ta, 21), force / cop (Ta, 2, 3), free_moment (Ta, 2),
-    stance (Ta, 2), contact id (Ta, 2) (global index of the stance: right 2j, left 2j+1),
-    events [(time, side, label)], and the per-contact heel footprints.
+
+def stride_clock(n_strides: int, T: float, rng: np.random.Generator, *, cv: float = STRIDE_TIME_CV):
+    """Time of the gait phase phi (strides, 0 = a right contact) over n_strides periodic strides.
+
+    t(phi) = T phi + delta(phi), delta the periodic cubic spline through delta_j = a (u_j - u_0)
+    at phi = j, u_j ~ N(0, 1) (so t(0) = 0): stride j lasts T + delta_{j+1} - delta_j, with standard deviation
+    a sqrt(2) = cv T, so a = cv T / sqrt(2); the strides total exactly n_strides T (and a treadmill
+    walker drifts by no more than a few centimetres). Returns the spline t(phi).
+    """
+    u = rng.standard_normal(n_strides)
+    d = cv * T / np.sqrt(2.0) * (u - u[0])
+    delta = CubicSpline(np.arange(n_strides + 1.0), np.append(d, d[0]), bc_type="periodic")
+    return lambda phi: T * np.asarray(phi, float) + delta(np.mod(phi, n_strides))
+
+
+def tile(stride: Stride, subject: Subject, *, t0: float, duration: float, treadmill: bool,
+         rng: np.random.Generator, cv: float = STRIDE_TIME_CV) -> dict:
+    """The stride repeated over [t0, t0 + duration) at the grid (analog) rate, each stride a little
+    longer or shorter (:func:`stride_clock`): q(t) = q_stride(phi(t)), the same path in space.
+
+    The warped motion is periodic over its n strides, so its ground reactions and true joint
+    forces are computed again from it (``loads.py``, spectral derivatives over the whole span):
+    they stay exactly those of the motion. Returns q, qd, qdd, tau (Ta, 21), force / cop
+    (Ta, 2, 3), free_moment (Ta, 2), stance (Ta, 2), contact id (Ta, 2) (global index of the
+    stance: right 2j, left 2j+1), events [(time, side, label)] and tabs (Ta,) s.
     """
     N, rate, v, T = stride.N, stride.rate, stride.speed, stride.T
-    n0 = int(round(t0 * rate))
-    na = int(round(duration * rate))
-    m = n0 + np.arange(na)
-    j, n = np.divmod(m, N)
-    tabs = m / rate
-    shift = j * v * T - (v * tabs if treadmill else 0.0)
-    q = stride.q[n].copy()
-    q[:, 0] += shift
-    qd = stride.qd[n].copy()
+    L = v * T
+    K = int(np.ceil((t0 + duration) / T)) + 1
+    clock = stride_clock(K, T, rng, cv=cv)
+    grid = np.arange(K * N + 1) / N
+    t_all = np.arange(K * N) / rate
+    phi = np.interp(t_all, clock(grid), grid)
+    frac = np.mod(phi, 1.0) * N
+    # q on the warped clock: periodic cubic spline of the stride (progression removed), plus L phi
+    trend = np.outer(np.arange(N) / rate, [v] + [0.0] * 20)
+    x = np.arange(N + 1.0)
+    q = CubicSpline(x, np.vstack([stride.q - trend, stride.q[:1] - trend[:1]]), bc_type="periodic")(frac)
+    q[:, 0] += L * phi
+    wrench = whole_body_wrench(subject.model, q, period=K * T, speed=v)
+    j = np.floor(phi)
+
+    def along(a):
+        """Linear interpolation of per-grid-point values a (N, ...) at the warped phase (NaN-aware)."""
+        lo = np.floor(frac).astype(int) % N
+        hi = (lo + 1) % N
+        w = (frac - np.floor(frac)).reshape((-1,) + (1,) * (a.ndim - 1))
+        A, B = a[lo], a[hi]
+        A, B = np.where(np.isfinite(A), A, B), np.where(np.isfinite(B), B, A)
+        return (1 - w) * A + w * B
+    share = along(stride.share)
+    share[share < 1e-12] = 0.0
+    cop_design = along(stride.cop_design)
+    cop_design[:, :, 0] += (j * L)[:, None]
+    loads = split_loads(wrench, share, cop_design, along(stride.fore_aft_design))
+    tau = true_joint_forces(subject.model, q, wrench, loads)
+    moving = q - np.outer(t_all, [v] + [0.0] * 20)
+    qd = spectral_derivative(moving, period=K * T) + np.array([v] + [0.0] * 20)
+    qdd = spectral_derivative(moving, period=K * T, order=2)
     if treadmill:
+        q = moving
         qd[:, 0] -= v
-    cop = stride.cop[n].copy()
-    cop[:, :, 0] += shift[:, None]
-    cid = np.stack([2 * j, 2 * np.where(n >= N // 2, j, j - 1) + 1], 1)
+    cut = slice(int(round(t0 * rate)), int(round(t0 * rate)) + int(round(duration * rate)))
+    stance = np.stack([np.mod(phi, 1.0) < stride.toe_off, np.mod(phi - 0.5, 1.0) < stride.toe_off], 1)
+    cid = np.stack([2 * j, 2 * np.floor(phi - 0.5) + 1], 1).astype(int)
     events = []
-    i_to = int(round(stride.toe_off * N))
-    for jj in range(j[0] - 1, j[-1] + 2):
-        for side, base in (("R", 0), ("L", N // 2)):
-            for label, off in (("Foot Strike", 0), ("Foot Off", i_to)):
-                mm = jj * N + base + off
-                if n0 <= mm < n0 + na:
-                    events.append(((mm - n0) / rate, side, label))
+    for jj in range(K):
+        for side, base in (("R", 0.0), ("L", 0.5)):
+            for label, off in (("Foot Strike", 0.0), ("Foot Off", stride.toe_off)):
+                te = float(clock(jj + base + off)) - t0
+                if 0.0 <= te < duration:
+                    events.append((round(te, 6), side, label))
     events.sort()
-    return {"q": q, "qd": qd, "qdd": stride.qdd[n], "tau": stride.tau[n], "force": stride.force[n],
-            "cop": cop, "free_moment": stride.free_moment[n], "stance": stride.stance[n], "contact": cid,
-            "events": events, "tabs": tabs, "shift": shift}
+    cop = loads["cop"].copy()
+    if treadmill:
+        cop[:, :, 0] -= (v * t_all)[:, None]
+    return {"q": q[cut], "qd": qd[cut], "qdd": qdd[cut], "tau": tau[cut], "force": loads["force"][cut],
+            "cop": cop[cut], "free_moment": loads["free_moment"][cut], "stance": stance[cut], "contact": cid[cut],
+            "events": events, "tabs": t_all[cut] - t0}
 
 
 def _corners(cx: float, cy: float, length: float, width: float) -> np.ndarray:
@@ -482,8 +535,8 @@ def simulate_session(outdir: str | Path, spec: SessionSpec = SessionSpec()) -> d
                 k += 1
     walks = []
     if spec.treadmill:
-        tl = tile(stride, t0=0.0, duration=spec.treadmill_duration, treadmill=True)
         rng = rng_for(k)
+        tl = tile(stride, subject, t0=0.0, duration=spec.treadmill_duration, treadmill=True, rng=rng)
         markers = _measure(subject, model_w, tl["q"][::ratio], q_static, eff, rng, sta, static=False)
         plates, ptruth = _treadmill_plates(tl, rng, eff)
         truth = _walk_truth(subject, tl, ratio, belt=stride.speed)
@@ -494,8 +547,8 @@ def simulate_session(outdir: str | Path, spec: SessionSpec = SessionSpec()) -> d
     else:
         for w in range(spec.n_walks):
             t0 = 0.5 * stride.T + w * 0.37 * stride.T
-            tl = tile(stride, t0=t0, duration=spec.walk_duration, treadmill=False)
             rng = rng_for(k + w)
+            tl = tile(stride, subject, t0=t0, duration=spec.walk_duration, treadmill=False, rng=rng)
             markers = _measure(subject, model_w, tl["q"][::ratio], q_static, eff, rng, sta, static=False)
             plates, ptruth = _overground_plates(stride, tl, subject, rng, eff)
             name = f"walk{w + 1:02d}"

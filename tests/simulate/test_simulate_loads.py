@@ -8,7 +8,8 @@ from gaittool.kinematics.fk import forward_kinematics
 from gaittool.model.skeleton import neutral_pose
 from gaittool.simulate.gait import make_pattern
 from gaittool.simulate.loads import whole_body_wrench
-from gaittool.simulate.motion import build_stride, spectral_derivative
+from gaittool.simulate.motion import build_stride
+from gaittool.simulate.spectral import spectral_derivative
 from gaittool.simulate.subject import make_subject
 
 SUBJECT = make_subject()

@@ -229,3 +229,28 @@ def test_cli_writes_a_session_and_rejects_a_bad_preset(tmp_path):
     assert main(["simulate", str(tmp_path / "s"), "--no-functional", "--walks", "1", "--clean"]) == 0
     assert (tmp_path / "s" / "walk01.c3d").exists()
     assert main(["simulate", str(tmp_path / "t"), "--preset", "running"]) == 2
+
+
+def test_stride_clock_varies_the_stride_time_by_its_cv_and_keeps_the_total():
+    """Stride-to-stride variability (healthy adults: CV 1.5-3 %, Hausdorff et al. 1996): 400 strides of
+    the clock have a stride-time CV of 2.5 % ± 0.25 % and last exactly 400 T; t(0) = 0."""
+    from gaittool.simulate.session import stride_clock
+
+    clock = stride_clock(400, 1.08, np.random.default_rng(3), cv=0.025)
+    starts = clock(np.arange(401.0))
+    d = np.diff(starts)
+    assert starts[0] == pytest.approx(0.0, abs=1e-12)
+    assert starts[-1] == pytest.approx(400 * 1.08, rel=1e-12)
+    assert d.std(ddof=1) / d.mean() == pytest.approx(0.025, abs=0.0025)
+
+
+def test_treadmill_strides_vary_and_their_loads_stay_those_of_the_motion(treadmill):
+    """The true stride times differ (CV 0.5-4.5 % over the few strides of 8 s) while the pelvis
+    residual of the true ground reactions stays ~0 (the loads follow the warped motion)."""
+    with np.load(treadmill / "treadmill.truth.npz") as z:
+        hs = np.array([t for t, s, l in zip(z["event_time"], z["event_side"], z["event_label"])
+                       if s == "R" and l == "Foot Strike"])
+        tau = z["tau"]
+    d = np.diff(hs)
+    assert 0.005 < d.std(ddof=1) / d.mean() < 0.045
+    assert np.abs(tau[:, :3]).max() < 1e-3 and np.abs(tau[:, 3:6]).max() < 1e-3
