@@ -23,12 +23,14 @@ def test_fourier_fit_recovers_a_trigonometric_polynomial_and_its_derivatives():
 
 
 def test_normal_pattern_has_typical_adult_amplitudes():
+    """The fitted Schwartz et al. 2008 free-speed means: knee 59 deg at 72 %, 19 deg loading peak at
+    ~12 %; hip +36.7 / -5.7 deg; ankle -18 deg at push-off; pelvis within a few degrees."""
     c = make_pattern("normal").clinical(PH)
     knee, hip, ankle = c["RKneeFlex"], c["RHipFlex"], c["RAnkleFlex"]
     assert 56 <= knee.max() <= 64 and 0.66 <= PH[np.argmax(knee)] <= 0.76          # peak swing flexion
     lr = knee[PH < 0.3]
     assert 15 <= lr.max() <= 20 and 0.08 <= PH[np.argmax(lr)] <= 0.18            # loading response
-    assert 28 <= hip.max() <= 36 and -12 <= hip.min() <= -7
+    assert 34 <= hip.max() <= 39 and -8 <= hip.min() <= -4
     push = ankle[(PH > 0.5) & (PH < 0.75)]
     assert -20 <= push.min() <= -15                                               # push-off plantar flexion
     for k in ("PelvicTilt", "PelvicObl", "PelvicRot"):
