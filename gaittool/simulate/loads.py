@@ -67,8 +67,9 @@ def split_loads(wrench: dict, share: np.ndarray, cop_design: np.ndarray, fore_af
     """Share the total wrench between the feet.
 
     Vertical force and free moment by the load shares w_s (sum_s w_s = 1): F_z,s = w_s F_z,
-    T_s = w_s T_z; the centres of pressure p_s = p_s,design + (p - sum_s w_s p_s,design), so that
-    sum_s w_s p_s = p. Horizontal force: w_s F_h plus, in double support, an internal pair along
+    T_s = w_s T_z; the centres of pressure p_s = p_s,design + k_s (p - sum_s w_s p_s,design),
+    k_s = w_s^3 / sum_s w_s^4, so that sum_s w_s p_s = p and a lightly loaded foot keeps its design.
+    Horizontal force: w_s F_h plus, in double support, an internal pair along
     the line joining the two centres of pressure (equal and opposite: no net force, no moment),
     sized so that each foot's fore-aft force is its design's, d_R = f_x,R - w_R (f_x,R + f_x,L):
     the leading foot brakes while the trailing one propels. The split reproduces the total wrench
@@ -80,7 +81,8 @@ def split_loads(wrench: dict, share: np.ndarray, cop_design: np.ndarray, fore_af
     design = np.where(np.isfinite(cop_design), cop_design, 0.0)
     mean_design = (share[:, :, None] * design).sum(1)
     delta = p - mean_design
-    cop = design + delta[:, None, :]
+    k = share**3 / (share**4).sum(1, keepdims=True)
+    cop = design + k[:, :, None] * delta[:, None, :]
     cop[:, :, 2] = 0.0
     loaded = share > 0
     both = loaded.all(1)

@@ -194,10 +194,12 @@ class _Builder:
         return np.where(tau < self.to, tau / self.to, np.nan)
 
     def shares(self) -> np.ndarray:
-        """(N, 2) vertical load shares of the right and left feet: w_s = f_s / (f_R + f_L), f the
+        """(N, 2) vertical load shares of the right and left feet: w_s = sqrt(f_s) / sum sqrt(f), f the
         designed vertical force of each foot (Winter 1991, ``gait.foot_grf``): the landing foot takes
-        the load over the double support as the trailing one gives it up."""
-        f = np.stack([foot_grf(self.stance_fraction(s), "vertical") for s in "RL"], 1)
+        the load over the double support as the trailing one gives it up. The square root makes
+        the share rise and fall steeply at contact and toe off, so a 20 N threshold is crossed
+        within a millisecond or two of the true events, as at a real heel strike and toe off."""
+        f = np.sqrt(np.stack([foot_grf(self.stance_fraction(s), "vertical") for s in "RL"], 1))
         return f / f.sum(1, keepdims=True)
 
     def designed_grf(self) -> tuple[np.ndarray, np.ndarray]:

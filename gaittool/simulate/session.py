@@ -420,7 +420,7 @@ def _overground_plates(stride: Stride, tl: dict, subject: Subject, rng, eff: fx.
     Lf = subject.foot_length
     boxes = []
     for t, s in hs[:4]:
-        m = int(round(t * stride.rate))
+        m = int(np.ceil(t * stride.rate - 1e-9))          # the first sample of the contact
         i_side = 0 if s == "R" else 1
         c = tl["contact"][m, i_side]
         j = c // 2
