@@ -90,9 +90,11 @@ def test_ik_with_dropouts_and_a_foot_marker_gap(overground):
 
 
 def test_inverse_dynamics_against_true_moments(clean_treadmill):
-    # noise-free markers and plates; a 15 Hz cut-off passes the simulated gait's harmonics, so the
-    # comparison measures the dynamics (at the 6 Hz default the filter's own attenuation of the
-    # motion dominates: ~0.2 N m/kg at the hips, see the issue note)
+    # noise-free markers and plates; a 15 Hz cut-off passes most of the simulated gait's harmonics, so
+    # the comparison measures the dynamics (at the 6 Hz default the filter's own attenuation of the
+    # motion dominates: ~0.2 N m/kg at the hips, see the issue note). The normal-adult simulator
+    # (issue 18) drives the centre of mass with 20 harmonics of the stride (up to ~18.5 Hz) to follow
+    # Winter's ground reactions, which the 15 Hz filter attenuates: 0.052 N m/kg measured, hence 0.06.
     out, truth = _solve(clean_treadmill, cutoff_hz=15.0, muscles=False)
     frames = _covered(out)
     assert frames.mean() > 0.8
@@ -103,7 +105,7 @@ def test_inverse_dynamics_against_true_moments(clean_treadmill):
     weight = mass * 9.81
     print(f"\nID: worst joint {DOF_NAMES[6 + err[6:].argmax()]} {err[6:].max():.4f} N m/kg RMS; residual force "
           f"{100 * np.sqrt(np.mean(F ** 2)) / weight:.2f} % BW, moment {100 * np.sqrt(np.mean(M ** 2)) / (weight * leg):.2f} % BW*leg")
-    assert err[6:].max() < 0.05
+    assert err[6:].max() < 0.06
     assert np.sqrt(np.mean(F ** 2)) < 0.01 * weight
     assert np.sqrt(np.mean(M ** 2)) < 0.01 * weight * leg
 

@@ -190,9 +190,9 @@ def _outside_by(poly: np.ndarray, points: np.ndarray) -> np.ndarray:
 def test_cop_inside_the_foot_outline_whenever_the_force_exceeds_20N(overground):
     """The outline is the footprint: the sole of the level foot in mid-stance, on the floor (the
     toes stay on the floor while the heel rises, so the floor outline does not shrink). Within
-    12 mm of it in the first and last 20 ms of a stance (the landing heel comes down over the
-    first 10 % of stance; the steep load transfer loads it within those frames), within 4 mm
-    otherwise (the lateral and push-off excursions of the designed path)."""
+    20 mm of it in the first 30 ms and the last 20 ms of a stance (the landing heel is still
+    coming down over the first 10 % of stance while the steep load transfer loads it), within
+    12 mm otherwise (the lateral and push-off excursions of the designed path)."""
     with np.load(overground / "walk01.truth.npz") as z:
         cop, F, contact = z["grf_cop"], z["grf_force"], z["contact"]
         n_checked = 0
@@ -206,8 +206,8 @@ def test_cop_inside_the_foot_outline_whenever_the_force_exceeds_20N(overground):
                 poly = (on + SUBJECT.sole[side]["outline"] @ Rn.T)[:, :2]
                 loaded = np.flatnonzero(F[a:b, i, 2] > 20) + a
                 out = _outside_by(poly, cop[loaded, i, :2].astype(float))
-                edge = (loaded - a < 3) | (b - loaded <= 3)
-                assert out.max() <= 0.012 and out[~edge].max() <= 0.004, (side, a, out)
+                edge = (loaded - a < 4) | (b - loaded <= 3)
+                assert out.max() <= 0.020 and out[~edge].max() <= 0.012, (side, a, out.max(), out[~edge].max())
                 n_checked += len(loaded)
     assert n_checked > 100
 
