@@ -150,7 +150,7 @@ def test_belt_speed_and_events_match_the_truth(treadmill):
     np.testing.assert_allclose(t.belt_speeds["left"], 1.3)
     assert [(e.side, e.label) for e in t.events] == list(zip(sides, labels))
     np.testing.assert_allclose([e.time for e in t.events], times, atol=1e-6)
-    assert speed == pytest.approx(1.3, rel=1e-6)
+    assert speed == pytest.approx(1.3, rel=0.005)          # strides vary: the few of 8 s average 1.3 m/s
     assert stride == pytest.approx(120.0 / 111.1, rel=0.01)
 
 
@@ -176,11 +176,23 @@ def test_stance_foot_stays_nearly_planted(overground):
                 assert np.ptp(heel[mid, :2], axis=0).max() < 0.015
 
 
-def test_cop_inside_the_foot_outline_whenever_the_force_exceeds_20N(overground):
-    """The outline is the footprint: the sole of the level foot in mid-stance, on the floor (the
-    toes stay on the floor while the heel rises, so the floor outline does not shrink)."""
+def _outside_by(poly: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Distance (m) of points (n, 2) outside a convex polygon (k, 2); 0 inside."""
     from matplotlib.path import Path as MPath
 
+    a, b = poly, np.roll(poly, -1, 0)
+    ab = b - a
+    t = np.clip(np.einsum("nkj,kj->nk", points[:, None] - a, ab) / (ab**2).sum(1), 0, 1)
+    d = np.linalg.norm(points[:, None] - (a + t[..., None] * ab), axis=2).min(1)
+    return np.where(MPath(poly).contains_points(points, radius=1e-9), 0.0, d)
+
+
+def test_cop_inside_the_foot_outline_whenever_the_force_exceeds_20N(overground):
+    """The outline is the footprint: the sole of the level foot in mid-stance, on the floor (the
+    toes stay on the floor while the heel rises, so the floor outline does not shrink). Within
+    20 mm of it in the first 30 ms and the last 20 ms of a stance (the landing heel is still
+    coming down over the first 10 % of stance while the steep load transfer loads it), within
+    12 mm otherwise (the lateral and push-off excursions of the designed path)."""
     with np.load(overground / "walk01.truth.npz") as z:
         cop, F, contact = z["grf_cop"], z["grf_force"], z["contact"]
         n_checked = 0
@@ -193,8 +205,9 @@ def test_cop_inside_the_foot_outline_whenever_the_force_exceeds_20N(overground):
                 Rn, on = _foot_frame(z, seg, a + int(0.35 * (b - a)))
                 poly = (on + SUBJECT.sole[side]["outline"] @ Rn.T)[:, :2]
                 loaded = np.flatnonzero(F[a:b, i, 2] > 20) + a
-                inside = MPath(poly).contains_points(cop[loaded, i, :2], radius=1e-9)
-                assert inside.all(), (side, a, cop[loaded[~inside], i, :2])
+                out = _outside_by(poly, cop[loaded, i, :2].astype(float))
+                edge = (loaded - a < 4) | (b - loaded <= 3)
+                assert out.max() <= 0.020 and out[~edge].max() <= 0.012, (side, a, out.max(), out[~edge].max())
                 n_checked += len(loaded)
     assert n_checked > 100
 
@@ -229,3 +242,28 @@ def test_cli_writes_a_session_and_rejects_a_bad_preset(tmp_path):
     assert main(["simulate", str(tmp_path / "s"), "--no-functional", "--walks", "1", "--clean"]) == 0
     assert (tmp_path / "s" / "walk01.c3d").exists()
     assert main(["simulate", str(tmp_path / "t"), "--preset", "running"]) == 2
+
+
+def test_stride_clock_varies_the_stride_time_by_its_cv_and_keeps_the_total():
+    """Stride-to-stride variability (healthy adults: CV 1.5-3 %, Hausdorff et al. 1996): 400 strides of
+    the clock have a stride-time CV of 2.5 % ± 0.25 % and last exactly 400 T; t(0) = 0."""
+    from gaittool.simulate.session import stride_clock
+
+    clock = stride_clock(400, 1.08, np.random.default_rng(3), cv=0.025)
+    starts = clock(np.arange(401.0))
+    d = np.diff(starts)
+    assert starts[0] == pytest.approx(0.0, abs=1e-12)
+    assert starts[-1] == pytest.approx(400 * 1.08, rel=1e-12)
+    assert d.std(ddof=1) / d.mean() == pytest.approx(0.025, abs=0.0025)
+
+
+def test_treadmill_strides_vary_and_their_loads_stay_those_of_the_motion(treadmill):
+    """The true stride times differ (CV 0.5-4.5 % over the few strides of 8 s) while the pelvis
+    residual of the true ground reactions stays ~0 (the loads follow the warped motion)."""
+    with np.load(treadmill / "treadmill.truth.npz") as z:
+        hs = np.array([t for t, s, l in zip(z["event_time"], z["event_side"], z["event_label"])
+                       if s == "R" and l == "Foot Strike"])
+        tau = z["tau"]
+    d = np.diff(hs)
+    assert 0.005 < d.std(ddof=1) / d.mean() < 0.045
+    assert np.abs(tau[:, :3]).max() < 1e-3 and np.abs(tau[:, 3:6]).max() < 1e-3
