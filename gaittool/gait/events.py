@@ -17,11 +17,12 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import butter, filtfilt, find_peaks
 
 from gaittool.errors import InputError
 from gaittool.io.trial import Event
 from gaittool.results.data import GroundReactions
+from gaittool.signal.butterworth import MAX_CUTOFF_HZ, ZERO_LAG_FACTOR, butter_lowpass
+from gaittool.signal.peaks import find_peaks
 
 FOOT_STRIKE = "Foot Strike"
 FOOT_OFF = "Foot Off"
@@ -83,22 +84,22 @@ def _bridge_nan(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _lowpass(x: np.ndarray, *, cutoff_hz: float | None, rate_hz: float) -> np.ndarray:
-    """Zero-lag 2nd-order Butterworth low-pass of a (T,) or (T, k) signal, NaN bridged then restored.
-
-    y = filtfilt(butter(2, cutoff / (rate / 2)), x) (Winter 2009, §3.4); no filtering when
-    ``cutoff_hz`` is None, the signal is shorter than the filter's padding, or the cut-off is
-    at or above Nyquist.
+    """Zero-lag low-pass of a (T,) or (T, k) signal: two passes of a 2nd-order Butterworth, each
+    -3 dB at ``cutoff_hz`` (the classic filtfilt of Winter 2009, §3.4), run by gaittool's
+    state-variable filter (signal/butterworth.py); NaN bridged, then restored. No filtering when
+    ``cutoff_hz`` is None, the signal is shorter than 16 samples, or the cut-off is at or above Nyquist.
     """
     x = np.asarray(x, dtype=float)
     if cutoff_hz is None or cutoff_hz >= 0.5 * rate_hz or x.shape[0] < 16:
         return x.copy()
-    b, a = butter(2, cutoff_hz / (0.5 * rate_hz))
     cols = x.reshape(x.shape[0], -1)
-    out = np.empty_like(cols)
+    filled = np.empty_like(cols)
+    bad = np.zeros(cols.shape, bool)
     for j in range(cols.shape[1]):  # loop over the 1-3 components, not frames
-        filled, bad = _bridge_nan(cols[:, j])
-        out[:, j] = filtfilt(b, a, filled, padlen=min(3 * max(len(a), len(b)), len(filled) - 1))
-        out[bad, j] = np.nan
+        filled[:, j], bad[:, j] = _bridge_nan(cols[:, j])
+    whole = min(cutoff_hz * ZERO_LAG_FACTOR, MAX_CUTOFF_HZ, 0.45 * rate_hz)
+    out, _, _ = butter_lowpass(filled, cutoff_hz=whole, rate_hz=rate_hz, mode="zero-lag")
+    out[bad] = np.nan
     return out.reshape(x.shape)
 
 
@@ -355,7 +356,7 @@ def _pick_extrema(y: np.ndarray, bad: np.ndarray, *, rate_hz: float, min_interva
         return np.zeros(0)
     # one low sample padded at each end lets a peak near the trial's edge have its full prominence
     floor = np.min(good) - span
-    k, _ = find_peaks(np.concatenate(([floor], s, [floor])),
+    k = find_peaks(np.concatenate(([floor], s, [floor])),
                       distance=max(1, int(round(min_interval_s * rate_hz))), prominence=span / 3)
     k = k - 1
     k = k[(k > 0) & (k < len(s) - 1)]                   # an extremum at the first/last frame is not confirmed

@@ -38,9 +38,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.signal import lfilter
 
 from gaittool.errors import InputError
+from gaittool.signal.recurrence import linear_recurrence
 
 MAX_CUTOFF_HZ = 20.0
 """Highest cutoff the HBM filter allows (manual §5.1)."""
@@ -56,7 +56,7 @@ n = 2 passes). No bilinear pre-warping is needed: the discretisation is exact.
 """
 
 _MODES = ("zero-lag", "causal")
-_MIN_RUN_FOR_LFILTER = 16
+_MIN_RUN_FOR_SCAN = 16
 _CHUNK_ELEMENTS = 1_000_000   # samples x columns filtered at once (peak memory ~ 25 x 8 bytes each)
 
 
@@ -102,9 +102,9 @@ def butter_lowpass(x, *, cutoff_hz: float = 6.0, rate_hz: float | None = None,
     (state re-initialised) on the first sample after each gap; a run of a single sample
     gives y = x, yd = ydd = 0. Bridge short gaps first (:func:`gaittool.signal.gaps.bridge_gaps`)
     where a continuous output is wanted.
-    Speed: the recursion over frames is sequential; runs of equal steps go through
-    ``scipy.signal.lfilter`` on the filter's modal coordinate, other steps through a
-    per-step 2x2 update vectorised over the columns.
+    Speed: runs of equal steps go through a blocked scan of the filter's modal coordinate
+    (:func:`gaittool.signal.recurrence.linear_recurrence`), other steps through a per-step 2x2
+    update vectorised over the columns.
     """
     arr = np.asarray(x, dtype=float)
     if arr.ndim not in (1, 2):
@@ -258,11 +258,11 @@ def _pass(u: np.ndarray, t: np.ndarray, w: float, f: float, hold: str = "linear"
     lam = complex(-a, a)
     lamc = lam.conjugate()
     for s0, s1 in zip(starts, stops):
-        if s1 - s0 >= _MIN_RUN_FOR_LFILTER:
+        if s1 - s0 >= _MIN_RUN_FOR_SCAN:
             mu = np.exp(lam * h[s0])
             z0 = (lamc * y[s0] - yd[s0]) / (lamc - lam)
             v = (lamc * g1[s0:s1] - g2[s0:s1]) / (lamc - lam)
-            z, _ = lfilter([1.0], [1.0, -mu], v, axis=0, zi=(mu * z0)[None, :])
+            z = linear_recurrence(mu, v, z0)
             y[s0 + 1:s1 + 1] = 2.0 * z.real
             yd[s0 + 1:s1 + 1] = 2.0 * (lam * z).real
         else:
