@@ -15,7 +15,6 @@ filtered forward and smoothed by Rauch-Tung-Striebel with filterpy's
 from __future__ import annotations
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 
 from gaittool.errors import InputError
 
@@ -142,6 +141,7 @@ def _noise(x: np.ndarray, miss: np.ndarray, h: float) -> tuple[float, float]:
 
 def _smooth(z: np.ndarray, miss: np.ndarray, h: float, q: float, r: float) -> np.ndarray:
     """RTS-smoothed positions of one window (filterpy)."""
+    from filterpy.kalman import KalmanFilter  # lazy: filterpy imports scipy.stats (~1.5 s), needed only for gaps
     kf = KalmanFilter(dim_x=3, dim_z=1)
     kf.F = np.array([[1.0, h, 0.5 * h * h], [0.0, 1.0, h], [0.0, 0.0, 1.0]])
     kf.H = np.array([[1.0, 0.0, 0.0]])
