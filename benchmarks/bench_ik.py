@@ -1,6 +1,6 @@
 """IK and inverse-dynamics speed and memory on simulated walking (one core).
 
-Prints frames/s and ms/frame of the batched LM IK for 1,000 / 6,000 frames (60 s at 100 Hz)
+Prints frames/s and ms/frame (CPU time) of the batched LM IK for 1,000 / 6,000 frames (60 s at 100 Hz)
 and its peak memory for a 10-minute trial (60,000 frames, chunked), and the inverse-dynamics
 frames/s on the 60 s trial. Run: ``python benchmarks/bench_ik.py`` (set OMP_NUM_THREADS=1 and
 OPENBLAS_NUM_THREADS=1 for the one-core figure).
@@ -37,35 +37,39 @@ def walking_like(model, T, seed=0):
     return q, x
 
 
-def main():
+def main(long_trial: bool = True) -> dict:
     model = calibrate_static(standing_trial(), SUBJECT)
-    print("IK (batched Levenberg-Marquardt, analytic Jacobian, 26 markers, 21 DOF)")
+    print("IK (batched Levenberg-Marquardt, segment-block Jacobian, 26 markers, 21 DOF; CPU time of one core)")
+    out = {}
     for T in (1000, 6000):
         q, x = walking_like(model, T)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         r = solve_ik(model, x)
-        dt = time.perf_counter() - t0
+        dt = time.process_time() - t0
         err = np.degrees(np.sqrt(np.mean((r.q[:, 3:] - q[:, 3:]) ** 2, axis=0))).max()
         print(f"  {T:6d} frames: {T / dt:8.0f} frames/s, {1000 * dt / T:.3f} ms/frame, "
               f"{r.iterations.mean():.1f} iterations/frame, worst DOF RMS error {err:.3f} deg (0.5 mm noise)")
-    q, x = walking_like(model, 60000)
-    tracemalloc.start()
-    t0 = time.perf_counter()
-    solve_ik(model, x)
-    dt = time.perf_counter() - t0
-    peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
-    print(f"  60000 frames (10 min): {60000 / dt:.0f} frames/s under tracemalloc, peak memory {peak / 2**20:.0f} MiB "
-          f"(input markers {x.nbytes / 2**20:.0f} MiB)")
+        out[T] = {"frames_per_s": T / dt, "worst_dof_rms_deg": err, "iterations": r.iterations.mean()}
+    if long_trial:
+        q, x = walking_like(model, 60000)
+        tracemalloc.start()
+        t0 = time.perf_counter()
+        solve_ik(model, x)
+        dt = time.perf_counter() - t0
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        print(f"  60000 frames (10 min): {60000 / dt:.0f} frames/s under tracemalloc, peak memory "
+              f"{peak / 2**20:.0f} MiB (input markers {x.nbytes / 2**20:.0f} MiB)")
     q, _ = walking_like(model, 6000)
     qd = np.gradient(q, 0.01, axis=0)
     qdd = np.gradient(qd, 0.01, axis=0)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for _ in range(3):
         inverse_dynamics(model, q, qd, qdd)
-    dt = (time.perf_counter() - t0) / 3
+    dt = (time.process_time() - t0) / 3
     print(f"Inverse dynamics (recursive Newton-Euler, 21 DOF): {6000 / dt:.0f} frames/s, {1e6 * dt / 6000:.1f} us/frame")
-
+    out["id_frames_per_s"] = 6000 / dt
+    return out
 
 if __name__ == "__main__":
     main()

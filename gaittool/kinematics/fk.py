@@ -6,6 +6,12 @@ is dr_i/dq_j = coef * w x (r_i - o) for markers distal to the joint; a translati
 gives dr_i/dq_j = w (e.g. Murray, Li & Sastry 1994, ch. 3).
 
 q : (T, 21) rad | m; rotations R : (T, S, 3, 3) segment -> world; origins o : (T, S, 3) m.
+
+The Jacobian is block sparse: a marker on segment s moves only with the DOFs of s and its
+ancestors (at most 12 of the 21: pelvis 6, hip 3, knee 1, ankle 2), so
+:func:`segment_twists` gives, per segment, only those columns, as twists (v, w): the block of
+J^T W J is then Xi G_s Xi^T with the 6 x 6 G_s of the segment's weighted markers (Featherstone
+2008, ch. 2, spatial vectors).
 """
 from __future__ import annotations
 
@@ -14,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaittool.model.dofs import N_DOF, SEGMENT_NAMES, SEGMENT_PARENT
-from gaittool.model.rotations import axis_angle, cross
+from gaittool.model.rotations import axis_angle
 from gaittool.model.skeleton import Model
 
 
@@ -32,6 +38,11 @@ class Poses:
     o: np.ndarray
     axes: list
     ankle: np.ndarray
+
+    def take(self, frames: np.ndarray) -> "Poses":
+        """The poses of a subset of the frames."""
+        return Poses(self.R[frames], self.o[frames],
+                     [(s, d, c, k, w[frames], p[frames]) for s, d, c, k, w, p in self.axes], self.ankle[frames])
 
 
 def forward_kinematics(model: Model, q: np.ndarray) -> Poses:
@@ -66,21 +77,85 @@ def forward_kinematics(model: Model, q: np.ndarray) -> Poses:
                 axis, dof, coef = op[1], op[2], op[3]
                 w = Rs @ axis
                 axes.append((s, dof, coef, "r", w, os_.copy()))
-                Rs = Rs @ axis_angle(axis, coef * q[:, dof])
+                Rs = _rotate(Rs, axis, coef * q[:, dof])
         R[:, s] = Rs
         o[:, s] = os_
     return Poses(R, o, axes, ankle)
+
+
+def _rotate(Rs: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rs @ rotation(axis, angle) for (T, 3, 3) Rs. About a coordinate axis k only the two other
+    columns mix: col_i' = c col_i + s col_j, col_j' = c col_j - s col_i (i, j = k+1, k+2 mod 3)."""
+    principal = np.flatnonzero(np.abs(axis) == 1.0)
+    if principal.size != 1:
+        return Rs @ axis_angle(axis, angle)
+    k = int(principal[0])
+    th = angle * axis[k]
+    c, s = np.cos(th)[:, None], np.sin(th)[:, None]
+    i, j = (k + 1) % 3, (k + 2) % 3
+    out = Rs.copy()
+    out[:, :, i] = c * Rs[:, :, i] + s * Rs[:, :, j]
+    out[:, :, j] = c * Rs[:, :, j] - s * Rs[:, :, i]
+    return out
 
 
 def marker_positions(model: Model, q_or_poses) -> np.ndarray:
     """Model marker positions (T, M, 3) in the world frame."""
     P = q_or_poses if isinstance(q_or_poses, Poses) else forward_kinematics(model, q_or_poses)
     seg = model.marker_segment
-    return P.o[:, seg] + np.einsum("tmij,mj->tmi", P.R[:, seg], model.marker_local)
+    out = np.empty((P.o.shape[0], len(seg), 3))
+    for s in np.unique(seg):
+        idx = np.flatnonzero(seg == s)
+        out[:, idx] = P.o[:, s, None, :] + np.swapaxes(P.R[:, s] @ model.marker_local[idx].T, 1, 2)
+    return out
+
+
+def segment_twists(model: Model, poses: Poses, dofs: np.ndarray, origin: np.ndarray) -> list:
+    """The DOFs that move each segment, as twists about ``origin`` (T, 3).
+
+    Returns a list of (idx, cols, Xi) per segment with markers: its markers idx (n,), the positions
+    cols (c,) in ``dofs`` of the DOFs that move it (its own and its ancestors', ascending), and
+    Xi (T, c, 6) = (v, w) with which a point x of the segment (relative to origin) moves:
+    dx/dq = v + w x x. A rotation by coef q about the world axis a through o has w = coef a,
+    v = (o - origin) x w; a translation along a has v = a, w = 0; a DOF acting on two segments of
+    the chain (the trunk's) sums both. The marker Jacobian's block is J_i = [I, -[x_i]x] Xi^T.
+    """
+    T = origin.shape[0]
+    pos = np.full(N_DOF, -1)
+    pos[np.asarray(dofs)] = np.arange(len(dofs))
+    K = len(poses.axes)
+    tw = np.zeros((T, K, 6))
+    for a, (_, _, coef, kind, w, o) in enumerate(poses.axes):
+        if kind == "t":
+            tw[:, a, :3] = w
+        else:
+            tw[:, a, 3:] = coef * w
+    tw[..., :3] += np.cross(np.stack([ax[5] for ax in poses.axes], axis=1) - origin[:, None], tw[..., 3:])
+    seg_of = np.array([ax[0] for ax in poses.axes])
+    col_of = pos[np.array([ax[1] for ax in poses.axes])]
+    out = []
+    for s in np.unique(model.marker_segment):
+        k = np.flatnonzero(np.isin(seg_of, _chain(s)) & (col_of >= 0))
+        k = k[np.argsort(col_of[k], kind="stable")]
+        cols, first = np.unique(col_of[k], return_index=True)
+        Xi = tw[:, k]
+        if cols.size < k.size:                                   # sum the twists of a shared DOF
+            Xi = np.add.reduceat(Xi, first, axis=1)
+        out.append((np.flatnonzero(model.marker_segment == s), cols, Xi))
+    return out
+
+
+def _chain(s: int) -> list[int]:
+    """Segment s and its ancestors."""
+    out = [s]
+    while SEGMENT_PARENT[out[-1]] >= 0:
+        out.append(SEGMENT_PARENT[out[-1]])
+    return out
 
 
 def marker_jacobian(model: Model, poses: Poses, markers: np.ndarray | None = None) -> np.ndarray:
-    """Analytic Jacobian d(marker)/dq, (T, M, 3, 21).
+    """Analytic Jacobian d(marker)/dq, dense (T, M, 3, 21), from :func:`segment_twists`:
+    column j of marker i is v_j + w_j x x_i.
 
     ``markers`` are the model marker positions of these poses (computed if not given).
     """
@@ -88,15 +163,11 @@ def marker_jacobian(model: Model, poses: Poses, markers: np.ndarray | None = Non
         markers = marker_positions(model, poses)
     T, M, _ = markers.shape
     J = np.zeros((T, M, 3, N_DOF))
-    for s, dof, coef, kind, w, point in poses.axes:
-        idx = model.distal_markers[s]
-        if len(idx) == 0:
-            continue
-        Jd = J[..., dof]  # view (T, M, 3)
-        if kind == "t":
-            Jd[:, idx] += w[:, None, :]
-        else:
-            Jd[:, idx] += coef * cross(w[:, None, :], markers[:, idx] - point[:, None, :])
+    origin = np.zeros((T, 3))
+    for idx, cols, Xi in segment_twists(model, poses, np.arange(N_DOF), origin):
+        v, w = Xi[:, None, :, :3], Xi[:, None, :, 3:]             # (T, 1, c, 3)
+        Jb = v + np.cross(w, markers[:, idx, None, :])            # (T, n, c, 3)
+        J[np.ix_(np.arange(T), idx, np.arange(3), cols)] = np.swapaxes(Jb, 2, 3)
     return J
 
 

@@ -15,14 +15,17 @@ from typing import Callable
 
 import numpy as np
 
-from gaittool.kinematics.fk import forward_kinematics, marker_jacobian, marker_positions
-from gaittool.model.dofs import DOF, N_DOF, SEGMENT
+from gaittool.kinematics.fk import forward_kinematics, marker_positions, segment_twists
+from gaittool.model.dofs import DOF, N_DOF, PELVIS_DOFS, SEGMENT, TRUNK_DOFS, side_dofs
 from gaittool.model.markerset import HBM
 from gaittool.model.rotations import euler_yxz, euler_zxy
 from gaittool.model.skeleton import Model
 
 #: Median residual (m) above which an extra tracking marker is taken as not rigid with its segment.
 LOOSE_MARKER_M = 0.020
+
+#: Every SEED-th frame starts from its segment poses, the others from their solved neighbours.
+SEED = 4
 
 #: Minimum valid markers on the pelvis for the root to be determined.
 MIN_MARKERS = {"Pelvis": 3}
@@ -49,7 +52,7 @@ class IKResult:
 
 
 def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: float = 1e-8,
-             chunk: int = 500, outlier_mm: float = 30.0,
+             chunk: int = 2000, outlier_mm: float = 30.0,
              progress: Callable[[float], None] | None = None) -> IKResult:
     """Fit the model to measured markers in every frame.
 
@@ -87,11 +90,25 @@ def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: floa
     res = np.empty((T, M))
     chunks = [(a, min(T, a + chunk)) for a in range(0, T, chunk)]
     complete = np.ones(T, bool)
-    lm = dict(max_iter=max_iter, tol=tol, chunk=chunk)
+    cond = np.full((T, len(JOINT_DOFS)), np.inf)
+    lm = dict(max_iter=max_iter, tol=tol, chunk=chunk, cond=cond)
 
     for a, b in chunks:                                           # (1)
-        q0, complete[a:b] = initial_guess(model, markers[a:b], w[a:b])
-        _refit(model, markers, w, q, res, iters, np.arange(a, b), start=q0, **lm)
+        # every SEED-th frame (and the chunk's last) from its segment poses, the frames between
+        # warm-started from their solved neighbours (linear interpolation)
+        frames = np.arange(a, b)
+        seeds = np.unique(np.r_[frames[::SEED], b - 1])
+        q0, complete[seeds] = initial_guess(model, markers[seeds], w[seeds])
+        _refit(model, markers, w, q, res, iters, seeds, start=q0, **lm)
+        rest = np.setdiff1d(frames, seeds)
+        known = seeds[complete[seeds]]                  # seeds whose every segment pose was measured
+        if rest.size and known.size < 2:
+            q0, complete[rest] = initial_guess(model, markers[rest], w[rest])
+            _refit(model, markers, w, q, res, iters, rest, start=q0, **lm)
+        elif rest.size:
+            start = np.column_stack([np.interp(rest, known, q[known, j]) for j in range(N_DOF)])
+            complete[rest] = _poses_complete(model, w[rest])
+            _refit(model, markers, w, q, res, iters, rest, start=start, **lm)
         if progress:
             progress(0.7 * b / T)
 
@@ -122,31 +139,31 @@ def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: floa
     # report angles on the branch nearest the static pose (LM may land 2 pi away)
     rot = np.arange(3, N_DOF)
     q[:, rot] = model.q_static[rot] + (q[:, rot] - model.q_static[rot] + np.pi) % (2 * np.pi) - np.pi
-    cond = (np.concatenate([joint_conditioning(model, w[a:b], q[a:b]) for a, b in chunks]) if T
-            else np.zeros((0, len(JOINT_DOFS))))                  # (5)
-    und = undetermined_dofs(cond)
+    und = undetermined_dofs(cond)                                 # (5)
     if progress:
         progress(1.0)
     return IKResult(q=np.where(und, np.nan, q), residuals=np.where(valid, res, np.nan), iterations=iters,
                     undetermined=und, outliers=tuple(outliers), weights=w)
 
 
-def _refit(model, markers, w, q, res, iters, frames, *, start=None, keep_better=False, max_iter, tol, chunk):
-    """LM on ``frames`` in chunks, from ``start`` (default: the current q); updates q, res and
-    iters in place (only where the new fit is better, with ``keep_better``)."""
+def _refit(model, markers, w, q, res, iters, frames, *, start=None, keep_better=False, max_iter, tol, chunk,
+           cond):
+    """LM on ``frames`` in chunks, from ``start`` (default: the current q); updates q, res, iters and
+    the joints' conditioning in place (only where the new fit is better, with ``keep_better``)."""
     start = q[frames] if start is None else start
     for i in range(0, frames.size, chunk):
         f = frames[i:i + chunk]
-        qf, it = _lm(model, markers[f], w[f], start[i:i + chunk], max_iter=max_iter, tol=tol)
+        qf, it, H = _lm(model, markers[f], w[f], start[i:i + chunk], max_iter=max_iter, tol=tol)
         rf = _residuals(model, qf, markers[f])
         iters[f] += it
+        cf = joint_conditioning(model, w[f], H)
         if keep_better:
             better = _weighted_rms(rf, w[f]) < _weighted_rms(res[f], w[f])
-            f, qf, rf = f[better], qf[better], rf[better]
-        q[f], res[f] = qf, rf
+            f, qf, rf, cf = f[better], qf[better], rf[better], cf[better]
+        q[f], res[f], cond[f] = qf, rf, cf
 
 
-def _drop_outliers(model, markers, w, q, res, iters, *, outlier_mm, max_iter, tol, chunk) -> np.ndarray:
+def _drop_outliers(model, markers, w, q, res, iters, *, outlier_mm, max_iter, tol, chunk, cond) -> np.ndarray:
     """Swaps and ghosts: a residual above max(outlier_mm, 6 x the marker's median residual).
     The worst marker of each offending frame gets weight 0 and the frame is refitted, up to
     three rounds (a ghost also drags its neighbours' residuals up). Returns the (T, M) mask of
@@ -166,7 +183,7 @@ def _drop_outliers(model, markers, w, q, res, iters, *, outlier_mm, max_iter, to
         worst = ratio[frames].argmax(axis=1)
         dropped[frames, worst] = True
         w[frames, worst] = 0.0
-        _refit(model, markers, w, q, res, iters, frames, max_iter=max_iter, tol=tol, chunk=chunk)
+        _refit(model, markers, w, q, res, iters, frames, max_iter=max_iter, tol=tol, chunk=chunk, cond=cond)
     return dropped
 
 
@@ -182,74 +199,128 @@ def _residuals(model: Model, q: np.ndarray, markers: np.ndarray) -> np.ndarray:
 
 
 def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: int, tol: float):
-    """Batched Levenberg-Marquardt from q (T, 21); returns (q, iterations)."""
+    """Batched Levenberg-Marquardt from q (T, 21); returns (q, iterations, H) with H (T, A, A) the
+    Gauss-Newton matrix J^T W J over the active DOFs at the last evaluated point (prior excluded).
+
+    One forward kinematics per iteration: the candidate q + dq is evaluated; where it lowers the
+    cost it is accepted (lam / 10) and the normal equations are assembled there, block by segment;
+    elsewhere lam x 10 and the same equations are solved again."""
     T = x.shape[0]
-    active = np.flatnonzero(model.dof_active)
+    active = solve_order(model)
     xm = np.nan_to_num(x)
     sw = np.sqrt(w)[:, :, None]                       # (T, M, 1)
+    prior_dofs, prior_k = subtalar_prior(model, active)
     q = q.copy()
     lam = np.full(T, 1e-3)
     iters = np.zeros(T, int)
     P = forward_kinematics(model, q)
-    f = marker_positions(model, P)
-    r = (xm - f) * sw
-    prior_dofs, prior_k = subtalar_prior(model, active)
+    r = (xm - marker_positions(model, P)) * sw
     cost = np.einsum("tmi,tmi->t", r, r) + _prior_cost(model, q, prior_dofs, prior_k)
-    todo = np.arange(T)
+    H, g = _normal_equations(model, P, xm - r / np.where(sw > 0, sw, 1.0), r, sw, q, active, prior_dofs, prior_k)
     eye = np.eye(len(active))
+    todo = np.arange(T)
     for _ in range(max_iter):
         if todo.size == 0:
             break
-        Pt = forward_kinematics(model, q[todo])
-        ft = marker_positions(model, Pt)
-        J = marker_jacobian(model, Pt, ft)[..., active] * sw[todo][..., None]   # (t, M, 3, A)
-        J = J.reshape(len(todo), -1, len(active))
-        rt = r[todo].reshape(len(todo), -1)
-        Jt = np.swapaxes(J, 1, 2)
-        H = Jt @ J
-        g = (Jt @ rt[..., None])[..., 0]
-        if prior_dofs.size:
-            H[:, prior_dofs, prior_dofs] += prior_k
-            g[:, prior_dofs] += prior_k * (model.q_static[active[prior_dofs]] - q[todo][:, active[prior_dofs]])
-        diag = np.einsum("taa->ta", H)
-        accepted = np.zeros(len(todo), bool)
-        step_norm = np.zeros(len(todo))
-        gain = np.ones(len(todo))        # relative cost decrease of the accepted step
-        for _inner in range(6):   # raise lam where the step did not reduce the cost
-            pending = ~accepted
-            if not pending.any():
-                break
-            idx = np.flatnonzero(pending)
-            A = H[idx] + (lam[todo[idx]][:, None, None] * (diag[idx][:, :, None] * eye)) + 1e-12 * eye
-            dq = np.linalg.solve(A, g[idx][..., None])[..., 0]
-            qn = q[todo[idx]].copy()
-            qn[:, active] += dq
-            fn = marker_positions(model, qn)
-            rn = (xm[todo[idx]] - fn) * sw[todo[idx]]
-            cn = np.einsum("tmi,tmi->t", rn, rn) + _prior_cost(model, qn, prior_dofs, prior_k)
-            better = cn <= cost[todo[idx]]
-            ok = idx[better]
-            tt = todo[ok]
-            dec = cost[tt] - cn[better]
-            q[tt], r[tt] = qn[better], rn[better]
-            step_norm[ok] = np.linalg.norm(dq[better], axis=1)
-            rel = dec / np.maximum(cost[tt], 1e-30)
-            gain[ok] = rel
-            cost[tt] = cn[better]
-            lam[tt] = np.maximum(lam[tt] / 10.0, 1e-9)
-            accepted[ok] = True
-            worse = todo[idx[~better]]
-            lam[worse] = lam[worse] * 10.0
-            # frames that converged this step
-            step_norm[ok] = np.where(rel < tol, 0.0, step_norm[ok])
+        Ht, gt = H[todo], g[todo]
+        diag = np.einsum("taa->ta", Ht)
+        dq = np.linalg.solve(Ht + lam[todo, None, None] * (diag[:, :, None] * eye) + 1e-12 * eye,
+                             gt[..., None])[..., 0]
         iters[todo] += 1
-        # converged: a step below 1e-5 rad (zero-residual data converge quadratically), or below
-        # 1e-4 rad while the cost no longer falls (at the noise floor the steps shrink only
-        # linearly, by ~0.15 a step, and further ones move q by less than 0.001 deg)
-        small = (step_norm < 1e-5) | ((step_norm < 1e-4) & (gain < 1e-3))
-        done = accepted & small | (~accepted & (lam[todo] > 1e8))
+        # at the noise floor: the Gauss-Newton step is below 1e-4 rad and its predicted decrease
+        # g.dq - dq.H.dq / 2 is below 1e-3 of the cost (further steps shrink only linearly, by
+        # ~0.15 each, and move q by less than 0.001 deg), or below 1e-6 rad (zero-residual data
+        # converge quadratically): take the step without evaluating it and stop
+        step = np.linalg.norm(dq, axis=1)
+        pred = np.einsum("ta,ta->t", dq, gt - 0.5 * np.einsum("tab,tb->ta", Ht, dq))
+        final = (step < 1e-6) | ((step < 1e-4) & (pred < 1e-3 * cost[todo]))
+        if final.any():
+            fin = todo[final]
+            q[fin[:, None], active] += dq[final]
+            todo, dq = todo[~final], dq[~final]
+        qn = q[todo].copy()
+        qn[:, active] += dq
+        Pn = forward_kinematics(model, qn)
+        fn = marker_positions(model, Pn)
+        rn = (xm[todo] - fn) * sw[todo]
+        cn = np.einsum("tmi,tmi->t", rn, rn) + _prior_cost(model, qn, prior_dofs, prior_k)
+        better = cn <= cost[todo]
+        rel = (cost[todo] - cn) / np.maximum(cost[todo], 1e-30)
+        ok = todo[better]
+        q[ok], r[ok], cost[ok] = qn[better], rn[better], cn[better]
+        lam[ok] = np.maximum(lam[ok] / 10.0, 1e-9)
+        worse = todo[~better]
+        lam[worse] *= 10.0
+        done = (better & (rel < tol)) | (~better & (lam[todo] > 1e8))
+        again = better & ~done                     # accepted, not converged: new equations there
+        if again.any():
+            k = np.flatnonzero(again)
+            H[todo[k]], g[todo[k]] = _normal_equations(model, Pn.take(k), fn[k], rn[k], sw[todo[k]], qn[k],
+                                                       active, prior_dofs, prior_k)
         todo = todo[~done]
-    return q, iters
+    if prior_dofs.size:
+        H[:, prior_dofs, prior_dofs] -= prior_k
+    return q, iters, H
+
+
+def solve_order(model: Model) -> np.ndarray:
+    """The active DOFs in the order the LM solves them: pelvis, trunk, right leg, left leg, each
+    branch root to tip, so that every segment's Jacobian columns are contiguous runs."""
+    branches = [PELVIS_DOFS, TRUNK_DOFS] + [tuple(side_dofs(side).values()) for side in "RL"]
+    order = np.array([d for b in branches for d in b])
+    return order[model.dof_active[order]]
+
+
+def _normal_equations(model, P, f, r, sw, q, active, prior_dofs, prior_k):
+    """Gauss-Newton H = J^T W J + prior (T, A, A) and g = J^T W (x - f) + prior (T, A).
+
+    r (T, M, 3) are the weighted residuals sqrt(w) (x - f). Per segment s with twists Xi
+    (:func:`segment_twists`, about the pelvis origin) and markers x_i (relative to it),
+    J_i = X_i Xi^T with X_i = [I, -[x_i]x], so H_s = Xi G_s Xi^T and g_s = Xi b_s with
+    G_s = sum w_i X_i^T X_i = [[m0 I, -[m1]x], [[m1]x, tr(m2) I - m2]] from the weighted moments
+    m0 = sum w_i, m1 = sum w_i x_i, m2 = sum w_i x_i x_i^T, and b_s = sum (w_i e_i, w_i x_i x e_i)
+    with e_i = x_i,measured - x_i. Blocks are added in a frame-last layout (contiguous runs of cols).
+    """
+    T, A = f.shape[0], len(active)
+    origin = P.o[:, 0]
+    Ht = np.zeros((A, A, T))
+    gt = np.zeros((A, T))
+    w = sw[..., 0] ** 2
+    for idx, cols, Xi in segment_twists(model, P, active, origin):
+        x = f[:, idx] - origin[:, None]                              # (T, n, 3)
+        wx = x * w[:, idx, None]
+        m1 = wx.sum(axis=1)
+        m2 = np.swapaxes(wx, 1, 2) @ x
+        G = np.zeros((T, 6, 6))
+        G[:, [0, 1, 2], [0, 1, 2]] = w[:, idx].sum(axis=1)[:, None]
+        G[:, 3:, 3:] = np.trace(m2, axis1=1, axis2=2)[:, None, None] * np.eye(3) - m2
+        cx = _skew(m1)
+        G[:, :3, 3:] = -cx
+        G[:, 3:, :3] = cx
+        e = r[:, idx] * sw[:, idx]                                   # w_i (x_measured - x_i)
+        b = np.concatenate([e.sum(axis=1), np.cross(x, e).sum(axis=1)], axis=1)
+        Hs = np.moveaxis(Xi @ G @ np.swapaxes(Xi, 1, 2), 0, -1)     # (c, c, T)
+        gs = (Xi @ b[..., None])[..., 0].T
+        runs = np.split(np.arange(cols.size), np.flatnonzero(np.diff(cols) != 1) + 1)
+        for ra in runs:
+            a = slice(cols[ra[0]], cols[ra[-1]] + 1)
+            gt[a] += gs[ra[0]:ra[-1] + 1]
+            for rb in runs:
+                Ht[a, cols[rb[0]]:cols[rb[-1]] + 1] += Hs[ra[0]:ra[-1] + 1, rb[0]:rb[-1] + 1]
+    H = np.ascontiguousarray(np.moveaxis(Ht, -1, 0))
+    g = gt.T.copy()
+    if prior_dofs.size:
+        H[:, prior_dofs, prior_dofs] += prior_k
+        g[:, prior_dofs] += prior_k * (model.q_static[active[prior_dofs]] - q[:, active[prior_dofs]])
+    return H, g
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    """[v]x (T, 3, 3): [v]x u = v x u."""
+    S = np.zeros(v.shape[:-1] + (3, 3))
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    return S
 
 
 #: Stiffness of the subtalar angle's pull towards the static pose, as the lever (m/rad) of one
@@ -267,11 +338,11 @@ def subtalar_prior(model: Model, active: np.ndarray) -> tuple[np.ndarray, float]
 
 
 def _prior_cost(model: Model, q: np.ndarray, dofs: np.ndarray, k: float) -> np.ndarray:
-    """(T,) k sum (q - q_static)^2 over the prior's DOFs (indices into the active DOFs)."""
+    """(T,) k sum (q - q_static)^2 over the prior's DOFs (indices into :func:`solve_order`)."""
     if dofs.size == 0:
         return np.zeros(q.shape[0])
-    active = np.flatnonzero(model.dof_active)[dofs]
-    return k * ((q[:, active] - model.q_static[active]) ** 2).sum(axis=1)
+    prior = solve_order(model)[dofs]
+    return k * ((q[:, prior] - model.q_static[prior]) ** 2).sum(axis=1)
 
 
 def _runs(mask: np.ndarray):
@@ -280,17 +351,18 @@ def _runs(mask: np.ndarray):
     return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1))
 
 
-def joint_conditioning(model: Model, w: np.ndarray, q: np.ndarray) -> np.ndarray:
+def joint_conditioning(model: Model, w: np.ndarray, H: np.ndarray) -> np.ndarray:
     """(T, J) how well the present markers determine each joint of JOINT_DOFS, in m/rad.
 
     The smallest singular value of the joint's weighted Jacobian block, sqrt(w) dr/dq: the least
-    marker motion that a unit rotation of the joint can produce. The pelvis entry is the number of
-    its own present markers instead (it needs three). Inactive joints are +inf.
+    marker motion that a unit rotation of the joint can produce, from the joint's diagonal block of
+    H = J^T W J (T, A, A) over the active DOFs in :func:`solve_order`. The pelvis entry is the number of its own present
+    markers instead (it needs three). Inactive joints are +inf.
     """
     T = w.shape[0]
-    P = forward_kinematics(model, np.nan_to_num(q))
-    J = (marker_jacobian(model, P) * np.sqrt(w)[:, :, None, None]).reshape(T, -1, N_DOF)
-    H = np.swapaxes(J, 1, 2) @ J
+    pos = np.full(N_DOF, -1)
+    order = solve_order(model)
+    pos[order] = np.arange(order.size)
     out = np.full((T, len(JOINT_DOFS)), np.inf)
     for j, (seg, dofs) in enumerate(JOINT_DOFS.items()):
         if not model.dof_active[dofs].any():
@@ -298,7 +370,8 @@ def joint_conditioning(model: Model, w: np.ndarray, q: np.ndarray) -> np.ndarray
         if seg == "Pelvis":
             out[:, j] = (w[:, model.marker_segment == SEGMENT["Pelvis"]] > 0).sum(axis=1)
         else:
-            out[:, j] = np.sqrt(np.maximum(np.linalg.eigvalsh(H[:, dofs][:, :, dofs])[:, 0], 0.0))
+            c = pos[dofs]
+            out[:, j] = np.sqrt(np.maximum(np.linalg.eigvalsh(H[:, c[:, None], c])[:, 0], 0.0))
     return out
 
 
@@ -374,6 +447,14 @@ def initial_guess(model: Model, x: np.ndarray, w: np.ndarray) -> tuple[np.ndarra
         q[:, DOF[side + "AnklePron"]] = 0.0
     q[:, [DOF["RAnkleFlex"], DOF["LAnkleFlex"]]] = (q[:, [DOF["RAnkleFlex"], DOF["LAnkleFlex"]]] + np.pi) % (2 * np.pi) - np.pi
     return np.where(np.isfinite(q), q, model.q_static[None, :]), complete
+
+
+def _poses_complete(model: Model, w: np.ndarray) -> np.ndarray:
+    """(T,) bool: every segment :func:`initial_guess` fits has three points (the pelvis three
+    markers, the others two markers plus their proximal joint centre)."""
+    n = {s: (w[:, model.marker_segment == SEGMENT[s]] > 0).sum(axis=1) for s in
+         ("Pelvis", "RFemur", "LFemur", "RShank", "LShank", "RFoot", "LFoot")}
+    return (n.pop("Pelvis") >= 3) & np.all([v >= 2 for v in n.values()], axis=0)
 
 
 def _kabsch(local: np.ndarray, world: np.ndarray, valid: np.ndarray):

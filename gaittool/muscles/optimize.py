@@ -16,6 +16,16 @@ Axis convention: axis 0 is the frame T. q, tau (T, 21) in DESIGN's DOF order (ra
 forces (T, 43) N per leg, reserves (T, 6) N·m per leg.
 NaN policy: a frame whose leg has a NaN in q or tau on the 6 muscle DOFs gets NaN force, activation and
 reserve for that leg; the other leg is solved.
+
+Two paths, one solution. The KKT conditions of the QP are, with multipliers lam (6) and z (43):
+2 V a - B^T lam - z = 0, 2 w_r r = lam, B a + r = tau, a >= 0, z >= 0, a z = 0; so
+a(lam) = max(0, B^T lam / (2 V)) and lam solves the piecewise-linear equation
+B a(lam) + lam / (2 w_r) = tau. The fast path solves it for all frames at once by a semismooth
+Newton (primal-dual active-set) iteration (Hintermueller, Ito & Kunisch 2002): with S the
+muscles where B^T lam > 0, lam = (B_S V_S^-1 B_S^T / 2 + I / (2 w_r))^-1 tau, repeated until S
+no longer changes. A frame is certified when its KKT residuals (stationarity, primal feasibility,
+a >= 0, z >= 0, a z) are within PIQP's tolerances (eps_abs + eps_rel x scale); every other
+frame is solved by PIQP, the solver of record.
 """
 from __future__ import annotations
 
@@ -34,6 +44,58 @@ from gaittool.results.data import MuscleResult
 DEFAULT_RESERVE_WEIGHT = 10.0
 N_RESERVE = 6
 _PROGRESS_EVERY = 250
+#: Semismooth Newton iterations of the fast path before the remaining frames go to PIQP.
+FAST_ITERATIONS = 12
+#: PIQP's default tolerances (absolute, relative), which certify a fast-path frame.
+EPS_ABS, EPS_REL = 1e-8, 1e-9
+
+
+def active_set_solve(B: np.ndarray, tau: np.ndarray, volume_weight: np.ndarray, reserve_weight: float,
+                     *, iterations: int = FAST_ITERATIONS) -> tuple[np.ndarray, np.ndarray]:
+    """The QP for all frames at once by semismooth Newton on its KKT conditions (module docstring).
+
+    B (T, 6, 43) = D diag(Fmax), tau (T, 6). Returns activations a (T, 43) and certified (T,) bool:
+    the frames whose KKT residuals are within PIQP's tolerances (the others' a are not a solution).
+    """
+    T = B.shape[0]
+    hv = 0.5 / np.asarray(volume_weight, float)
+    reg = np.eye(N_RESERVE) / (2.0 * reserve_weight)
+    lam = tau * (2.0 * reserve_weight)                  # all muscles at the bound: r = tau
+    S = np.einsum("tkm,tk->tm", B, lam) > 0.0
+    todo = np.arange(T)
+    for _ in range(iterations):
+        Bt = B[todo]
+        M = (Bt * (S[todo] * hv)[:, None, :]) @ np.swapaxes(Bt, 1, 2) + reg
+        lam[todo] = np.linalg.solve(M, tau[todo][..., None])[..., 0]
+        S_new = np.einsum("tkm,tk->tm", Bt, lam[todo]) > 0.0
+        same = (S_new == S[todo]).all(axis=1)
+        S[todo] = S_new
+        todo = todo[~same]
+        if todo.size == 0:
+            break
+    return _certify(B, tau, lam, hv, reserve_weight)
+
+
+def _certify(B, tau, lam, hv, reserve_weight):
+    """a = max(0, B^T lam / (2V)), z = max(0, -B^T lam), r = lam / (2 w_r) and the frames where
+    PIQP's termination test holds: primal |B a + r - tau| and dual |2 V a - B^T lam - z| residuals
+    below eps_abs + eps_rel x the largest term, and the duality gap |a^T z| likewise (z a = 0 and
+    a, z >= 0 hold by construction)."""
+    g = np.einsum("tkm,tk->tm", B, lam)                 # B^T lam
+    a = np.maximum(0.0, g * hv)
+    z = np.maximum(0.0, -g)
+    r = lam / (2.0 * reserve_weight)
+    Ba = np.einsum("tkm,tm->tk", B, a)
+    primal = np.abs(Ba + r - tau).max(axis=1)
+    p_scale = np.maximum.reduce([np.abs(Ba).max(axis=1), np.abs(r).max(axis=1), np.abs(tau).max(axis=1)])
+    Pa = a / hv
+    dual = np.abs(Pa - g - z).max(axis=1)
+    d_scale = np.maximum(np.abs(Pa).max(axis=1), np.abs(g).max(axis=1))
+    gap = np.abs((a * z).sum(axis=1))
+    ok = ((primal <= EPS_ABS + EPS_REL * p_scale) & (dual <= EPS_ABS + EPS_REL * d_scale)
+          & (gap <= EPS_ABS + EPS_REL * np.maximum(1.0, np.abs(a * Pa).sum(axis=1)))
+          & np.isfinite(lam).all(axis=1))
+    return a, ok
 
 
 class _LegSolver:
@@ -140,14 +202,15 @@ def _check(q: np.ndarray, tau: np.ndarray, reserve_weight: float) -> tuple[np.nd
 
 
 def solve_muscles(model: MusclePolynomials, q: np.ndarray, tau: np.ndarray, *,
-                  reserve_weight: float = DEFAULT_RESERVE_WEIGHT,
+                  reserve_weight: float = DEFAULT_RESERVE_WEIGHT, fast_path: bool = True,
                   progress: Callable[[int, int], None] | None = None) -> MuscleResult:
     """Muscle forces of both legs by volume-weighted static optimisation (manual §5.3, equation 10).
 
-    Per frame and leg: min sum_i V_i (F_i/Fmax_i)^2 + w_r |r|^2 s.t. D(q) F + r = tau, F >= 0, solved by
-    PIQP's dense interior-point solver (Schwan et al. 2023), one solver per leg set up once and updated
-    frame after frame (PIQP 0.7 has no primal-dual warm start: the update keeps the problem structure and
-    the preconditioner of the previous frame).
+    Per frame and leg: min sum_i V_i (F_i/Fmax_i)^2 + w_r |r|^2 s.t. D(q) F + r = tau, F >= 0. All frames
+    first go through the batched active-set path (:func:`active_set_solve`); the frames it does not certify
+    by the KKT conditions to PIQP's tolerances are solved by PIQP's dense interior-point solver (Schwan et
+    al. 2023), one solver per leg set up once and updated frame after frame (PIQP 0.7 has no primal-dual
+    warm start: the update keeps the problem structure and the preconditioner of the previous frame).
 
     Parameters
     ----------
@@ -157,13 +220,16 @@ def solve_muscles(model: MusclePolynomials, q: np.ndarray, tau: np.ndarray, *,
     tau : (T, 21) float64, N·m/N, generalised forces of inverse dynamics (model convention)
     reserve_weight : float, 1/(N·m)^2
         Cost w_r of the reserve moments, relative to the volume-weighted squared activations (mean V = 1).
+    fast_path : bool
+        False solves every frame with PIQP.
     progress : callable(done, total) or None
         Called every 250 frames and at the end with frames done (both legs) and the total.
 
     Returns
     -------
     MuscleResult
-        force (T, 43) N, activation F/Fmax (T, 43), reserve (T, 6) N·m per side, NaN in skipped frames.
+        force (T, 43) N, activation F/Fmax (T, 43), reserve (T, 6) N·m per side, NaN in skipped frames;
+        solver_paths: the fraction of the solved leg-frames each path solved.
         Every solved frame satisfies D F + r = tau to rounding and F >= 0.
 
     Warns
@@ -178,6 +244,7 @@ def solve_muscles(model: MusclePolynomials, q: np.ndarray, tau: np.ndarray, *,
     force, act, reserve = {}, {}, {}
     failed = 0
     done = 0
+    n_fast = n_piqp = 0
     for side in ("R", "L"):
         dofs = list(MUSCLE_DOFS[side])
         D = D_all[side]
@@ -185,13 +252,26 @@ def solve_muscles(model: MusclePolynomials, q: np.ndarray, tau: np.ndarray, *,
         ok = np.isfinite(D).all(axis=(1, 2)) & np.isfinite(tau_s).all(axis=1)
         F = np.full((T, model.n_muscles), np.nan)
         R = np.full((T, N_RESERVE), np.nan)
+        frames = np.flatnonzero(ok)
+        if fast_path and frames.size:
+            a, certified = active_set_solve(D[frames] * fmax, tau_s[frames], model.volume_weight, reserve_weight,
+                                            iterations=FAST_ITERATIONS)
+            fast = frames[certified]
+            F[fast] = a[certified] * fmax
+            R[fast] = tau_s[fast] - np.einsum("tkm,tm->tk", D[fast], F[fast])
+            frames = frames[~certified]
+            n_fast += fast.size
+            done += fast.size
+            if progress is not None:
+                progress(done, 2 * T)
         leg = _LegSolver(model.volume_weight, fmax, reserve_weight)
-        for t in np.flatnonzero(ok):
+        for t in frames:
             F[t], R[t], solved = leg.solve(D[t], tau_s[t])
             failed += not solved
             done += 1
             if progress is not None and done % _PROGRESS_EVERY == 0:
                 progress(done, 2 * T)
+        n_piqp += frames.size
         done += int((~ok).sum())
         force[side], act[side], reserve[side] = F, F / fmax, R
     if progress is not None:
@@ -199,5 +279,7 @@ def solve_muscles(model: MusclePolynomials, q: np.ndarray, tau: np.ndarray, *,
     if failed:
         warnings.warn(f"PIQP did not solve the muscle QP in {failed} leg-frame(s); their forces are NaN",
                       GaitWarning, stacklevel=2)
+    solved = max(n_fast + n_piqp, 1)
     return MuscleResult(names=model.names, force=force, activation=act, reserve=reserve,
-                        muscle_dofs={s: tuple(MUSCLE_DOFS[s]) for s in ("R", "L")})
+                        muscle_dofs={s: tuple(MUSCLE_DOFS[s]) for s in ("R", "L")},
+                        solver_paths={"active_set_certified": n_fast / solved, "piqp": n_piqp / solved})

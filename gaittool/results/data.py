@@ -135,6 +135,8 @@ class MuscleResult:
         Reserve actuator moments on the side's muscle DOFs (hip flex, ab/ad, rot, knee, ankle flex, pron).
     muscle_dofs : dict[str, tuple[int, ...]]
         DOF indices the reserves act on, per side.
+    solver_paths : dict[str, float]
+        Fraction of the solved leg-frames per solver path ("active_set_certified", "piqp").
     """
 
     names: tuple[str, ...]
@@ -142,6 +144,7 @@ class MuscleResult:
     activation: dict
     reserve: dict
     muscle_dofs: dict
+    solver_paths: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

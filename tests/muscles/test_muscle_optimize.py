@@ -131,3 +131,64 @@ def test_progress_is_reported(model):
     calls = []
     solve_muscles(model, q[:300], tau[:300], progress=lambda done, total: calls.append((done, total)))
     assert calls[-1] == (600, 600) and all(t == 600 for _, t in calls) and len(calls) >= 3
+
+
+def _noisy_walk(n_frames=400, seed=0):
+    """A simulated walk whose moments carry 2 % noise (not exactly reachable by the muscles)."""
+    q, tau, _ = simulated_walk(n_frames=n_frames, cycles=n_frames / 100.0)
+    return q, tau * (1.0 + 0.02 * np.random.default_rng(seed).standard_normal(tau.shape))
+
+
+def _cost(model, D, tau_s, a, w=DEFAULT_RESERVE_WEIGHT):
+    r = tau_s - np.einsum("tkm,tm->tk", D * model.max_isometric_force, a)
+    return (model.volume_weight * a ** 2).sum(axis=1) + w * (r ** 2).sum(axis=1)
+
+
+def test_certified_fast_path_equals_piqp(model):
+    """Every frame the active-set path certifies is PIQP's optimum: same activations to PIQP's interior-point
+    accuracy, a cost no higher than PIQP's (to rounding), D F + r = tau and F >= 0."""
+    q, tau = _noisy_walk()
+    fast = solve_muscles(model, q, tau)
+    piqp_only = solve_muscles(model, q, tau, fast_path=False)
+    assert fast.solver_paths["active_set_certified"] > 0.9 and piqp_only.solver_paths == {
+        "active_set_certified": 0.0, "piqp": 1.0}
+    D = moment_arms(model, q)
+    for side in ("R", "L"):
+        tau_s = tau[:, list(MUSCLE_DOFS[side])]
+        np.testing.assert_allclose(fast.activation[side], piqp_only.activation[side], atol=1e-3)
+        c_fast = _cost(model, D[side], tau_s, fast.activation[side])
+        c_piqp = _cost(model, D[side], tau_s, piqp_only.activation[side])
+        assert (c_fast <= c_piqp * (1 + 1e-9) + 1e-12).all()
+        assert (fast.force[side] >= 0).all()
+        resid = np.einsum("tkm,tm->tk", D[side], fast.force[side]) + fast.reserve[side] - tau_s
+        assert np.abs(resid).max() < 1e-6
+
+
+def test_uncertified_frames_are_solved_by_piqp(model, monkeypatch):
+    """One Newton step leaves many frames uncertified; they go to PIQP and the result is unchanged."""
+    import gaittool.muscles.optimize as opt
+    q, tau = _noisy_walk(200, seed=1)
+    ref = solve_muscles(model, q, tau, fast_path=False)
+    monkeypatch.setattr(opt, "FAST_ITERATIONS", 1)
+    one = solve_muscles(model, q, tau)
+    assert 0.0 < one.solver_paths["piqp"] < 1.0
+    assert one.solver_paths["piqp"] + one.solver_paths["active_set_certified"] == pytest.approx(1.0)
+    for side in ("R", "L"):
+        np.testing.assert_allclose(one.activation[side], ref.activation[side], atol=1e-3)
+
+
+def test_certificate_is_the_kkt_conditions(model):
+    """A frame is certified only at a KKT point: the converged active set passes, the all-muscles-at-bound
+    start (lam = 2 w_r tau, no Newton step) does not where muscles must pull."""
+    from gaittool.muscles.optimize import active_set_solve
+    q, tau = _noisy_walk(100, seed=2)
+    B = moment_arms(model, q)["R"] * model.max_isometric_force
+    tau_s = tau[:, list(MUSCLE_DOFS["R"])]
+    a, ok = active_set_solve(B, tau_s, model.volume_weight, DEFAULT_RESERVE_WEIGHT)
+    assert ok.all()
+    # KKT by hand: with lam = 2 w_r r, 2 V a - B^T lam >= 0 with equality where a > 0
+    r = tau_s - np.einsum("tkm,tm->tk", B, a)
+    grad = 2 * model.volume_weight * a - np.einsum("tkm,tk->tm", B, 2 * DEFAULT_RESERVE_WEIGHT * r)
+    assert np.abs(grad[a > 0]).max() < 1e-6 and grad.min() > -1e-6
+    _, ok0 = active_set_solve(B, tau_s, model.volume_weight, DEFAULT_RESERVE_WEIGHT, iterations=0)
+    assert not ok0.any()

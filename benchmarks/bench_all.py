@@ -1,0 +1,41 @@
+"""Every speed and memory figure of issue 19 in one run: start-up against the import floor, IK
+frames/s, muscles frames/s and solver-path fractions, pipeline stage times, ms/frame and the
+ratio against OpenSim's 107 ms/frame (IK + ID + SO), and the peak RSS of a 10-minute report.
+
+Each benchmark runs in its own process on one core (OMP/OpenBLAS threads 1), one after the other,
+so that load from other jobs hits them alike; the load average is printed with each.
+Run: ``python benchmarks/bench_all.py [--quick]`` (--quick: a 2-minute memory trial, no 60,000-frame IK).
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+BENCHMARKS = [
+    ("start-up", ["bench_startup.py"]),
+    ("IK and inverse dynamics", ["-c", "import bench_ik; bench_ik.main(long_trial=False)"]),
+    ("muscles", ["bench_muscles.py"]),
+    ("whole pipeline, 60 s treadmill sample", ["bench_pipeline.py"]),
+    ("memory, 10-minute report", ["bench_memory.py"]),
+]
+
+
+def main(quick: bool = False) -> None:
+    env = dict(os.environ, PYTHONPATH=str(REPO), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    print(f"gaittool benchmarks, {time.strftime('%Y-%m-%d %H:%M')}, {os.cpu_count()} cores, one core each")
+    for title, args in BENCHMARKS:
+        if quick and title.startswith("memory"):
+            args = args + ["2"]
+        print(f"\n== {title} (load average {os.getloadavg()[0]:.1f}) ==", flush=True)
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, *args], cwd=REPO / "benchmarks", env=env, check=False)
+        print(f"   ({time.perf_counter() - t0:.0f} s)", flush=True)
+
+
+if __name__ == "__main__":
+    main(quick="--quick" in sys.argv)
