@@ -4,7 +4,7 @@ ratio against OpenSim's 107 ms/frame (IK + ID + SO), and the peak RSS of a 10-mi
 
 Each benchmark runs in its own process on one core (OMP/OpenBLAS threads 1), one after the other,
 so that load from other jobs hits them alike; the load average is printed with each.
-Run: ``python benchmarks/bench_all.py [--quick]`` (--quick: a 2-minute memory trial, no 60,000-frame IK).
+Run: ``python benchmarks/bench_all.py [--quick]`` (--quick: the 1-minute memory trial only).
 """
 from __future__ import annotations
 
@@ -21,7 +21,8 @@ BENCHMARKS = [
     ("IK and inverse dynamics", ["-c", "import bench_ik; bench_ik.main(long_trial=False)"]),
     ("muscles", ["bench_muscles.py"]),
     ("whole pipeline, 60 s treadmill sample", ["bench_pipeline.py"]),
-    ("memory, 10-minute report", ["bench_memory.py"]),
+    ("memory, 1- and 10-minute reports", ["bench_memory.py"]),
+    ("floating-point work and fraction of peak", ["bench_flops.py"]),
 ]
 
 
@@ -30,7 +31,7 @@ def main(quick: bool = False) -> None:
     print(f"gaittool benchmarks, {time.strftime('%Y-%m-%d %H:%M')}, {os.cpu_count()} cores, one core each")
     for title, args in BENCHMARKS:
         if quick and title.startswith("memory"):
-            args = args + ["2"]
+            args = args + ["1"]
         print(f"\n== {title} (load average {os.getloadavg()[0]:.1f}) ==", flush=True)
         t0 = time.perf_counter()
         subprocess.run([sys.executable, *args], cwd=REPO / "benchmarks", env=env, check=False)

@@ -1,15 +1,16 @@
-"""Peak memory of ``gaittool report`` on a 10-minute, 100 Hz treadmill trial (60,000 frames).
+"""Peak memory of ``gaittool report`` on treadmill trials of 1 and 10 minutes at 100 Hz.
 
-Simulates the session with gaittool.simulate (treadmill_duration=600), then runs
+Simulates each session with gaittool.simulate (treadmill_duration=60 x minutes), then runs
 ``python -m gaittool report`` on it in a subprocess and reads that process's peak resident set
-size from resource.getrusage(RUSAGE_CHILDREN).ru_maxrss (KiB on Linux): the whole process,
-interpreter and libraries included (the report is this script's only child). Target (issue 19): under 500 MB.
-Run: ``python benchmarks/bench_memory.py [minutes]``.
+size from resource.getrusage(RUSAGE_CHILDREN).ru_maxrss (KiB on Linux), measured in a small
+wrapper process whose only child is the report: the whole process, interpreter and libraries
+included. Target (issue 19): a 10-minute trial under 500 MB.
+Run: ``python benchmarks/bench_memory.py [minutes ...]`` (default 1 10). Simulated C3D trials longer than
+65.5 s (65,536 analog frames at 1000 Hz) do not read back in ezc3d today; such a run prints FAILED.
 """
 from __future__ import annotations
 
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -20,9 +21,14 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 TARGET_MB = 500.0
+_WRAPPER = ("import resource, subprocess, sys; "
+            "run = subprocess.run(sys.argv[1:], capture_output=True, text=True); "
+            "sys.stderr.write(run.stderr[-600:]); "
+            "print(run.returncode, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
 
 
-def main(minutes: float = 10.0) -> dict:
+def peak_rss(minutes: float) -> dict:
+    """Simulate a treadmill session of ``minutes`` and measure the report's peak RSS (MB)."""
     from gaittool.simulate.session import SessionSpec, simulate_session
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -33,18 +39,24 @@ def main(minutes: float = 10.0) -> dict:
         made = time.perf_counter() - t0
         env = dict(os.environ, PYTHONPATH=str(REPO), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
         t0 = time.perf_counter()
-        run = subprocess.run([sys.executable, "-m", "gaittool", "report", str(folder)], env=env,
-                             capture_output=True, text=True)
+        run = subprocess.run([sys.executable, "-c", _WRAPPER, sys.executable, "-m", "gaittool", "report", str(folder)],
+                             env=env, capture_output=True, text=True)
         dt = time.perf_counter() - t0
-        peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024 / 1e6
-    if run.returncode != 0:
-        print(run.stderr[-2000:])
-        raise SystemExit(f"gaittool report failed with exit code {run.returncode}")
+    code, kib = (int(v) for v in run.stdout.split())
     frames = int(minutes * 6000)
+    if code != 0:
+        print(f"report of a {minutes:g}-minute trial ({frames} frames) FAILED (exit {code}): "
+              f"{run.stderr.strip().splitlines()[-1] if run.stderr.strip() else ''}")
+        return {"minutes": minutes, "failed": True}
+    mb = kib * 1024 / 1e6
     print(f"report of a {minutes:g}-minute treadmill trial ({frames} frames, simulated in {made:.0f} s): "
-          f"{dt:.1f} s, peak RSS {peak_mb:.0f} MB (target < {TARGET_MB:.0f} MB)")
-    return {"minutes": minutes, "seconds": dt, "peak_rss_mb": peak_mb}
+          f"{dt:.1f} s, peak RSS {mb:.0f} MB (target < {TARGET_MB:.0f} MB for 10 minutes)")
+    return {"minutes": minutes, "seconds": dt, "peak_rss_mb": mb}
+
+
+def main(minutes=(1.0, 10.0)) -> list:
+    return [peak_rss(m) for m in minutes]
 
 
 if __name__ == "__main__":
-    main(float(sys.argv[1]) if len(sys.argv) > 1 else 10.0)
+    main([float(a) for a in sys.argv[1:]] or (1.0, 10.0))

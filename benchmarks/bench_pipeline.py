@@ -2,7 +2,8 @@
 ID, muscles, events), results, PDF report, from an empty output folder; one core.
 
 Run: ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/bench_pipeline.py``.
-Target (issue 10): under 15 s for a 60 s, 100 Hz trial, report included.
+Targets: issue 10, under 15 s for a 60 s, 100 Hz trial, report included; issue 19, <= 5 s on one core,
+>= 100x OpenSim per frame (stage times are wall clock, the total also CPU time).
 """
 from __future__ import annotations
 
@@ -16,7 +17,12 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 
+#: OpenSim 4.5 IK + ID + static optimisation per frame on this machine (issue 19).
+OPENSIM_MS_PER_FRAME = 107.0
+
+
 def main():
+    from gaittool.io.read import read_trial
     from gaittool.pipeline import report_session
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -31,15 +37,20 @@ def main():
             stages[last[1]] = stages.get(last[1], 0.0) + now - last[0]
             last[0], last[1] = now, key
 
+        frames = len(read_trial(folder / "treadmill.c3d").time)
         t0 = time.perf_counter()
+        c0 = time.process_time()
         pdf = report_session(folder, progress=progress)
         total = time.perf_counter() - t0
+        cpu = time.process_time() - c0
         progress("end")
-        print(f"full pipeline + report on a 60 s, 100 Hz treadmill trial: {total:.1f} s ({pdf.name}, "
-              f"{pdf.stat().st_size / 1e6:.1f} MB)")
+        ms = 1000 * cpu / frames
+        print(f"full pipeline + report on a 60 s, 100 Hz treadmill trial ({frames} frames): {total:.1f} s wall, "
+              f"{cpu:.1f} s CPU ({pdf.name}, {pdf.stat().st_size / 1e6:.1f} MB); {ms:.2f} ms/frame CPU, "
+              f"{OPENSIM_MS_PER_FRAME / ms:.0f}x faster than OpenSim IK + ID + SO ({OPENSIM_MS_PER_FRAME:g} ms/frame)")
         for k, v in stages.items():
             if k not in ("start", "end") and v > 0.05:
-                print(f"  {k:<12} {v:6.2f} s")
+                print(f"  {k:<12} {v:6.2f} s wall")
 
 
 if __name__ == "__main__":

@@ -325,6 +325,8 @@ def _trial_results(session, model, model_file, model_hash, trial, name, inputs, 
     sidecar["quality"]["calibration_warnings"] = list(model.calibration.get("warnings", []))
     if dyn is not None:
         sidecar["quality"]["pelvis_residuals_measured_frames"] = _measured_residuals(kin, dyn, gait)
+    if mus is not None:
+        sidecar["quality"]["muscle_solver_paths"] = dict(mus.solver_paths)
     speed = gait.parameters.get("walking_speed", {}).get("", [None])[0]
     header = {"patient": {k: session.subject.get(k) for k in ("name", "id", "birth_date") if session.subject.get(k)},
               "trial": {"name": name, "file": Path(trial.source).name, "session": session.folder.name},

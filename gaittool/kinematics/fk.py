@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaittool.model.dofs import N_DOF, SEGMENT_NAMES, SEGMENT_PARENT
-from gaittool.model.rotations import axis_angle
+from gaittool.model.rotations import axis_angle, cross
 from gaittool.model.skeleton import Model
 
 
@@ -124,13 +124,13 @@ def segment_twists(model: Model, poses: Poses, dofs: np.ndarray, origin: np.ndar
     pos = np.full(N_DOF, -1)
     pos[np.asarray(dofs)] = np.arange(len(dofs))
     K = len(poses.axes)
-    tw = np.zeros((T, K, 6))
-    for a, (_, _, coef, kind, w, o) in enumerate(poses.axes):
-        if kind == "t":
-            tw[:, a, :3] = w
-        else:
-            tw[:, a, 3:] = coef * w
-    tw[..., :3] += np.cross(np.stack([ax[5] for ax in poses.axes], axis=1) - origin[:, None], tw[..., 3:])
+    tw = np.empty((T, K, 6))
+    W = np.stack([ax[4] for ax in poses.axes], axis=1)               # (T, K, 3)
+    slide = np.array([ax[3] == "t" for ax in poses.axes])
+    coef = np.array([0.0 if ax[3] == "t" else ax[2] for ax in poses.axes])
+    tw[..., 3:] = W * coef[:, None]
+    tw[..., :3] = cross(np.stack([ax[5] for ax in poses.axes], axis=1) - origin[:, None], tw[..., 3:])
+    tw[:, slide, :3] = W[:, slide]
     seg_of = np.array([ax[0] for ax in poses.axes])
     col_of = pos[np.array([ax[1] for ax in poses.axes])]
     out = []

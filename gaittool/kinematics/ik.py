@@ -18,7 +18,7 @@ import numpy as np
 from gaittool.kinematics.fk import forward_kinematics, marker_positions, segment_twists
 from gaittool.model.dofs import DOF, N_DOF, PELVIS_DOFS, SEGMENT, TRUNK_DOFS, side_dofs
 from gaittool.model.markerset import HBM
-from gaittool.model.rotations import euler_yxz, euler_zxy
+from gaittool.model.rotations import cross, euler_yxz, euler_zxy
 from gaittool.model.skeleton import Model
 
 #: Median residual (m) above which an extra tracking marker is taken as not rigid with its segment.
@@ -26,6 +26,11 @@ LOOSE_MARKER_M = 0.020
 
 #: Every SEED-th frame starts from its segment poses, the others from their solved neighbours.
 SEED = 4
+
+#: Below this LM step (rad) the next iteration keeps the Gauss-Newton matrix and renews the gradient only.
+REUSE_H_RAD = 0.01
+#: RMS marker residual (m) above which a fit is at a noise floor (measured markers), not exact.
+NOISE_FLOOR_M = 1e-5
 
 #: Minimum valid markers on the pelvis for the root to be determined.
 MIN_MARKERS = {"Pelvis": 3}
@@ -252,11 +257,21 @@ def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: 
         worse = todo[~better]
         lam[worse] *= 10.0
         done = (better & (rel < tol)) | (~better & (lam[todo] > 1e8))
-        again = better & ~done                     # accepted, not converged: new equations there
+        # accepted, not converged: new equations there. At a noise floor (RMS residual above
+        # NOISE_FLOOR_M) and after a step below REUSE_H_RAD the Gauss-Newton matrix changes by
+        # O(step), so only the gradient is renewed (chord step, converging at rate ~ step); exact
+        # data keep Newton's quadratic convergence
+        again = better & ~done
         if again.any():
             k = np.flatnonzero(again)
-            H[todo[k]], g[todo[k]] = _normal_equations(model, Pn.take(k), fn[k], rn[k], sw[todo[k]], qn[k],
-                                                       active, prior_dofs, prior_k)
+            rms2 = cn[k] / np.maximum(3 * (w[todo[k]] > 0).sum(axis=1), 1)
+            reuse = (np.linalg.norm(dq[k], axis=1) < REUSE_H_RAD) & (rms2 > NOISE_FLOOR_M ** 2)
+            for part, need_h in ((k[~reuse], True), (k[reuse], False)):
+                if part.size:
+                    Hp, g[todo[part]] = _normal_equations(model, Pn.take(part), fn[part], rn[part], sw[todo[part]],
+                                                          qn[part], active, prior_dofs, prior_k, hessian=need_h)
+                    if need_h:
+                        H[todo[part]] = Hp
         todo = todo[~done]
     if prior_dofs.size:
         H[:, prior_dofs, prior_dofs] -= prior_k
@@ -271,7 +286,7 @@ def solve_order(model: Model) -> np.ndarray:
     return order[model.dof_active[order]]
 
 
-def _normal_equations(model, P, f, r, sw, q, active, prior_dofs, prior_k):
+def _normal_equations(model, P, f, r, sw, q, active, prior_dofs, prior_k, hessian=True):
     """Gauss-Newton H = J^T W J + prior (T, A, A) and g = J^T W (x - f) + prior (T, A).
 
     r (T, M, 3) are the weighted residuals sqrt(w) (x - f). Per segment s with twists Xi
@@ -280,14 +295,23 @@ def _normal_equations(model, P, f, r, sw, q, active, prior_dofs, prior_k):
     G_s = sum w_i X_i^T X_i = [[m0 I, -[m1]x], [[m1]x, tr(m2) I - m2]] from the weighted moments
     m0 = sum w_i, m1 = sum w_i x_i, m2 = sum w_i x_i x_i^T, and b_s = sum (w_i e_i, w_i x_i x e_i)
     with e_i = x_i,measured - x_i. Blocks are added in a frame-last layout (contiguous runs of cols).
+    With ``hessian`` False only g is computed (H is None).
     """
     T, A = f.shape[0], len(active)
     origin = P.o[:, 0]
-    Ht = np.zeros((A, A, T))
+    Ht = np.zeros((A, A, T)) if hessian else None
     gt = np.zeros((A, T))
     w = sw[..., 0] ** 2
     for idx, cols, Xi in segment_twists(model, P, active, origin):
         x = f[:, idx] - origin[:, None]                              # (T, n, 3)
+        e = r[:, idx] * sw[:, idx]                                   # w_i (x_measured - x_i)
+        b = np.concatenate([e.sum(axis=1), cross(x, e).sum(axis=1)], axis=1)
+        gs = (Xi @ b[..., None])[..., 0].T
+        runs = np.split(np.arange(cols.size), np.flatnonzero(np.diff(cols) != 1) + 1)
+        for ra in runs:
+            gt[cols[ra[0]]:cols[ra[-1]] + 1] += gs[ra[0]:ra[-1] + 1]
+        if not hessian:
+            continue
         wx = x * w[:, idx, None]
         m1 = wx.sum(axis=1)
         m2 = np.swapaxes(wx, 1, 2) @ x
@@ -297,20 +321,16 @@ def _normal_equations(model, P, f, r, sw, q, active, prior_dofs, prior_k):
         cx = _skew(m1)
         G[:, :3, 3:] = -cx
         G[:, 3:, :3] = cx
-        e = r[:, idx] * sw[:, idx]                                   # w_i (x_measured - x_i)
-        b = np.concatenate([e.sum(axis=1), np.cross(x, e).sum(axis=1)], axis=1)
         Hs = np.moveaxis(Xi @ G @ np.swapaxes(Xi, 1, 2), 0, -1)     # (c, c, T)
-        gs = (Xi @ b[..., None])[..., 0].T
-        runs = np.split(np.arange(cols.size), np.flatnonzero(np.diff(cols) != 1) + 1)
         for ra in runs:
             a = slice(cols[ra[0]], cols[ra[-1]] + 1)
-            gt[a] += gs[ra[0]:ra[-1] + 1]
             for rb in runs:
                 Ht[a, cols[rb[0]]:cols[rb[-1]] + 1] += Hs[ra[0]:ra[-1] + 1, rb[0]:rb[-1] + 1]
-    H = np.ascontiguousarray(np.moveaxis(Ht, -1, 0))
     g = gt.T.copy()
+    H = np.ascontiguousarray(np.moveaxis(Ht, -1, 0)) if hessian else None
     if prior_dofs.size:
-        H[:, prior_dofs, prior_dofs] += prior_k
+        if hessian:
+            H[:, prior_dofs, prior_dofs] += prior_k
         g[:, prior_dofs] += prior_k * (model.q_static[active[prior_dofs]] - q[:, active[prior_dofs]])
     return H, g
 
