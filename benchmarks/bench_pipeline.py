@@ -3,7 +3,7 @@ ID, muscles, events), results, PDF report, from an empty output folder; one core
 
 Run: ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/bench_pipeline.py``.
 Targets: issue 10, under 15 s for a 60 s, 100 Hz trial, report included; issue 19, <= 5 s on one core,
->= 100x OpenSim per frame (stage times are wall clock, the total also CPU time).
+>= 100x OpenSim per frame (CPU time of this process per stage; the total also wall clock).
 """
 from __future__ import annotations
 
@@ -29,17 +29,17 @@ def main():
         folder = Path(tmp) / "treadmill"
         shutil.copytree(REPO / "sample_data" / "treadmill", folder, ignore=shutil.ignore_patterns("gaittool"))
         stages: dict[str, float] = {}
-        last = [time.perf_counter(), "start"]
+        last = [time.process_time(), "start"]
 
         def progress(stage, fraction=None):
-            now = time.perf_counter()
+            now = time.process_time()
             key = stage.split(":")[-1].strip() if ":" in stage else stage
             stages[last[1]] = stages.get(last[1], 0.0) + now - last[0]
             last[0], last[1] = now, key
 
         frames = len(read_trial(folder / "treadmill.c3d").time)
         t0 = time.perf_counter()
-        c0 = time.process_time()
+        c0 = last[0] = time.process_time()
         pdf = report_session(folder, progress=progress)
         total = time.perf_counter() - t0
         cpu = time.process_time() - c0
@@ -50,7 +50,7 @@ def main():
               f"{OPENSIM_MS_PER_FRAME / ms:.0f}x faster than OpenSim IK + ID + SO ({OPENSIM_MS_PER_FRAME:g} ms/frame)")
         for k, v in stages.items():
             if k not in ("start", "end") and v > 0.05:
-                print(f"  {k:<12} {v:6.2f} s wall")
+                print(f"  {k:<12} {v:6.2f} s CPU")
 
 
 if __name__ == "__main__":

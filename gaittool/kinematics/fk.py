@@ -30,7 +30,8 @@ class Poses:
 
     R : (T, S, 3, 3); o : (T, S, 3);
     axes : list of (segment, dof, coef, kind, w (T, 3), point (T, 3)) for every DOF operation,
-    kind "r" (rotation) or "t" (translation);
+    kind "r" (rotation) or "t" (translation); w and point are views of
+    axis_w, axis_o : (T, K, 3) the K operations' world axes and points;
     ankle : (T, 2, 3) ankle joint centres (R, L) — the point before the subtalar offset.
     """
 
@@ -38,11 +39,14 @@ class Poses:
     o: np.ndarray
     axes: list
     ankle: np.ndarray
+    axis_w: np.ndarray
+    axis_o: np.ndarray
 
     def take(self, frames: np.ndarray) -> "Poses":
         """The poses of a subset of the frames."""
-        return Poses(self.R[frames], self.o[frames],
-                     [(s, d, c, k, w[frames], p[frames]) for s, d, c, k, w, p in self.axes], self.ankle[frames])
+        W, O = self.axis_w[frames], self.axis_o[frames]
+        axes = [(s, d, c, k, W[:, a], O[:, a]) for a, (s, d, c, k, _, _) in enumerate(self.axes)]
+        return Poses(self.R[frames], self.o[frames], axes, self.ankle[frames], W, O)
 
 
 def forward_kinematics(model: Model, q: np.ndarray) -> Poses:
@@ -53,6 +57,9 @@ def forward_kinematics(model: Model, q: np.ndarray) -> Poses:
     R = np.empty((T, S, 3, 3))
     o = np.empty((T, S, 3))
     axes = []
+    K = sum(op[0] in ("q", "tq") for ops in model.ops for op in ops)
+    W = np.empty((T, K, 3))
+    O = np.empty((T, K, 3))
     ankle = np.empty((T, 2, 3))
     for s, parent in enumerate(SEGMENT_PARENT):
         if parent < 0:
@@ -70,17 +77,19 @@ def forward_kinematics(model: Model, q: np.ndarray) -> Poses:
             elif kind == "t":
                 os_ = os_ + Rs @ op[1]
             elif kind == "tq":
-                w = Rs @ op[1]
-                axes.append((s, op[2], 1.0, "t", w, os_.copy()))
-                os_ = os_ + w * q[:, op[2], None]
+                a = len(axes)
+                W[:, a], O[:, a] = Rs @ op[1], os_
+                axes.append((s, op[2], 1.0, "t", W[:, a], O[:, a]))
+                os_ = os_ + W[:, a] * q[:, op[2], None]
             else:  # "q": rotation by coef * q[dof] about axis of the current frame
                 axis, dof, coef = op[1], op[2], op[3]
-                w = Rs @ axis
-                axes.append((s, dof, coef, "r", w, os_.copy()))
+                a = len(axes)
+                W[:, a], O[:, a] = Rs @ axis, os_
+                axes.append((s, dof, coef, "r", W[:, a], O[:, a]))
                 Rs = _rotate(Rs, axis, coef * q[:, dof])
         R[:, s] = Rs
         o[:, s] = os_
-    return Poses(R, o, axes, ankle)
+    return Poses(R, o, axes, ankle, W, O)
 
 
 def _rotate(Rs: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
@@ -125,11 +134,11 @@ def segment_twists(model: Model, poses: Poses, dofs: np.ndarray, origin: np.ndar
     pos[np.asarray(dofs)] = np.arange(len(dofs))
     K = len(poses.axes)
     tw = np.empty((T, K, 6))
-    W = np.stack([ax[4] for ax in poses.axes], axis=1)               # (T, K, 3)
+    W = poses.axis_w
     slide = np.array([ax[3] == "t" for ax in poses.axes])
     coef = np.array([0.0 if ax[3] == "t" else ax[2] for ax in poses.axes])
     tw[..., 3:] = W * coef[:, None]
-    tw[..., :3] = cross(np.stack([ax[5] for ax in poses.axes], axis=1) - origin[:, None], tw[..., 3:])
+    tw[..., :3] = cross(poses.axis_o - origin[:, None], tw[..., 3:])
     tw[:, slide, :3] = W[:, slide]
     seg_of = np.array([ax[0] for ax in poses.axes])
     col_of = pos[np.array([ax[1] for ax in poses.axes])]

@@ -28,7 +28,7 @@ LOOSE_MARKER_M = 0.020
 SEED = 4
 
 #: Below this LM step (rad) the next iteration keeps the Gauss-Newton matrix and renews the gradient only.
-REUSE_H_RAD = 0.01
+REUSE_H_RAD = 0.03
 #: RMS marker residual (m) above which a fit is at a noise floor (measured markers), not exact.
 NOISE_FLOOR_M = 1e-5
 
