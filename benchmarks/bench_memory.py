@@ -5,8 +5,10 @@ Simulates each session with gaittool.simulate (treadmill_duration=60 x minutes),
 size from resource.getrusage(RUSAGE_CHILDREN).ru_maxrss (KiB on Linux), measured in a small
 wrapper process whose only child is the report: the whole process, interpreter and libraries
 included. Target (issue 19): a 10-minute trial under 500 MB.
-Run: ``python benchmarks/bench_memory.py [minutes ...]`` (default 1 10). Simulated C3D trials longer than
-65.5 s (65,536 analog frames at 1000 Hz) do not read back in ezc3d today; such a run prints FAILED.
+Run: ``python benchmarks/bench_memory.py [minutes ...]`` (default 1 10). A C3D whose analog channels
+exceed 65,535 frames (65.5 s at the simulator's 1000 Hz) does not read back in ezc3d today, so trials
+longer than a minute are simulated with 100 Hz plate and belt analogs (printed with the figure); the
+markers, kinematics, dynamics, muscles, results and report are those of the full trial.
 """
 from __future__ import annotations
 
@@ -31,11 +33,18 @@ def peak_rss(minutes: float) -> dict:
     """Simulate a treadmill session of ``minutes`` and measure the report's peak RSS (MB)."""
     from gaittool.simulate.session import SessionSpec, simulate_session
 
+    import gaittool.simulate.session as sim
+
+    analog_rate = sim.ANALOG_RATE if minutes * 60.0 * sim.ANALOG_RATE < 65536 else sim.MARKER_RATE
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "long_treadmill"
         t0 = time.perf_counter()
-        simulate_session(folder, SessionSpec(seed=3, treadmill=True, functional=False, n_walks=1,
-                                             treadmill_duration=60.0 * minutes))
+        default, sim.ANALOG_RATE = sim.ANALOG_RATE, analog_rate
+        try:
+            simulate_session(folder, SessionSpec(seed=3, treadmill=True, functional=False, n_walks=1,
+                                                 treadmill_duration=60.0 * minutes))
+        finally:
+            sim.ANALOG_RATE = default
         made = time.perf_counter() - t0
         env = dict(os.environ, PYTHONPATH=str(REPO), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
         t0 = time.perf_counter()
@@ -49,9 +58,10 @@ def peak_rss(minutes: float) -> dict:
               f"{run.stderr.strip().splitlines()[-1] if run.stderr.strip() else ''}")
         return {"minutes": minutes, "failed": True}
     mb = kib * 1024 / 1e6
-    print(f"report of a {minutes:g}-minute treadmill trial ({frames} frames, simulated in {made:.0f} s): "
+    print(f"report of a {minutes:g}-minute treadmill trial ({frames} frames, analogs {analog_rate:.0f} Hz, "
+          f"simulated in {made:.0f} s): "
           f"{dt:.1f} s, peak RSS {mb:.0f} MB (target < {TARGET_MB:.0f} MB for 10 minutes)")
-    return {"minutes": minutes, "seconds": dt, "peak_rss_mb": mb}
+    return {"minutes": minutes, "seconds": dt, "peak_rss_mb": mb, "analog_rate": analog_rate}
 
 
 def main(minutes=(1.0, 10.0)) -> list:

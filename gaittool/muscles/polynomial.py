@@ -100,6 +100,24 @@ def _products(powers: np.ndarray, exponents: np.ndarray, derivative: int | None)
     return out
 
 
+def _derivatives(powers: np.ndarray, exponents: np.ndarray) -> list[np.ndarray]:
+    """The monomials' derivatives by each variable k, (T, n_terms) each, from one gather per variable:
+    d/du_k prod_j u_j^e_j = (prod_{j<k} P_j)(e_k u_k^(e_k - 1))(prod_{j>k} P_j) with P_j = u_j^e_j,
+    the two partial products accumulated from either end."""
+    n = powers.shape[1]
+    P = [powers[:, j, exponents[:, j]] for j in range(n)]
+    before = [np.ones_like(P[0])]
+    for j in range(n - 1):
+        before.append(before[-1] * P[j])
+    out = [None] * n
+    after = np.ones_like(P[0])
+    for k in range(n - 1, -1, -1):
+        e = exponents[:, k]
+        out[k] = before[k] * after * np.where(e > 0, e * powers[:, k, np.maximum(e - 1, 0)], 0.0)
+        after = after * P[k]
+    return out
+
+
 @dataclass(frozen=True)
 class MusclePolynomials:
     """The 43 right-leg gait2392 muscles compiled into flat term arrays (the left leg is the mirror).
@@ -397,9 +415,7 @@ def moment_arms(model: MusclePolynomials, q: np.ndarray) -> dict[str, np.ndarray
         for a in range(0, len(u), _CHUNK):
             ua = u[a:a + _CHUNK]
             mask = _piece_mask(model, ua)
-            powers = _powers(ua)
-            for k in range(len(VARIABLES)):
-                mono = _products(powers, model.exponents, k)
+            for k, mono in enumerate(_derivatives(_powers(ua), model.exponents)):
                 res[a:a + _CHUNK, k] = -Q_SIGN[k] * (((mono @ model.coefficients) * mask) @ sel)
         res[np.isnan(u).any(axis=1)] = np.nan
         out[side] = res
