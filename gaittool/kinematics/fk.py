@@ -93,8 +93,9 @@ def forward_kinematics(model: Model, q: np.ndarray) -> Poses:
 
 
 def _rotate(Rs: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rs @ rotation(axis, angle) for (T, 3, 3) Rs. About a coordinate axis k only the two other
-    columns mix: col_i' = c col_i + s col_j, col_j' = c col_j - s col_i (i, j = k+1, k+2 mod 3)."""
+    """Rs @ rotation(axis, angle) for (T, 3, 3) Rs, in place where the axis is a coordinate axis k:
+    only the two other columns mix, col_i' = c col_i + s col_j, col_j' = c col_j - s col_i
+    (i, j = k+1, k+2 mod 3)."""
     principal = np.flatnonzero(np.abs(axis) == 1.0)
     if principal.size != 1:
         return Rs @ axis_angle(axis, angle)
@@ -102,10 +103,10 @@ def _rotate(Rs: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
     th = angle * axis[k]
     c, s = np.cos(th)[:, None], np.sin(th)[:, None]
     i, j = (k + 1) % 3, (k + 2) % 3
-    out = Rs.copy()
-    out[:, :, i] = c * Rs[:, :, i] + s * Rs[:, :, j]
-    out[:, :, j] = c * Rs[:, :, j] - s * Rs[:, :, i]
-    return out
+    col_i = Rs[:, :, i].copy()
+    Rs[:, :, i] = c * col_i + s * Rs[:, :, j]
+    Rs[:, :, j] = c * Rs[:, :, j] - s * col_i
+    return Rs
 
 
 def marker_positions(model: Model, q_or_poses) -> np.ndarray:

@@ -4,9 +4,12 @@ Each frame minimises F(q) = sum_i w_i ||r_i - f_i(q)||^2 (manual eq. 6; Lu & O'C
 van den Bogert & Su 2008) over the active DOFs, all frames at once: per frame the step is
 (J^T W J + lam diag(J^T W J) + eps I) dq = J^T W r (Marquardt 1963; Press et al. 1992 §15.5),
 with per-frame damping lam and a per-frame convergence mask. A missing marker (NaN) has
-weight 0 in that frame. The initial guess comes from each frame's segment poses (weighted
-Kabsch fits of each segment's markers plus its proximal joint centre), so no frame starts
-far from its optimum; long trials are solved in chunks to bound memory.
+weight 0 in that frame. J^T W J and J^T W r are assembled per segment from the DOFs' twists
+and the segment's 6 x 6 marker moment matrix (:func:`_normal_equations`), never forming J.
+Every SEED-th frame starts from its segment poses (weighted Kabsch fits of each segment's
+markers plus its proximal joint centre), the frames between from their solved neighbours, so
+no frame starts far from its optimum; iterations stop at the noise floor (:func:`_lm`); long
+trials are solved in chunks to bound memory. Speed and flop counts: docs/performance.md.
 """
 from __future__ import annotations
 
