@@ -5,9 +5,9 @@ Simulates each session with gaittool.simulate (treadmill_duration=60 x minutes),
 size from resource.getrusage(RUSAGE_CHILDREN).ru_maxrss (KiB on Linux), measured in a small
 wrapper process whose only child is the report: the whole process, interpreter and libraries
 included. Target (issue 19): a 10-minute trial under 500 MB.
-Run: ``python benchmarks/bench_memory.py [minutes ...]`` (default 1 10). A C3D whose analog channels
-exceed 65,535 frames (65.5 s at the simulator's 1000 Hz) does not read back in ezc3d today, so trials
-longer than a minute are simulated with 100 Hz plate and belt analogs (printed with the figure); the
+Run: ``python benchmarks/bench_memory.py [minutes ...]`` (default 1 10). The simulator's C3D with more
+than ~65,535 analog frames (65.5 s at its 1000 Hz) does not read back in ezc3d today, so longer trials
+are simulated with 100 Hz plate and belt analogs (printed with the figure); the
 markers, kinematics, dynamics, muscles, results and report are those of the full trial.
 """
 from __future__ import annotations
