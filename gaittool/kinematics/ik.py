@@ -222,9 +222,10 @@ def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: 
     lam = np.full(T, 1e-3)
     iters = np.zeros(T, int)
     P = forward_kinematics(model, q)
-    r = (xm - marker_positions(model, P)) * sw
+    f = marker_positions(model, P)
+    r = (xm - f) * sw
     cost = np.einsum("tmi,tmi->t", r, r) + _prior_cost(model, q, prior_dofs, prior_k)
-    H, g = _normal_equations(model, P, xm - r / np.where(sw > 0, sw, 1.0), r, sw, q, active, prior_dofs, prior_k)
+    H, g = _normal_equations(model, P, f, r, sw, q, active, prior_dofs, prior_k)
     eye = np.eye(len(active))
     todo = np.arange(T)
     for _ in range(max_iter):
