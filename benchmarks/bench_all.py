@@ -21,7 +21,7 @@ BENCHMARKS = [
     ("IK and inverse dynamics", ["-c", "import bench_ik; bench_ik.main(long_trial=False)"]),
     ("muscles", ["bench_muscles.py"]),
     ("whole pipeline, 60 s treadmill sample", ["bench_pipeline.py"]),
-    ("memory, 1- and 10-minute reports", ["bench_memory.py"]),
+    ("memory: peak RSS of gaittool report on long trials", ["bench_memory.py"]),
     ("floating-point work and fraction of peak", ["bench_flops.py"]),
 ]
 
