@@ -5,12 +5,11 @@ Simulates each session with gaittool.simulate (treadmill_duration=60 x minutes),
 size from resource.getrusage(RUSAGE_CHILDREN).ru_maxrss (KiB on Linux), measured in a small
 wrapper process whose only child is the report: the whole process, interpreter and libraries
 included. Target (issue 19): a 10-minute trial under 500 MB.
-Run: ``python benchmarks/bench_memory.py [minutes ...]`` (default 1 5 10). The simulator's C3D does not
-read back in ezc3d today beyond ~65,535 analog frames (65.5 s at its 1000 Hz: 90 s to 5 minutes fail)
-nor beyond ~32,767 marker frames (10 minutes fails even with 100 Hz analogs), so trials over 65.5 s are
-simulated with 100 Hz plate and belt analogs (printed with the figure) and the 10-minute run prints
-FAILED until the C3D writer handles long trials; the markers, kinematics, dynamics, muscles, results
-and report are otherwise those of the full trial.
+Run: ``python benchmarks/bench_memory.py [minutes ...]`` (default 1 10). The simulator's treadmill C3D
+does not read back in ezc3d today for any trial longer than 60 s that we tried (90 s, 2, 3, 5 and 10
+minutes, with 1000 Hz or 100 Hz analogs: "iostream error"), so such runs print FAILED until the C3D
+writer handles long trials; trials over 65.5 s are simulated with 100 Hz analogs to stay within the
+16-bit analog frame count.
 """
 from __future__ import annotations
 
@@ -66,9 +65,9 @@ def peak_rss(minutes: float) -> dict:
     return {"minutes": minutes, "seconds": dt, "peak_rss_mb": mb, "analog_rate": analog_rate}
 
 
-def main(minutes=(1.0, 5.0, 10.0)) -> list:
+def main(minutes=(1.0, 10.0)) -> list:
     return [peak_rss(m) for m in minutes]
 
 
 if __name__ == "__main__":
-    main([float(a) for a in sys.argv[1:]] or (1.0, 5.0, 10.0))
+    main([float(a) for a in sys.argv[1:]] or (1.0, 10.0))
