@@ -6,6 +6,12 @@ is dr_i/dq_j = coef * w x (r_i - o) for markers distal to the joint; a translati
 gives dr_i/dq_j = w (e.g. Murray, Li & Sastry 1994, ch. 3).
 
 q : (T, 21) rad | m; rotations R : (T, S, 3, 3) segment -> world; origins o : (T, S, 3) m.
+
+The Jacobian is block sparse: a marker on segment s moves only with the DOFs of s and its
+ancestors (at most 12 of the 21: pelvis 6, hip 3, knee 1, ankle 2), so
+:func:`segment_twists` gives, per segment, only those columns, as twists (v, w): the block of
+J^T W J is then Xi G_s Xi^T with the 6 x 6 G_s of the segment's weighted markers (Featherstone
+2008, ch. 2, spatial vectors).
 """
 from __future__ import annotations
 
@@ -24,7 +30,8 @@ class Poses:
 
     R : (T, S, 3, 3); o : (T, S, 3);
     axes : list of (segment, dof, coef, kind, w (T, 3), point (T, 3)) for every DOF operation,
-    kind "r" (rotation) or "t" (translation);
+    kind "r" (rotation) or "t" (translation); w and point are views of
+    axis_w, axis_o : (T, K, 3) the K operations' world axes and points;
     ankle : (T, 2, 3) ankle joint centres (R, L) — the point before the subtalar offset.
     """
 
@@ -32,6 +39,14 @@ class Poses:
     o: np.ndarray
     axes: list
     ankle: np.ndarray
+    axis_w: np.ndarray
+    axis_o: np.ndarray
+
+    def take(self, frames: np.ndarray) -> "Poses":
+        """The poses of a subset of the frames."""
+        W, O = self.axis_w[frames], self.axis_o[frames]
+        axes = [(s, d, c, k, W[:, a], O[:, a]) for a, (s, d, c, k, _, _) in enumerate(self.axes)]
+        return Poses(self.R[frames], self.o[frames], axes, self.ankle[frames], W, O)
 
 
 def forward_kinematics(model: Model, q: np.ndarray) -> Poses:
@@ -42,6 +57,9 @@ def forward_kinematics(model: Model, q: np.ndarray) -> Poses:
     R = np.empty((T, S, 3, 3))
     o = np.empty((T, S, 3))
     axes = []
+    K = sum(op[0] in ("q", "tq") for ops in model.ops for op in ops)
+    W = np.empty((T, K, 3))
+    O = np.empty((T, K, 3))
     ankle = np.empty((T, 2, 3))
     for s, parent in enumerate(SEGMENT_PARENT):
         if parent < 0:
@@ -59,28 +77,95 @@ def forward_kinematics(model: Model, q: np.ndarray) -> Poses:
             elif kind == "t":
                 os_ = os_ + Rs @ op[1]
             elif kind == "tq":
-                w = Rs @ op[1]
-                axes.append((s, op[2], 1.0, "t", w, os_.copy()))
-                os_ = os_ + w * q[:, op[2], None]
+                a = len(axes)
+                W[:, a], O[:, a] = Rs @ op[1], os_
+                axes.append((s, op[2], 1.0, "t", W[:, a], O[:, a]))
+                os_ = os_ + W[:, a] * q[:, op[2], None]
             else:  # "q": rotation by coef * q[dof] about axis of the current frame
                 axis, dof, coef = op[1], op[2], op[3]
-                w = Rs @ axis
-                axes.append((s, dof, coef, "r", w, os_.copy()))
-                Rs = Rs @ axis_angle(axis, coef * q[:, dof])
+                a = len(axes)
+                W[:, a], O[:, a] = Rs @ axis, os_
+                axes.append((s, dof, coef, "r", W[:, a], O[:, a]))
+                Rs = _rotate(Rs, axis, coef * q[:, dof])
         R[:, s] = Rs
         o[:, s] = os_
-    return Poses(R, o, axes, ankle)
+    return Poses(R, o, axes, ankle, W, O)
+
+
+def _rotate(Rs: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rs @ rotation(axis, angle) for (T, 3, 3) Rs, in place where the axis is a coordinate axis k:
+    only the two other columns mix, col_i' = c col_i + s col_j, col_j' = c col_j - s col_i
+    (i, j = k+1, k+2 mod 3)."""
+    principal = np.flatnonzero(np.abs(axis) == 1.0)
+    if principal.size != 1:
+        return Rs @ axis_angle(axis, angle)
+    k = int(principal[0])
+    th = angle * axis[k]
+    c, s = np.cos(th)[:, None], np.sin(th)[:, None]
+    i, j = (k + 1) % 3, (k + 2) % 3
+    col_i = Rs[:, :, i].copy()
+    Rs[:, :, i] = c * col_i + s * Rs[:, :, j]
+    Rs[:, :, j] = c * Rs[:, :, j] - s * col_i
+    return Rs
 
 
 def marker_positions(model: Model, q_or_poses) -> np.ndarray:
     """Model marker positions (T, M, 3) in the world frame."""
     P = q_or_poses if isinstance(q_or_poses, Poses) else forward_kinematics(model, q_or_poses)
     seg = model.marker_segment
-    return P.o[:, seg] + np.einsum("tmij,mj->tmi", P.R[:, seg], model.marker_local)
+    out = np.empty((P.o.shape[0], len(seg), 3))
+    for s in np.unique(seg):
+        idx = np.flatnonzero(seg == s)
+        out[:, idx] = P.o[:, s, None, :] + np.swapaxes(P.R[:, s] @ model.marker_local[idx].T, 1, 2)
+    return out
+
+
+def segment_twists(model: Model, poses: Poses, dofs: np.ndarray, origin: np.ndarray) -> list:
+    """The DOFs that move each segment, as twists about ``origin`` (T, 3).
+
+    Returns a list of (idx, cols, Xi) per segment with markers: its markers idx (n,), the positions
+    cols (c,) in ``dofs`` of the DOFs that move it (its own and its ancestors', ascending), and
+    Xi (T, c, 6) = (v, w) with which a point x of the segment (relative to origin) moves:
+    dx/dq = v + w x x. A rotation by coef q about the world axis a through o has w = coef a,
+    v = (o - origin) x w; a translation along a has v = a, w = 0; a DOF acting on two segments of
+    the chain (the trunk's) sums both. The marker Jacobian's block is J_i = [I, -[x_i]x] Xi^T.
+    """
+    T = origin.shape[0]
+    pos = np.full(N_DOF, -1)
+    pos[np.asarray(dofs)] = np.arange(len(dofs))
+    K = len(poses.axes)
+    tw = np.empty((T, K, 6))
+    W = poses.axis_w
+    slide = np.array([ax[3] == "t" for ax in poses.axes])
+    coef = np.array([0.0 if ax[3] == "t" else ax[2] for ax in poses.axes])
+    tw[..., 3:] = W * coef[:, None]
+    tw[..., :3] = cross(poses.axis_o - origin[:, None], tw[..., 3:])
+    tw[:, slide, :3] = W[:, slide]
+    seg_of = np.array([ax[0] for ax in poses.axes])
+    col_of = pos[np.array([ax[1] for ax in poses.axes])]
+    out = []
+    for s in np.unique(model.marker_segment):
+        k = np.flatnonzero(np.isin(seg_of, _chain(s)) & (col_of >= 0))
+        k = k[np.argsort(col_of[k], kind="stable")]
+        cols, first = np.unique(col_of[k], return_index=True)
+        Xi = tw[:, k]
+        if cols.size < k.size:                                   # sum the twists of a shared DOF
+            Xi = np.add.reduceat(Xi, first, axis=1)
+        out.append((np.flatnonzero(model.marker_segment == s), cols, Xi))
+    return out
+
+
+def _chain(s: int) -> list[int]:
+    """Segment s and its ancestors."""
+    out = [s]
+    while SEGMENT_PARENT[out[-1]] >= 0:
+        out.append(SEGMENT_PARENT[out[-1]])
+    return out
 
 
 def marker_jacobian(model: Model, poses: Poses, markers: np.ndarray | None = None) -> np.ndarray:
-    """Analytic Jacobian d(marker)/dq, (T, M, 3, 21).
+    """Analytic Jacobian d(marker)/dq, dense (T, M, 3, 21), from :func:`segment_twists`:
+    column j of marker i is v_j + w_j x x_i.
 
     ``markers`` are the model marker positions of these poses (computed if not given).
     """
@@ -88,15 +173,11 @@ def marker_jacobian(model: Model, poses: Poses, markers: np.ndarray | None = Non
         markers = marker_positions(model, poses)
     T, M, _ = markers.shape
     J = np.zeros((T, M, 3, N_DOF))
-    for s, dof, coef, kind, w, point in poses.axes:
-        idx = model.distal_markers[s]
-        if len(idx) == 0:
-            continue
-        Jd = J[..., dof]  # view (T, M, 3)
-        if kind == "t":
-            Jd[:, idx] += w[:, None, :]
-        else:
-            Jd[:, idx] += coef * cross(w[:, None, :], markers[:, idx] - point[:, None, :])
+    origin = np.zeros((T, 3))
+    for idx, cols, Xi in segment_twists(model, poses, np.arange(N_DOF), origin):
+        v, w = Xi[:, None, :, :3], Xi[:, None, :, 3:]             # (T, 1, c, 3)
+        Jb = v + np.cross(w, markers[:, idx, None, :])            # (T, n, c, 3)
+        J[np.ix_(np.arange(T), idx, np.arange(3), cols)] = np.swapaxes(Jb, 2, 3)
     return J
 
 
