@@ -43,7 +43,7 @@ def peak_flops(n: int = 2000) -> float:
 
 def ik_flops(model, steps: float, evaluations: float) -> float:
     """IK flops per frame for ``steps`` LM solves and ``evaluations`` FK + normal-equation evaluations."""
-    from gaittool.kinematics.fk import forward_kinematics, segment_twists
+    from gaittool.model.fk import forward_kinematics, segment_twists
     from gaittool.kinematics.ik import solve_order
 
     active = solve_order(model)
@@ -64,7 +64,7 @@ def ik_flops(model, steps: float, evaluations: float) -> float:
 
 def id_flops(model) -> float:
     """RNEA flops per frame: FK, forward pass per axis, inertial wrench per segment, backward pass, projection."""
-    from gaittool.kinematics.fk import forward_kinematics
+    from gaittool.model.fk import forward_kinematics
 
     P = forward_kinematics(model, model.q_static[None])
     fk = sum({"R": 45, "t": 18, "tq": 21, "q": 33}[op[0]] for ops in model.ops for op in ops)
@@ -91,7 +91,7 @@ def main() -> dict:
     from gaittool.dynamics.inverse import inverse_dynamics
     from gaittool.kinematics.ik import solve_ik
     from gaittool.model.calibrate import calibrate_static
-    from gaittool.model.dofs import MUSCLE_DOFS
+    from gaittool.dofs import MUSCLE_DOFS
     from gaittool.muscles.optimize import DEFAULT_RESERVE_WEIGHT, active_set_solve
     from gaittool.muscles.polynomial import load_muscle_model, moment_arms
     from tests.model.standing import SUBJECT, standing_trial

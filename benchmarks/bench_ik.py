@@ -17,7 +17,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from gaittool.dynamics.inverse import inverse_dynamics  # noqa: E402
-from gaittool.kinematics.fk import marker_positions  # noqa: E402
+from gaittool.model.fk import marker_positions  # noqa: E402
 from gaittool.kinematics.ik import solve_ik  # noqa: E402
 from gaittool.model.calibrate import calibrate_static  # noqa: E402
 from tests.model.standing import SUBJECT, standing_trial  # noqa: E402

@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from gaittool.io.trial import Event
-from gaittool.model.dofs import DOF_NAMES
+from gaittool.dofs import DOF_NAMES
 from gaittool.results.channels import build_channels
-from gaittool.results.data import Cycle, Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult
+from gaittool.data import Cycle, Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult
 from gaittool.results.export import export_csv, export_mot
 from gaittool.results.store import make_sidecar, make_trial_results, read_results, write_results
 

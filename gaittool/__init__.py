@@ -35,7 +35,7 @@ _LAZY = {
     "inverse_dynamics": ("gaittool.dynamics.inverse", "inverse_dynamics"),
     "ground_reactions": ("gaittool.dynamics.forceplates", "ground_reactions"),
     "solve_muscles": ("gaittool.muscles.optimize", "solve_muscles"),
-    "detect_events": ("gaittool.gait.parameters", "analyse_gait"),
+    "analyse_gait": ("gaittool.gait.parameters", "analyse_gait"),
     "read_results": ("gaittool.results.store", "read_results"),
     "write_report": ("gaittool.report.pdf", "write_report"),
     "write_report_for_session": ("gaittool.pipeline", "report_session"),

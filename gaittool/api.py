@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gaittool.results.data import Cycle, TrialResults
+from gaittool.data import Cycle, TrialResults
 from gaittool.errors import GaitError, InputError
 from gaittool.io.trial import Event
 

@@ -26,7 +26,7 @@ from gaittool.io.read import read_trial
 from gaittool.io.plausibility import check_vertical_force
 from gaittool.io.trial import Trial, file_hash
 from gaittool.model.skeleton import Model
-from gaittool.results.data import Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult, TrialResults
+from gaittool.data import Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult, TrialResults
 from gaittool.session import Session, load_session
 
 Progress = Callable[[str, float], None]
@@ -261,7 +261,7 @@ def _load_cache(path: Path, key: str, trial: Trial, mass: float):
                            foot_loads={s: z[f"load_{s}"] for s in "RL" if f"load_{s}" in z},
                            kinetics_valid={s: z[f"valid_{s}"] for s in "RL"}, mass=mass)
         if "muscle_names" in z:
-            from gaittool.model.dofs import MUSCLE_DOFS
+            from gaittool.dofs import MUSCLE_DOFS
             mus = MuscleResult(names=tuple(str(s) for s in z["muscle_names"]),
                                force={s: z[f"force_{s}"] for s in "RL"}, activation={s: z[f"activation_{s}"] for s in "RL"},
                                reserve={s: z[f"reserve_{s}"] for s in "RL"}, muscle_dofs=dict(MUSCLE_DOFS))
@@ -353,7 +353,7 @@ def _solve_arrays(model: Model, trial: Trial, grf: GroundReactions | None, optio
     if not options.muscles:
         return kin, dyn, None
     from gaittool.muscles.optimize import solve_muscles
-    from gaittool.muscles.polynomial import load_muscle_model
+    from gaittool.muscles.polynomial import load_muscle_model, model_scale
     progress("muscles", 0.0)
     mus = solve_muscles(load_muscle_model(scale=model_scale(model)), kin.q, dyn.tau,
                         progress=lambda done, total: progress("muscles", done / max(total, 1)))
@@ -431,27 +431,6 @@ def _measured_residuals(kin: Kinematics, dyn: Dynamics, gait: GaitAnalysis) -> d
     return {"frames": int(frames.sum()), "force_rms_N": float(np.sqrt(np.nanmean(F ** 2))),
             "force_max_N": float(np.nanmax(F)), "force_rms_percent_bw": float(100 * np.sqrt(np.nanmean(F ** 2)) / weight),
             "moment_rms_Nm": float(np.sqrt(np.nanmean(M ** 2))), "moment_max_Nm": float(np.nanmax(M))}
-
-
-def model_scale(model: Model) -> dict[str, float]:
-    """Subject segment lengths over gait2392's, for scaling the muscle paths (docs/muscles.md):
-    pelvis = hip centre to hip centre, thigh = hip to knee centre, shank = knee to ankle centre,
-    foot = ankle centre to the MTP joint (the MT2 marker), means of both sides."""
-    from gaittool.muscles.polynomial import load_muscle_model
-    ref = load_muscle_model().reference_segment_lengths
-    g = model.geometry
-    foot = []
-    for s in "RL":
-        name = f"{s}MT2"
-        if name in model.marker_names:
-            ankle_in_foot = np.array([g.stj_offset[s], 0.0, 0.0])
-            foot.append(float(np.linalg.norm(model.marker_local[model.marker_index(name)] - ankle_in_foot)))
-    own = {"pelvis": float(np.linalg.norm(g.hip["R"] - g.hip["L"])),
-           "thigh": float(np.mean([g.thigh_length[s] for s in "RL"])),
-           "shank": float(np.mean([g.shank_length[s] for s in "RL"]))}
-    if foot:
-        own["foot"] = float(np.mean(foot))
-    return {k: own[k] / ref[k] for k in own if k in ref and ref[k] > 0}
 
 
 def solve_session(session: Session | str | Path, *, force: bool = False, options: SolveOptions | None = None,

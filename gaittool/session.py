@@ -247,7 +247,7 @@ def parse_session_toml(path: str | Path) -> SessionConfig:
             parts["labels"] = {str(k): v for k, v in body.items()}
             continue
         if section == "segments":
-            from gaittool.model.dofs import SEGMENT_NAMES
+            from gaittool.dofs import SEGMENT_NAMES
             if not isinstance(body, dict):
                 raise InputError(path, "has segments = ... instead of a [segments] table",
                                  'write "MARKER" = "SEGMENT" lines under [segments]')

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from gaittool.kinematics.solve import compute_kinematics
-from gaittool.model.dofs import DOF_NAMES, MUSCLE_DOFS
+from gaittool.dofs import DOF_NAMES, MUSCLE_DOFS
 from gaittool.pipeline import calibrate_session, measured_frames, session_options, solve_session
 from gaittool.session import load_session
 from gaittool.simulate.effects import Effects

@@ -33,7 +33,7 @@ def format_model_summary(model, path: Path, ran: bool) -> str:
     """A plain-text summary: joint centres, segment lengths and masses, methods, residuals, warnings."""
     import numpy as np
 
-    from gaittool.model.dofs import SEGMENT_NAMES
+    from gaittool.dofs import SEGMENT_NAMES
 
     cal = model.calibration
     g = model.geometry

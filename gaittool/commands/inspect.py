@@ -32,7 +32,7 @@ def inspect_trial(path: str | Path, *, label_map=None, vertical=None, forward=No
     (per HBM name: file label, % valid, longest gap in frames; missing names listed),
     other_markers, plates (name, type, size m, peak vertical force N), events, subject, belts.
     """
-    from gaittool.dynamics.forceplates import plate_loads
+    from gaittool.io.plates import plate_loads
     from gaittool.io.frame import axis_name
     from gaittool.io.read import read_trial
     from gaittool.session import stand_in_warnings

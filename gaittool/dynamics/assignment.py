@@ -27,6 +27,7 @@ import warnings
 import numpy as np
 
 from gaittool.io.trial import ForcePlate
+from gaittool.runs import true_runs
 
 SIDES = ("R", "L")
 """Foot codes in ``GroundReactions.foot_assignment``: 0 right, 1 left (-1 none)."""
@@ -93,7 +94,7 @@ def assign_feet(plates, cop: np.ndarray, normal_force: np.ndarray, geometry, foo
         if poly is None:          # no outline: a planted foot stands on the plate where its outline holds the COP
             on = {s: m & (np.nan_to_num(dist[s], nan=np.inf) <= COP_MARGIN) for s, m in on.items()}
         core_n = max(threshold_n, CORE_FRACTION * float(np.max(normal_force[:, p], initial=0.0)))
-        for a, b in _runs(loaded):
+        for a, b in true_runs(loaded):
             if not pts and belt is None:
                 invalid.append((p, "", a, b - 1, "no foot markers to assign the contact"))
                 continue
@@ -245,22 +246,15 @@ def _with_toes(pts: np.ndarray) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------ geometry helpers
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """[first, end) of the True runs of a (T,) mask."""
-    m = np.concatenate(([False], np.asarray(mask, bool), [False])).astype(np.int8)
-    d = np.diff(m)
-    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist()))
-
-
 def _clean_mask(mask: np.ndarray, min_len: int) -> np.ndarray:
     """Close holes shorter than min_len, then drop runs shorter than min_len."""
     out = np.asarray(mask, bool).copy()
     if min_len <= 1:
         return out
-    for a, b in _runs(~out):
+    for a, b in true_runs(~out):
         if a > 0 and b < len(out) and b - a < min_len:
             out[a:b] = True
-    for a, b in _runs(out):
+    for a, b in true_runs(out):
         if b - a < min_len:
             out[a:b] = False
     return out

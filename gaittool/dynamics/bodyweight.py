@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gaittool.dynamics.forceplates import has_outline, plate_loads
+from gaittool.io.plates import has_outline, plate_loads
 from gaittool.io.trial import Trial
 
 G = 9.80665

@@ -1,9 +1,7 @@
 """Ground reactions of a whole trial: every plate filtered, at the marker rate, with its loads assigned to feet.
 
-The plate physics (axes, wrench, COP per plate type) is :mod:`gaittool.io.plates`; which foot stands
-on a plate is :mod:`gaittool.dynamics.assignment`. This module re-exports the plate functions as the
-dynamics-level force-plate API (``plate_axes``, ``plate_wrench``, ``lab_wrench``,
-``centre_of_pressure``, ``plate_loads`` ...).
+The plate physics (axes, wrench, COP per plate type 0/2/3/4) is :mod:`gaittool.io.plates`; which foot
+stands on a plate is :mod:`gaittool.dynamics.assignment`.
 
 Array convention: axis 0 is the frame (analog samples Ta, or marker frames T), then the
 plate P, then the components; SI units (N, N·m, m); canonical lab frame (Z up, X forward,
@@ -16,19 +14,14 @@ import re
 import numpy as np
 
 from gaittool.dynamics.assignment import SIDES, _clean_mask, assign_feet
-from gaittool.io.plates import (
-    centre_of_pressure, has_outline, kistler_cop_correction, lab_wrench, plate_axes, plate_loads, plate_wrench,
-    surface_offset,
-)
+from gaittool.io.plates import centre_of_pressure, kistler_cop_correction, lab_wrench
 from gaittool.io.trial import Trial
-from gaittool.results.data import GroundReactions
+from gaittool.data import GroundReactions
 from gaittool.signal.butterworth import butter_lowpass
 
 MIN_CONTACT_S = 0.02       # contacts and holes shorter than this (raw, analog rate) are noise
 EDGE_KEEP_S = 0.01         # raw samples kept either side of a contact (the rise below threshold)
 
-__all__ = ["SIDES", "centre_of_pressure", "foot_wrenches", "ground_reactions", "has_outline",
-           "kistler_cop_correction", "lab_wrench", "plate_axes", "plate_loads", "plate_wrench", "surface_offset"]
 
 
 # ------------------------------------------------------------------------------ whole trial

@@ -19,11 +19,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaittool.kinematics.fk import forward_kinematics
-from gaittool.model.dofs import N_DOF, SEGMENT, SEGMENT_NAMES, SEGMENT_PARENT
+from gaittool.model.fk import forward_kinematics
+from gaittool.dofs import N_DOF, SEGMENT, SEGMENT_NAMES, SEGMENT_PARENT
 from gaittool.model.rotations import cross
 from gaittool.model.skeleton import Model
-from gaittool.results.data import Dynamics
+from gaittool.data import Dynamics
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 

@@ -2,7 +2,7 @@
 
 Conventions (DESIGN.md §3): times in s from the trial's first frame, frame i at i / rate_hz;
 validity masks are (T,) bool over marker frames; axis 0 is the frame. A cycle is a
-:class:`gaittool.results.data.Cycle`; ``reason`` lists every cause of exclusion, kinematic
+:class:`gaittool.data.Cycle`; ``reason`` lists every cause of exclusion, kinematic
 and kinetic, separated by "; " (empty when the cycle is valid for both).
 
 NaN policy: :func:`normalise` propagates NaN (a normalised sample next to a NaN sample is
@@ -17,7 +17,8 @@ import numpy as np
 from gaittool.dynamics.assignment import PLANTED_SPEED, slowest_point_speed
 from gaittool.errors import InputError
 from gaittool.gait.events import clean_contact_mask
-from gaittool.results.data import Cycle, GroundReactions
+from gaittool.data import Cycle, GroundReactions
+from gaittool.runs import true_runs
 
 FOOT_STRIKE = "Foot Strike"
 FOOT_OFF = "Foot Off"
@@ -107,7 +108,7 @@ def kinetics_mask(events, contacts, grf: GroundReactions, *, n_frames: int, rate
             still = late_swing & (slowest_point_speed(np.asarray(foot_points[s], dtype=float), rate_hz) < PLANTED_SPEED)
             if assign.size:
                 still &= ~(loaded & (assign == code)).any(axis=1)
-            for f0, f1 in _runs(still):
+            for f0, f1 in true_runs(still):
                 if f1 - f0 >= 3:
                     later = [t for t in hs if t * rate_hz > f0]
                     strike = f", before its detected strike at {later[0]:.2f} s" if later else ""
@@ -115,18 +116,11 @@ def kinetics_mask(events, contacts, grf: GroundReactions, *, n_frames: int, rate
                                             f"{f0 / rate_hz:.2f} s{strike}"))
                     flagged[f0:f1] = True
         off = bad & ~flagged
-        for f0, f1 in _runs(off):
+        for f0, f1 in true_runs(off):
             why.append((f0, f1 - 1, f"stance {f0 / rate_hz:.2f}-{f1 / rate_hz:.2f} s not on a force plate"))
         valid[s] = ~(bad | flagged)
         reasons[s] = sorted(why)
     return valid, reasons
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """[first, end) of the True runs of a (T,) mask."""
-    m = np.concatenate(([False], np.asarray(mask, bool), [False])).astype(np.int8)
-    d = np.diff(m)
-    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist()))
 
 
 def _side_mask(mask, side: str, n_frames: int) -> np.ndarray | None:

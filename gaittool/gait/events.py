@@ -20,7 +20,7 @@ import numpy as np
 
 from gaittool.errors import InputError
 from gaittool.io.trial import Event
-from gaittool.results.data import GroundReactions
+from gaittool.data import GroundReactions
 from gaittool.signal.butterworth import MAX_CUTOFF_HZ, ZERO_LAG_FACTOR, butter_lowpass
 from gaittool.signal.peaks import find_peaks
 

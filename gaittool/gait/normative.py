@@ -561,7 +561,7 @@ def build_normative(results: list, *, name: str = "lab normative", source: str =
 
     Parameters
     ----------
-    results : list of :class:`gaittool.results.data.TrialResults`
+    results : list of :class:`gaittool.data.TrialResults`
     """
     if not results:
         raise InputError(None, "no results to build normative data from", "give at least one healthy session")
@@ -632,9 +632,9 @@ def channel_key(ch) -> tuple[str, str] | None:
     ``("angle", "PelvicTilt")`` for ``"L.Rotation PelvicTil"``, ``("angle", "FootProgress")`` for
     ``"RProgression"``, ``("activation", "soleus")`` for ``"Activation soleus_r"``; None for other channels.
 
-    Label table: ``gaittool/results/labels.py``.
+    Label table: ``gaittool/io/channel_labels.py``.
     """
-    from gaittool.results import labels as L
+    from gaittool.io import channel_labels as L
 
     label = ch.label[2:] if ch.label[:2] in ("L.", "R.") else ch.label
     dof = L.dof_of(label)

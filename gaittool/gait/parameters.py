@@ -38,7 +38,7 @@ from gaittool.gait.events import (
 )
 from gaittool.gait.stability import STABILITY_PARAMETERS
 from gaittool.io.trial import Event, Trial
-from gaittool.results.data import GaitAnalysis, GroundReactions, Kinematics
+from gaittool.data import GaitAnalysis, GroundReactions, Kinematics
 
 # name -> (label, SI unit, clinical unit, factor SI -> clinical)
 SPATIOTEMPORAL: dict[str, tuple[str, str, str, float]] = {
@@ -280,7 +280,7 @@ def _kinematics_mask(trial: Trial, kinematics: Kinematics | None) -> dict[str, n
     From ``kinematics.dof_status`` (pelvis, trunk excluded, and the side's leg DOFs not
     missing) where given, else from the side's heel, toe and pelvis markers being present.
     """
-    from gaittool.model.dofs import PELVIS_DOFS, side_dofs
+    from gaittool.dofs import PELVIS_DOFS, side_dofs
     out = {}
     if kinematics is not None:
         status = np.asarray(kinematics.dof_status)

@@ -29,9 +29,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaittool.gait.cycles import mean_sd
-from gaittool.results.data import Cycle
-from gaittool.kinematics.fk import forward_kinematics, marker_positions, segment_com
-from gaittool.model.dofs import SEGMENT
+from gaittool.data import Cycle
+from gaittool.model.fk import forward_kinematics, marker_positions, segment_com
+from gaittool.dofs import SEGMENT
 from gaittool.model.skeleton import Model, neutral_pose
 
 G = 9.80665  # m/s², standard gravity

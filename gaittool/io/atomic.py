@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import functools
 import os
 import tempfile
 from pathlib import Path
@@ -15,10 +16,13 @@ from typing import IO, Iterator
 
 from gaittool.errors import OutputError
 
-# mkstemp creates files readable by the owner only; outputs get the usual mode (0666 & ~umask)
-_UMASK = os.umask(0)
-os.umask(_UMASK)
-_MODE = 0o666 & ~_UMASK
+@functools.cache
+def _file_mode() -> int:
+    """0666 & ~umask: the usual mode of a new file (mkstemp's files are the owner's only). The umask is
+    read once, when the first output is written (os.umask can only be read by setting it)."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
 
 _FIXES = {errno.ENOSPC: "free some disk space and run again", errno.EDQUOT: "free some disk space and run again",
           errno.EACCES: "make the folder writable or choose another output folder",
@@ -58,7 +62,7 @@ def atomic_write(path: str | os.PathLike, mode: str = "w", encoding: str | None 
     with output_errors(path):
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        os.chmod(tmp, _MODE)
+        os.chmod(tmp, _file_mode())
         try:
             with os.fdopen(fd, mode, encoding=None if "b" in mode else encoding) as fh:
                 yield fh
@@ -93,7 +97,7 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=suffix or path.suffix, dir=path.parent)
         os.close(fd)
-        os.chmod(tmp, _MODE)
+        os.chmod(tmp, _file_mode())
         tmp_path = Path(tmp)
         try:
             yield tmp_path

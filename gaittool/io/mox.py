@@ -10,7 +10,7 @@ then ``cycles_mean`` and ``cycles_sd``).
 Conventions (docs/mox.md):
 
 * Numbers are fixed-point decimals (xs:decimal has no exponent, NaN or INF), with the channel's
-  decimals from ``results/labels.py`` (:data:`~gaittool.results.labels.DEFAULT_DECIMALS` otherwise).
+  decimals from ``io/channel_labels.py`` (:data:`~gaittool.io.channel_labels.DEFAULT_DECIMALS` otherwise).
 * **Missing samples**: xs:decimal cannot say NaN, so a missing sample is written as the linear
   interpolation of its finite neighbours (held constant before the first and after the last),
   a channel with no finite sample as zeros with ``<show>false</show>``. :func:`missing_runs`
@@ -44,8 +44,9 @@ import numpy as np
 from gaittool._version import __version__
 from gaittool.errors import InputError
 from gaittool.io.atomic import atomic_write_bytes
-from gaittool.results import labels as L
-from gaittool.results.data import Channel
+from gaittool.io import channel_labels as L
+from gaittool.data import Channel
+from gaittool.runs import true_runs
 
 NAMESPACE = "http://www.smalll.nl/vumc/rev/moxie"
 ROOT = "moxie_viewer_datafile"
@@ -90,11 +91,7 @@ def _text(value) -> str:
 
 def missing_runs(x: np.ndarray) -> list[list[int]]:
     """Half-open index runs ``[[start, stop], ...]`` where ``x.ravel()`` is not finite."""
-    bad = ~np.isfinite(np.asarray(x, dtype=float).ravel())
-    if not bad.any():
-        return []
-    edges = np.flatnonzero(np.diff(np.concatenate(([0], bad.view(np.int8), [0]))))
-    return edges.reshape(-1, 2).tolist()
+    return [[a, b] for a, b in true_runs(~np.isfinite(np.asarray(x, dtype=float).ravel()))]
 
 
 def restore_missing(x: np.ndarray, runs) -> np.ndarray:
@@ -249,7 +246,7 @@ def _channel_xml(ch: Channel, decimals: int, times, vitc_start: int, stored_vitc
 
 
 def channel_decimals(label: str) -> int:
-    """Decimals written for a channel (labels table, else :data:`~gaittool.results.labels.DEFAULT_DECIMALS`)."""
+    """Decimals written for a channel (labels table, else :data:`~gaittool.io.channel_labels.DEFAULT_DECIMALS`)."""
     spec = L.lookup(label)
     return spec.decimals if spec is not None else L.DEFAULT_DECIMALS
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaittool.model.dofs import DOF_NAMES
+from gaittool.dofs import DOF_NAMES
 
 #: (sign, offset_deg) per rotational DOF: clinical_deg = sign * degrees(q) + offset_deg.
 ANGLE_SIGNS: dict[str, tuple[float, float]] = {

@@ -18,11 +18,12 @@ from typing import Callable
 
 import numpy as np
 
-from gaittool.kinematics.fk import forward_kinematics, marker_positions, segment_twists
-from gaittool.model.dofs import DOF, N_DOF, PELVIS_DOFS, SEGMENT, TRUNK_DOFS, side_dofs
+from gaittool.model.fk import forward_kinematics, marker_positions, segment_twists
+from gaittool.dofs import DOF, N_DOF, PELVIS_DOFS, SEGMENT, TRUNK_DOFS, side_dofs
 from gaittool.model.markerset import HBM
 from gaittool.model.rotations import cross, euler_yxz, euler_zxy
 from gaittool.model.skeleton import Model
+from gaittool.runs import true_runs
 
 #: Median residual (m) above which an extra tracking marker is taken as not rigid with its segment.
 LOOSE_MARKER_M = 0.020
@@ -140,8 +141,8 @@ def solve_ik(model: Model, markers: np.ndarray, *, max_iter: int = 40, tol: floa
         progress(0.8)
 
     dropped = _drop_outliers(model, markers, w, q, res, iters, outlier_mm=outlier_mm, **lm)   # (4)
-    outliers = [(model.marker_names[m], int(first), int(last))
-                for m in np.flatnonzero(dropped.any(axis=0)) for first, last in _runs(dropped[:, m])]
+    outliers = [(model.marker_names[m], int(first), int(stop) - 1)   # (marker, first, last frame)
+                for m in np.flatnonzero(dropped.any(axis=0)) for first, stop in true_runs(dropped[:, m])]
     outliers += [(model.marker_names[i], 0, T - 1) for i in loose]
 
     # report angles on the branch nearest the static pose (LM may land 2 pi away)
@@ -367,12 +368,6 @@ def _prior_cost(model: Model, q: np.ndarray, dofs: np.ndarray, k: float) -> np.n
         return np.zeros(q.shape[0])
     prior = solve_order(model)[dofs]
     return k * ((q[:, prior] - model.q_static[prior]) ** 2).sum(axis=1)
-
-
-def _runs(mask: np.ndarray):
-    """(first, last) index pairs of the True runs of a 1-D bool array."""
-    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
-    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1))
 
 
 def joint_conditioning(model: Model, w: np.ndarray, H: np.ndarray) -> np.ndarray:

@@ -16,7 +16,7 @@ from gaittool.io.trial import Trial
 from gaittool.kinematics.ik import solve_ik
 from gaittool.model.markerset import PELVIS_MARKERS
 from gaittool.model.skeleton import Model
-from gaittool.results.data import Kinematics
+from gaittool.data import Kinematics
 from gaittool.signal.butterworth import butter_lowpass
 from gaittool.signal.gaps import bridge_gaps
 

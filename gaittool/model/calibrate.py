@@ -20,8 +20,8 @@ import numpy as np
 
 from gaittool.errors import GaitWarning, InputError
 from gaittool.io.trial import Trial
-from gaittool.kinematics.fk import forward_kinematics, joint_centres, marker_positions
-from gaittool.model.dofs import DOF, N_DOF, SEGMENT_NAMES, TRUNK_DOFS
+from gaittool.model.fk import forward_kinematics, joint_centres, marker_positions
+from gaittool.dofs import DOF, N_DOF, SEGMENT_NAMES, TRUNK_DOFS
 from gaittool.model.markerset import (EXTRA_MARKER_WEIGHT, HBM, PELVIS_MARKERS, REQUIRED_STATIC,
                                       PIG_VIRTUAL_POINT, TRUNK_MARKERS, UPPER_BODY_LABEL)
 from gaittool.model.rotations import euler_yxz, euler_zxy, frame_from_axes, rot_x, rot_y, rot_z

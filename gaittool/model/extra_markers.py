@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from gaittool.io.trial import Trial
-from gaittool.model.dofs import SEGMENT_NAMES
+from gaittool.dofs import SEGMENT_NAMES
 from gaittool.model.markerset import HBM
 from gaittool.model.skeleton import Model
 

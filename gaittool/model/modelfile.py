@@ -14,7 +14,7 @@ import numpy as np
 from gaittool._version import __version__
 from gaittool.errors import InputError
 from gaittool.io.atomic import atomic_write_text
-from gaittool.model.dofs import DOF_NAMES, SEGMENT_NAMES, SEGMENT_PARENT
+from gaittool.dofs import DOF_NAMES, SEGMENT_NAMES, SEGMENT_PARENT
 from gaittool.model.skeleton import Model, SkeletonGeometry, build_model
 
 SCHEMA = "gaittool.model"

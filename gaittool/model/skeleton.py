@@ -10,7 +10,7 @@ the parent frame) followed by a list of operations, applied in order to the movi
 ``("R", C)`` fixed rotation, ``("q", axis, dof, coef)`` rotation by coef*q[dof] about
 ``axis`` of the current frame, ``("t", v)`` fixed translation, ``("tq", axis, dof)``
 translation by q[dof] along ``axis``. Forward kinematics and the analytic Jacobian
-(``kinematics/fk.py``) read only these operations (compiled once, as adam's tree cache).
+(``model/fk.py``) read only these operations (compiled once, as adam's tree cache).
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ import numpy as np
 from gaittool.errors import InputError
 from gaittool.model.anthropometry import (MassProperties, segment_properties, thorax_with_head_and_arms,
                                           total_mass_fraction)
-from gaittool.model.dofs import N_DOF, SEGMENT_NAMES, SEGMENT_PARENT, DOF
+from gaittool.dofs import N_DOF, SEGMENT_NAMES, SEGMENT_PARENT, DOF
 from gaittool.model.rotations import rot_y
 
 EX, EY, EZ = np.eye(3)

@@ -36,9 +36,9 @@ import numpy as np
 import piqp
 
 from gaittool.errors import GaitWarning, InputError, SolveError
-from gaittool.model.dofs import MUSCLE_DOFS, N_DOF
+from gaittool.dofs import MUSCLE_DOFS, N_DOF
 from gaittool.muscles.polynomial import MusclePolynomials, moment_arms
-from gaittool.results.data import MuscleResult
+from gaittool.data import MuscleResult
 
 #: Default reserve cost per (N·m)^2, relative to the volume weights (mean 1) times activation^2.
 DEFAULT_RESERVE_WEIGHT = 10.0

@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from gaittool.errors import InputError
-from gaittool.model.dofs import MUSCLE_DOFS, N_DOF
+from gaittool.dofs import MUSCLE_DOFS, N_DOF
+from gaittool.model.skeleton import Model
 
 #: The polynomial variables in order, with u = sign * q + offset (rad) from the side's MUSCLE_DOFS.
 VARIABLES: tuple[str, ...] = (
@@ -420,3 +421,23 @@ def moment_arms(model: MusclePolynomials, q: np.ndarray) -> dict[str, np.ndarray
         res[np.isnan(u).any(axis=1)] = np.nan
         out[side] = res
     return out
+
+
+def model_scale(model: Model) -> dict[str, float]:
+    """Subject segment lengths over gait2392's, for scaling the muscle paths (docs/muscles.md):
+    pelvis = hip centre to hip centre, thigh = hip to knee centre, shank = knee to ankle centre,
+    foot = ankle centre to the MTP joint (the MT2 marker), means of both sides."""
+    ref = load_muscle_model().reference_segment_lengths
+    g = model.geometry
+    foot = []
+    for s in "RL":
+        name = f"{s}MT2"
+        if name in model.marker_names:
+            ankle_in_foot = np.array([g.stj_offset[s], 0.0, 0.0])
+            foot.append(float(np.linalg.norm(model.marker_local[model.marker_index(name)] - ankle_in_foot)))
+    own = {"pelvis": float(np.linalg.norm(g.hip["R"] - g.hip["L"])),
+           "thigh": float(np.mean([g.thigh_length[s] for s in "RL"])),
+           "shank": float(np.mean([g.shank_length[s] for s in "RL"]))}
+    if foot:
+        own["foot"] = float(np.mean(foot))
+    return {k: own[k] / ref[k] for k in own if k in ref and ref[k] > 0}

@@ -1,7 +1,7 @@
 """What a report shows, gathered from one or more trials' results: per-side cycles of a channel, toe-off
 timing, pooled spatio-temporal parameters, gait indices, events, excluded cycles and quality figures.
 
-Input: a list of :class:`gaittool.results.data.TrialResults` (one per walking trial of the session).
+Input: a list of :class:`gaittool.data.TrialResults` (one per walking trial of the session).
 Cycles are (n, 101) arrays over 0..100 % of the gait cycle; parameters are in SI units (the
 sidecar's), converted for display only by :func:`format_value`.
 """
@@ -15,8 +15,8 @@ import numpy as np
 from gaittool.gait.indices import GPS_VARIABLES, GaitProfile, gait_deviation_index, gait_profile, gdi_model
 from gaittool.gait.normative import PARAMETER_UNITS, Normative, side_sign
 from gaittool.gait.parameters import PARAMETERS as GAIT_PARAMETERS
-from gaittool.model.dofs import DOF_NAMES
-from gaittool.results import labels as L
+from gaittool.dofs import DOF_NAMES
+from gaittool.io import channel_labels as L
 
 SIDES = ("L", "R")
 
@@ -72,7 +72,7 @@ GRF_AXES = {"Vertical": "Z", "AnteriorPosterior": "X", "MedioLateral": "Y"}
 
 
 def channel_label(kind: str, base: str, side: str) -> str:
-    """Results label of a template channel (``results/labels.py``): ``("angle", "KneeFlex", "L")`` ->
+    """Results label of a template channel (``io/channel_labels.py``): ``("angle", "KneeFlex", "L")`` ->
     ``"Rotation LKneeFlex"``; a side-less DOF gets its per-side cycle copy (``"L.Rotation PelvicTil"``);
     ``FootProgress`` -> ``"LProgression"``; muscles -> ``"Activation soleus_l"``; ground reactions
     ``("grf", "Vertical", "L")`` -> ``"L.GRF.Z"``."""

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import io
-import os
 from pathlib import Path
 
 import matplotlib
@@ -648,7 +647,7 @@ def write_report(results: list, *, session: dict | None = None, template: str | 
 
     Parameters
     ----------
-    results : list of :class:`gaittool.results.data.TrialResults`
+    results : list of :class:`gaittool.data.TrialResults`
         The session's walking trials (cycles and parameters are pooled over them).
     session : dict, optional
         ``{"patient": {...}, "session": {...}, "model": {...}}``: fields printed on the cover (patient
@@ -714,9 +713,6 @@ def write_report(results: list, *, session: dict | None = None, template: str | 
     writer.add_metadata({"/Title": tmpl.title, "/Author": "gaittool", "/Creator": f"gaittool {__version__}"})
     out_pdf = Path(out_pdf)
     with atomic_path(out_pdf, suffix=".pdf") as tmp:
-        with open(tmp, "wb") as fh:
+        with open(tmp, "wb") as fh:   # atomic_path gave the file the usual mode, not mkstemp's 0600
             writer.write(fh)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # a report is shared: the usual file mode, not mkstemp's 0600
     return out_pdf

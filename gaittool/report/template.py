@@ -13,17 +13,15 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-import gaittool
+from gaittool.dofs import DOF_NAMES
 from gaittool.errors import InputError
-from gaittool.model.dofs import DOF_NAMES
 
-#: Top-level folder of the bundled templates (an editable install or a source checkout).
 def _template_dir() -> Path:
     """The top-level ``templates/`` of a source checkout (editable install), else the copy that
     ``pip install .`` puts in ``<prefix>/share/gaittool/templates`` (pyproject data-files)."""
     import sys
     import sysconfig
-    here = Path(gaittool.__file__).resolve().parents[1] / "templates"
+    here = Path(__file__).resolve().parents[2] / "templates"   # gaittool/report/template.py -> repo/templates
     if here.is_dir():
         return here
     for base in (sys.prefix, sysconfig.get_config_var("userbase") or ""):
@@ -33,6 +31,7 @@ def _template_dir() -> Path:
     return here
 
 
+#: Folder of the bundled templates (a source checkout or editable install, else the installed copy).
 TEMPLATE_DIR = _template_dir()
 
 #: The 43 gait2392 leg muscles (without side suffix): the base names of activation/force channels.

@@ -1,11 +1,11 @@
-"""Build the output :class:`~gaittool.results.data.Channel` objects from the stage outputs.
+"""Build the output :class:`~gaittool.data.Channel` objects from the stage outputs.
 
 Time series are at the marker rate (T frames, axis 0); per-cycle data are (n, 101): the channel
 linearly interpolated at 0, 1, ..., 100 % of each gait cycle (heel strike to the next ipsilateral
 heel strike). Kinematic channels use the cycles with ``valid_kinematics``; kinetic and muscle
 channels only the cycles with ``valid_kinetics`` (a side-less kinetic channel, the trunk, also needs
 both feet's loads known over the cycle, else that cycle's row is NaN). Clinical signs and offsets come from
-``kinematics/angles.py``; labels, units and kinds from ``results/labels.py``.
+``kinematics/angles.py``; labels, units and kinds from ``io/channel_labels.py``.
 NaN policy: NaN in a time series propagates to the cycle samples next to it; nothing is filled.
 """
 from __future__ import annotations
@@ -15,10 +15,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from gaittool.kinematics.angles import power_per_kg, q_to_clinical, tau_to_clinical
-from gaittool.model.dofs import DOF_NAMES
-from gaittool.results import labels as L
+from gaittool.dofs import DOF_NAMES
+from gaittool.io import channel_labels as L
 from gaittool.gait.cycles import normalise_cycles
-from gaittool.results.data import Channel, Cycle, Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult
+from gaittool.data import Channel, Cycle, Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult
 
 G = 9.80665  # m/s², standard gravity for % body weight
 _AXES = ("X", "Y", "Z")

@@ -25,9 +25,9 @@ from gaittool.errors import InputError
 from gaittool.io.atomic import atomic_write_text
 from gaittool.io.mox import channel_decimals, format_decimals
 from gaittool.kinematics.angles import ANGLE_SIGNS, MOMENT_SIGNS, clinical_to_q
-from gaittool.model.dofs import DOF
-from gaittool.results import labels as L
-from gaittool.results.data import TrialResults
+from gaittool.dofs import DOF
+from gaittool.io import channel_labels as L
+from gaittool.data import TrialResults
 
 #: gait2392 coordinate -> (gaittool DOF, sign): coordinate_deg = sign * clinical angle (deg).
 #: Signs checked in OpenSim 4.6 on gait2392 (docs/mox.md): knee_angle < 0 is flexion,

@@ -27,8 +27,8 @@ import numpy as np
 
 from gaittool.errors import InputError
 from gaittool.io.atomic import atomic_write_bytes
-from gaittool.results import labels as L
-from gaittool.results.data import TrialResults
+from gaittool.io import channel_labels as L
+from gaittool.data import TrialResults
 
 #: Channel kinds summarised by default; muscle activations are added on request (43 per side).
 DEFAULT_KINDS = ("angle", "moment", "power", "grf")

@@ -29,9 +29,9 @@ import numpy as np
 from gaittool._version import __version__
 from gaittool.errors import InputError
 from gaittool.io.mox import missing_runs, mox_bytes, read_mox, restore_missing
-from gaittool.model.dofs import DOF_NAMES
+from gaittool.dofs import DOF_NAMES
 from gaittool.results.channels import channel_cycles
-from gaittool.results.data import Channel, Cycle, TrialResults
+from gaittool.data import Channel, Cycle, TrialResults
 
 SIDECAR_SUFFIX = ".gaittool.json"
 SCHEMA_VERSION = 1

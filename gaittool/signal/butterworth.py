@@ -41,6 +41,7 @@ import numpy as np
 
 from gaittool.errors import InputError
 from gaittool.signal.recurrence import linear_recurrence
+from gaittool.runs import true_runs
 
 MAX_CUTOFF_HZ = 20.0
 """Highest cutoff the HBM filter allows (manual §5.1)."""
@@ -134,7 +135,7 @@ def butter_lowpass(x, *, cutoff_hz: float = 6.0, rate_hz: float | None = None,
     for group, mask in groups:
         for c0 in range(0, len(group), width):
             cols = group[c0:c0 + width]
-            for a, b in _runs(mask):
+            for a, b in true_runs(mask):
                 ys, yds, ydds = _filter_run(X[a:b][:, cols], t[a:b], cutoff_hz, mode)
                 y[a:b, cols] = ys
                 yd[a:b, cols] = yds
@@ -179,13 +180,6 @@ def _check_cutoff(cutoff_hz: float, t: np.ndarray) -> None:
             raise InputError(None, f"the filter cutoff of {cutoff_hz:g} Hz is not below the Nyquist "
                                    f"frequency of {nyquist:g} Hz",
                              "lower the cutoff or sample faster")
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """[(start, stop)] of the runs of True in a 1-D boolean mask."""
-    m = np.concatenate(([False], mask, [False])).astype(np.int8)
-    d = np.diff(m)
-    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
 
 
 def _filter_run(u: np.ndarray, t: np.ndarray, fc: float, mode: str):

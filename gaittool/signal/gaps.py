@@ -17,9 +17,10 @@ from __future__ import annotations
 import numpy as np
 
 from gaittool.errors import InputError
+from gaittool.runs import true_runs
 
 OBSERVED, BRIDGED, MISSING = 0, 1, 2
-"""Values of the status array (the DOF status of :class:`gaittool.results.data.Kinematics`)."""
+"""Values of the status array (the DOF status of :class:`gaittool.data.Kinematics`)."""
 
 _B2_SQUARED = 11.0 / 20.0   # integral of the squared cardinal quadratic B-spline
 _LAG = 4                    # second lag of the third differences (noise/jerk separation)
@@ -79,7 +80,7 @@ def bridge_gaps(x, missing=None, *, rate_hz: float, max_gap_s: float = 0.5):
     status = np.where(miss, MISSING, OBSERVED).astype(np.int8)
     max_len = int(np.floor(max_gap_s * rate_hz + 1e-9))
     for j in range(n):
-        gaps = [(a, b) for a, b in _runs(miss[:, j]) if a > 0 and b < T and (b - a) <= max_len]
+        gaps = [(a, b) for a, b in true_runs(miss[:, j]) if a > 0 and b < T and (b - a) <= max_len]
         if not gaps:
             continue
         q, r = _noise(out[:, j], miss[:, j], h)
@@ -91,12 +92,6 @@ def bridge_gaps(x, missing=None, *, rate_hz: float, max_gap_s: float = 0.5):
     if squeeze:
         return out[:, 0], status[:, 0]
     return out, status
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    m = np.concatenate(([False], mask, [False])).astype(np.int8)
-    d = np.diff(m)
-    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist()))
 
 
 def _windows(gaps, T):

@@ -16,7 +16,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from gaittool.model.dofs import DOF
+from gaittool.dofs import DOF
 
 MEDIAL = ("LMEK", "RMEK", "LMM", "RMM")
 

@@ -21,8 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaittool.kinematics.fk import forward_kinematics
-from gaittool.model.dofs import N_DOF, SEGMENT
+from gaittool.model.fk import forward_kinematics
+from gaittool.dofs import N_DOF, SEGMENT
 from gaittool.model.skeleton import Model
 from gaittool.simulate.spectral import spectral_derivative
 

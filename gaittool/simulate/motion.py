@@ -52,8 +52,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from gaittool.errors import SolveError
-from gaittool.kinematics.fk import forward_kinematics
-from gaittool.model.dofs import DOF, SEGMENT
+from gaittool.model.fk import forward_kinematics
+from gaittool.dofs import DOF, SEGMENT
 from gaittool.simulate.loads import centre_of_mass, split_loads, true_joint_forces, whole_body_wrench
 from gaittool.simulate.gait import GaitPattern, foot_grf, make_pattern
 from gaittool.simulate.spectral import lowpass, spectral_derivative

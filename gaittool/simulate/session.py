@@ -33,8 +33,8 @@ from gaittool.errors import InputError
 from gaittool.io.atomic import atomic_write_bytes, atomic_write_text
 from gaittool.io.trial import Event, ForcePlate, Trial
 from gaittool.kinematics.angles import clinical_to_q
-from gaittool.kinematics.fk import forward_kinematics, joint_centres, marker_positions
-from gaittool.model.dofs import DOF, SEGMENT_NAMES
+from gaittool.model.fk import forward_kinematics, joint_centres, marker_positions
+from gaittool.dofs import DOF, SEGMENT_NAMES
 from gaittool.simulate import effects as fx
 from gaittool.simulate.gait import make_pattern
 from gaittool.simulate.loads import split_loads, true_joint_forces, whole_body_wrench
@@ -264,7 +264,7 @@ def plate_channels(corners: np.ndarray, origin: np.ndarray, force: np.ndarray, c
     (columns x, y, z; z down), F_p = A^T F, M_p = A^T M_c; the channels are the moment about
     the transducer origin o (plate frame, z <= 0), M_o = M_p - F_p x o.
     """
-    from gaittool.dynamics.forceplates import plate_axes
+    from gaittool.io.plates import plate_axes
 
     A = plate_axes(corners)
     c = corners.mean(0)

@@ -42,7 +42,7 @@ from textual.widgets.option_list import Option, OptionDoesNotExist
 from textual.worker import WorkerCancelled
 
 from gaittool.errors import GaitError
-from gaittool.results.data import TrialResults
+from gaittool.data import TrialResults
 from gaittool.tui.channels import SECTIONS, ChannelGroup, default_group, filter_groups
 from gaittool.tui.messages import (LoadFinished, NormativeLoaded, StageFailed, StageFinished, StageProgress,
                                    TreeRefreshed, TrialChecked, TrialFailed, TrialLoaded)

@@ -23,8 +23,8 @@ from typing import Iterable, Mapping
 
 import numpy as np
 
-from gaittool.results.data import Channel, TrialResults
-from gaittool.results.labels import dof_of
+from gaittool.data import Channel, TrialResults
+from gaittool.io.channel_labels import dof_of
 
 _TOKEN = re.compile(r"[^ .]+")
 

@@ -12,7 +12,7 @@ from typing import Any
 
 from textual.message import Message
 
-from gaittool.results.data import TrialResults
+from gaittool.data import TrialResults
 from gaittool.tui.sessions import BrowseTree
 from gaittool.tui.views import TrialView
 

@@ -9,16 +9,16 @@ worker. A result is *stale* when an input it was computed from (the trial's C3D/
 """
 from __future__ import annotations
 
-import hashlib
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Iterable, Sequence
 
 from gaittool.errors import GaitError, InputError
-from gaittool.results.data import TrialResults
+from gaittool.data import TrialResults
 from gaittool.session import OUTPUT_DIR as RESULTS_DIR  # the pipeline's outputs folder (DESIGN.md §1)
 from gaittool.session import TRIAL_SUFFIXES as INPUT_SUFFIXES  # trial recordings: C3D, TRC, D-Flow .txt/.tsv
+from gaittool.io.trial import file_hash
 #: Suffix of the results sidecar next to ``TRIAL.mox``.
 SIDECAR_SUFFIX = ".gaittool.json"
 #: Folder depth below a "folder of sessions" searched for sessions (patient/visit layouts).
@@ -332,7 +332,7 @@ def provenance_stale(results: TrialResults, session_dir: Path | None) -> str:
         if found is None:
             continue
         try:
-            actual = _sha256_file(found)
+            actual = file_hash(found)
         except OSError:
             continue
         if actual != digest.split(":", 1)[-1].lower():
@@ -380,14 +380,6 @@ def _find_input(path: Path, session_dir: Path | None) -> Path | None:
         if candidate.is_file():
             return candidate
     return None
-
-
-def _sha256_file(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def normative_for_browse(option: str | os.PathLike | None):

@@ -14,7 +14,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from gaittool.results.data import TrialResults
+from gaittool.data import TrialResults
 from gaittool.tui.channels import ChannelGroup
 
 #: Percent of the gait cycle of the 101 normalised samples.
@@ -304,7 +304,7 @@ def parameter_display(name: str) -> tuple[str, str, float]:
     """
     from gaittool.gait.normative import PARAMETER_UNITS  # lazy: gait/ imports scipy.signal (~0.9 s)
     from gaittool.gait.parameters import PARAMETERS as GAIT_PARAMETERS
-    from gaittool.results.labels import PARAMETER_SCALE, PARAMETERS as LABEL_PARAMETERS
+    from gaittool.io.channel_labels import PARAMETER_SCALE, PARAMETERS as LABEL_PARAMETERS
 
     if name in GAIT_PARAMETERS:
         text, _si, unit, factor = GAIT_PARAMETERS[name]

@@ -4,9 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gaittool.dynamics.forceplates import (
-    centre_of_pressure, foot_wrenches, ground_reactions, lab_wrench, plate_axes, plate_wrench,
-)
+from gaittool.dynamics.forceplates import foot_wrenches, ground_reactions
+from gaittool.io.plates import centre_of_pressure, lab_wrench, plate_axes, plate_wrench
 from gaittool.errors import GaitWarning, InputError
 from gaittool.io.trial import ForcePlate, Trial
 from gaittool.signal.butterworth import butter_lowpass

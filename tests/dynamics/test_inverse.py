@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 from gaittool.dynamics.inverse import inverse_dynamics
-from gaittool.kinematics.fk import forward_kinematics, joint_centres, segment_com
+from gaittool.model.fk import forward_kinematics, joint_centres, segment_com
 from gaittool.model.calibrate import calibrate_static
-from gaittool.model.dofs import DOF
+from gaittool.dofs import DOF
 from gaittool.model.skeleton import neutral_pose
 from tests.model.standing import SUBJECT, standing_trial
 

@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from gaittool.commands.solve import _residual_line
-from gaittool.results.data import Cycle
+from gaittool.data import Cycle
 
 
 def _outputs(cycles):

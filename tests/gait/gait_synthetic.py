@@ -22,7 +22,7 @@ import numpy as np
 from scipy.special import betainc
 
 from gaittool.io.trial import Event, Trial
-from gaittool.results.data import GroundReactions
+from gaittool.data import GroundReactions
 
 
 @dataclass(frozen=True)

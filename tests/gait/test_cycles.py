@@ -7,7 +7,7 @@ import pytest
 from gaittool.gait.cycles import curves_mean_sd, gait_cycles, kinetics_mask, mean_sd, normalise, normalise_cycles
 from gaittool.gait.events import FOOT_OFF, FOOT_STRIKE, plate_contacts
 from gaittool.io.trial import Event
-from gaittool.results.data import Cycle, GroundReactions
+from gaittool.data import Cycle, GroundReactions
 
 RATE = 100.0
 

@@ -11,7 +11,7 @@ from gaittool.gait.events import (
     plate_events, velocity_events, zeni_events,
 )
 from gaittool.io.trial import Event
-from gaittool.results.data import GroundReactions
+from gaittool.data import GroundReactions
 
 RATE = 100.0
 

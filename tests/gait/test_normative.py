@@ -9,7 +9,7 @@ import pytest
 from gaittool.errors import InputError
 from gaittool.gait.normative import (NormCurve, Normative, NormRange, build_normative, channel_key, read_normative,
                                      write_normative)
-from gaittool.results.data import Channel, TrialResults
+from gaittool.data import Channel, TrialResults
 
 
 def _trial(name, knee_l, knee_r, pelvis_l, speed):

@@ -200,8 +200,8 @@ def test_format_gait_table_units_and_values():
 
 
 def test_kinematics_dof_status_excludes_cycles_of_that_side():
-    from gaittool.model.dofs import DOF
-    from gaittool.results.data import Kinematics
+    from gaittool.dofs import DOF
+    from gaittool.data import Kinematics
 
     trial, _, truth = walking_trial()
     T = trial.n_frames

@@ -10,7 +10,7 @@ import pytest
 
 from gaittool.gait.stability import (G, extrapolated_com, leg_length, minimum_toe_clearance, stability,
                                      whole_body_com)
-from gaittool.kinematics.fk import marker_positions
+from gaittool.model.fk import marker_positions
 from gaittool.model.skeleton import neutral_pose
 from gaittool.pipeline import calibrate_session, solve_session
 from gaittool.simulate.effects import Effects

@@ -339,7 +339,7 @@ def test_cli_read_only_results_folder_exits_3(tmp_path, monkeypatch, capsys):
 
 # ------------------------------------------------------------------------------------ 7. XML
 def test_non_characters_in_a_subject_name_give_well_formed_mox(tmp_path):
-    from gaittool.results.data import Channel
+    from gaittool.data import Channel
 
     name = "Jo\ufffe\uffff\ud800\x01<&>\U0001F600"
     ch = {"LHipFlex": Channel("LHipFlex", "deg", "L", 100.0, np.linspace(0, 1, 50), None, "angle")}

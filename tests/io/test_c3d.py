@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from gaittool.errors import InputError
-from gaittool.dynamics.forceplates import plate_axes, plate_loads
+from gaittool.io.plates import plate_axes, plate_loads
 from gaittool.io.c3d import read_c3d, write_c3d
 from gaittool.io.trial import Event, ForcePlate, Trial
 

@@ -9,7 +9,7 @@ import pytest
 
 from gaittool.errors import InputError
 from gaittool.io.mox import NAMESPACE, format_decimals, missing_runs, read_mox, restore_missing, write_mox
-from gaittool.results.data import Channel
+from gaittool.data import Channel
 
 xmlschema = pytest.importorskip("xmlschema")
 SPEC = Path(__file__).resolve().parents[2] / ".." / "shared" / "spec" / "mox"

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from gaittool.errors import InputError
-from gaittool.dynamics.forceplates import plate_loads
+from gaittool.io.plates import plate_loads
 from gaittool.io.dflow import read_dflow
 from gaittool.io.mot import read_grf_mot
 from gaittool.io.read import read_trial

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from gaittool.kinematics.fk import marker_positions
+from gaittool.model.fk import marker_positions
 from gaittool.kinematics.ik import solve_ik
 from gaittool.model.calibrate import calibrate_static
 from tests.model.standing import SUBJECT, standing_trial

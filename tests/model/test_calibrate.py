@@ -69,7 +69,7 @@ def test_mirrored_static_gives_mirrored_model():
         assert a.geometry.__dict__[key]["R"] == pytest.approx(b.geometry.__dict__[key]["L"], abs=1e-12)
     np.testing.assert_allclose(a.geometry.hip["R"] * [1, -1, 1], b.geometry.hip["L"], atol=1e-12)
     # the same anatomical angles on the swapped sides
-    from gaittool.model.dofs import DOF
+    from gaittool.dofs import DOF
     for dof in ("HipFlex", "HipAbAd", "HipRot", "KneeFlex", "AnkleFlex"):
         assert a.q_static[DOF["R" + dof]] == pytest.approx(b.q_static[DOF["L" + dof]], abs=1e-12)
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from gaittool.errors import InputError
-from gaittool.kinematics.fk import marker_positions
+from gaittool.model.fk import marker_positions
 from gaittool.model.calibrate import calibrate_static
 from gaittool.model.modelfile import load_model, save_model
 from tests.model.standing import SUBJECT, standing_trial

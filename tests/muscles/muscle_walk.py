@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from gaittool.model.dofs import DOF, N_DOF
+from gaittool.dofs import DOF, N_DOF
 
 ANGLES_DEG = {
     "HipFlex": [(0, 30), (10, 28), (30, 10), (50, -10), (60, 0), (75, 25), (87, 33), (100, 30)],

@@ -9,7 +9,7 @@ import pytest
 from scipy.optimize import lsq_linear
 
 from gaittool.errors import InputError
-from gaittool.model.dofs import DOF, MUSCLE_DOFS
+from gaittool.dofs import DOF, MUSCLE_DOFS
 from gaittool.muscles.optimize import DEFAULT_RESERVE_WEIGHT, solve_muscles
 from gaittool.muscles.polynomial import load_muscle_model, moment_arms
 

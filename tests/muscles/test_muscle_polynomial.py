@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gaittool.errors import InputError
-from gaittool.model.dofs import DOF, MUSCLE_DOFS, N_DOF
+from gaittool.dofs import DOF, MUSCLE_DOFS, N_DOF
 from gaittool.muscles.polynomial import (
     DEFAULT_PATH, VARIABLES, joint_variables, lengths, load_muscle_model, moment_arms, monomial_exponents,
     monomials,

@@ -1,11 +1,14 @@
 """Property: any marker array with any NaN mask, and analog channels under any ANALOG:SCALE, survive a C3D round trip."""
 from __future__ import annotations
 
+import tempfile
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import given, settings, HealthCheck  # noqa: E402
+from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 from hypothesis.extra import numpy as hnp  # noqa: E402
 
@@ -29,17 +32,22 @@ def trials(draw):
     return xyz, ana, ratio, scale, rate
 
 
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=20, deadline=None)
 @given(trials())
-def test_round_trip(tmp_path, case):
-    import ezc3d
-
+def test_round_trip(case):
     xyz, ana, ratio, scale, rate = case
-    T, M, _ = xyz.shape
-    names = [f"M{i}" for i in range(M)]
+    names = [f"M{i}" for i in range(xyz.shape[1])]
     tr = Trial(markers={n: xyz[:, i] for i, n in enumerate(names)}, rate=rate, analogs={"A1": ana},
                analog_rate=rate * ratio)
-    f = tmp_path / "p.c3d"
+    with tempfile.TemporaryDirectory() as tmp:   # one folder per example, not one per test (tmp_path)
+        _check_round_trip(Path(tmp) / "p.c3d", tr, xyz, ana, ratio, scale, rate)
+
+
+def _check_round_trip(f, tr, xyz, ana, ratio, scale, rate):
+    import ezc3d
+
+    T, M, _ = xyz.shape
+    names = [f"M{i}" for i in range(M)]
     write_c3d(f, tr)
     c = ezc3d.c3d(str(f))                      # store the analog channel under a non-unit ANALOG:SCALE
     c["parameters"]["ANALOG"]["SCALE"]["value"] = np.array([scale])

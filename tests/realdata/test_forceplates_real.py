@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from gaittool.dynamics.assignment import _hull_distance, _outline, _outside_distance
-from gaittool.dynamics.forceplates import centre_of_pressure, foot_wrenches, ground_reactions, lab_wrench
+from gaittool.dynamics.forceplates import foot_wrenches, ground_reactions
+from gaittool.io.plates import centre_of_pressure, lab_wrench
 from tests.conftest import shared_file
 
 ezc3d = pytest.importorskip("ezc3d")

@@ -12,7 +12,7 @@ from gaittool.gait.events import (
 )
 from gaittool.gait.parameters import analyse_gait
 from gaittool.io.trial import Event
-from gaittool.results.data import GroundReactions
+from gaittool.data import GroundReactions
 
 read = pytest.importorskip("gaittool.io.read")
 FUKUCHI = ("fukuchi-wbds", "WBDS01walkT01.c3d")

@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from gaittool.model.dofs import DOF, MUSCLE_DOFS, N_DOF
+from gaittool.dofs import DOF, MUSCLE_DOFS, N_DOF
 from gaittool.muscles.optimize import solve_muscles
 from gaittool.muscles.polynomial import VARIABLES, lengths, load_muscle_model, moment_arms
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gaittool.errors import InputError
-from gaittool.dynamics.forceplates import plate_loads
+from gaittool.io.plates import plate_loads
 from gaittool.io.c3d import read_c3d, read_c3d_model_outputs
 from tests.conftest import shared_file
 

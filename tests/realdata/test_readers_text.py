@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gaittool.dynamics.forceplates import plate_loads
+from gaittool.io.plates import plate_loads
 from gaittool.io.dflow import read_dflow, read_dflow_record
 from gaittool.io.mot import read_grf_mot
 from gaittool.io.read import read_trial

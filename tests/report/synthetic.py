@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaittool.results.data import Channel, TrialResults
+from gaittool.data import Channel, TrialResults
 from gaittool.gait.normative import MIRRORED_ON_LEFT
 from gaittool.report.content import channel_label
 from gaittool.report.template import GAIT2392_MUSCLES
@@ -52,7 +52,7 @@ SIDE_DIFF = {"L": 0.0, "R": 1.0}   # the right side is shifted a little so both 
 def make_trial(name="Walk01", *, n_cycles=5, seed=0, n_invalid_kinetics=1, offset=None, parameters=None,
                patient=None, sd=2.0, rate=100.0) -> TrialResults:
     """A trial shaped like ``results/store.py`` output: both sides, every template channel (labels from
-    ``results/labels.py``; kinetic channels on the valid-kinetics cycles only), events, cycles,
+    ``io/channel_labels.py``; kinetic channels on the valid-kinetics cycles only), events, cycles,
     parameters and the store's quality sections."""
     rng = np.random.default_rng(seed)
     channels = {}

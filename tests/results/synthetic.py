@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 
 from gaittool.io.trial import Event
-from gaittool.model.dofs import DOF, DOF_NAMES
-from gaittool.results.data import Cycle, Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult
+from gaittool.dofs import DOF, DOF_NAMES
+from gaittool.data import Cycle, Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult
 
 MASS = 70.0
 RATE = 100.0

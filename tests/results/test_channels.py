@@ -4,10 +4,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gaittool.model.dofs import DOF
+from gaittool.dofs import DOF
 from gaittool.gait.cycles import normalise_cycles
 from gaittool.results.channels import build_channels, channel_cycles
-from gaittool.results.data import Cycle
+from gaittool.data import Cycle
 from tests.results.synthetic import MASS, MUSCLES, make_stages
 
 G = 9.80665

@@ -7,7 +7,7 @@ from scipy.spatial.transform import Rotation
 
 from gaittool.cli import main
 from gaittool.errors import InputError
-from gaittool.results.data import Channel
+from gaittool.data import Channel
 from gaittool.results.export import (LAB_TO_OSIM, export_csv, export_mot, export_results, export_sto,
                                      pelvis_to_osim, read_csv, read_opensim_table)
 from gaittool.results.store import make_trial_results, read_results, write_results

@@ -187,7 +187,7 @@ def test_bad_sidecar(tmp_path, results):
 
 
 def test_make_trial_results_checks_labels():
-    from gaittool.results.data import Channel
+    from gaittool.data import Channel
     ch = Channel("Rotation RKneeFlex", "deg", "R", 100.0, np.zeros(3))
     with pytest.raises(ValueError, match="differs from its label"):
         make_trial_results("t", {}, {"wrong": ch}, {})
@@ -197,7 +197,7 @@ def test_make_trial_results_checks_labels():
 
 
 def test_non_integer_rate_is_kept_in_the_sidecar(tmp_path):
-    from gaittool.results.data import Channel
+    from gaittool.data import Channel
     ch = Channel("Rotation RKneeFlex", "deg", "R", 119.88, np.linspace(0, 10, 12))
     write_results(tmp_path, make_trial_results("odd", {}, {ch.label: ch}, {}))
     assert "<sampling_frequency>120</sampling_frequency>" in (tmp_path / "odd.mox").read_text()

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gaittool.kinematics.fk import forward_kinematics
+from gaittool.model.fk import forward_kinematics
 from gaittool.model.skeleton import neutral_pose
 from gaittool.simulate.gait import make_pattern
 from gaittool.simulate.loads import whole_body_wrench

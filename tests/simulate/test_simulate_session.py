@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from gaittool.io.c3d import read_c3d
-from gaittool.kinematics.fk import marker_positions
+from gaittool.model.fk import marker_positions
 from gaittool.simulate.effects import MEDIAL, Effects
 from gaittool.simulate.session import SessionSpec, quat_to_matrix, simulate_session, true_joint_centres
 from gaittool.simulate.subject import make_subject

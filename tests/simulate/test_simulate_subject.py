@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gaittool.model.dofs import SEGMENT
+from gaittool.dofs import SEGMENT
 from gaittool.simulate.subject import harrington_hip_centres, make_subject, reynolds_s1l5
 
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from gaittool._version import __version__
-from gaittool.results.data import Channel, TrialResults
-from gaittool.results.labels import angle_label, moment_label, parameter_label, power_label
+from gaittool.data import Channel, TrialResults
+from gaittool.io.channel_labels import angle_label, moment_label, parameter_label, power_label
 
 PCT = np.linspace(0.0, 100.0, 101)
 

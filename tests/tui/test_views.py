@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from gaittool.results.data import Channel, TrialResults
+from gaittool.data import Channel, TrialResults
 from gaittool.tui.channels import default_group, filter_groups, group_channels, strip_side, untracked_dofs
 from gaittool.tui.views import (STACKED_COLUMNS, build_curve, cycle_rows, event_rows, format_stat, parameter_rows,
                                 parameter_table, quality_label, quality_rows)
@@ -90,7 +90,7 @@ def test_left_cycles_of_obliquity_are_mirrored_as_in_the_report():
 def test_a_dof_the_model_did_not_solve_is_not_tracked(tmp_path):
     """Without trunk markers the model's trunk DOFs are inactive (model/calibrate.py): the trunk
     angle is the static pose, constant; the model file says so, and so does the constant angle."""
-    from gaittool.model.dofs import DOF_NAMES
+    from gaittool.dofs import DOF_NAMES
 
     flat = Channel("Rotation TrunkTilt", "deg", "", 100.0, np.full(300, 4.2), None, "angle")
     moving = Channel("Rotation PelvicTil", "deg", "", 100.0, np.sin(np.arange(300) / 20.0), None, "angle")

@@ -5,8 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from gaittool.model.dofs import DOF_NAMES
-from gaittool.results import labels as L
+from gaittool.dofs import DOF_NAMES
+from gaittool.io import channel_labels as L
 
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "mox.md"
 

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from gaittool.kinematics.fk import forward_kinematics, joint_centres, marker_jacobian, marker_positions
+from gaittool.model.fk import forward_kinematics, joint_centres, marker_jacobian, marker_positions
 from gaittool.model.calibrate import calibrate_static
 from gaittool.model.skeleton import neutral_pose
 from tests.model.standing import SUBJECT, standing_markers, standing_trial

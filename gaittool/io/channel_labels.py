@@ -21,7 +21,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from gaittool.model.dofs import DOF_NAMES
+from gaittool.dofs import DOF_NAMES
 
 #: gaittool DOF name -> the GRAIL / HBM manual's DOF name (the manual writes "PelvicTil").
 GRAIL_DOF: dict[str, str] = {name: ("PelvicTil" if name == "PelvicTilt" else name) for name in DOF_NAMES}

@@ -186,7 +186,7 @@ class Channel:
     ----------
     label : str
         GRAIL-style label (``"Rotation LKneeFlex"``, ``"Moment RHipFlex"``, ``"Walking.Speed"``...;
-        the table is ``results/labels.py``).
+        the table is ``io/channel_labels.py``).
     unit : str
         Engineering unit as written (``"deg"``, ``"Nm/kg"``, ``"W/kg"``, ``"N"``, ``"m/s"``, ``"m"``, ``"s"``...).
     side : str

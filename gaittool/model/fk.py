@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gaittool.model.dofs import N_DOF, SEGMENT_NAMES, SEGMENT_PARENT
+from gaittool.dofs import N_DOF, SEGMENT_NAMES, SEGMENT_PARENT
 from gaittool.model.rotations import axis_angle, cross
 from gaittool.model.skeleton import Model
 
