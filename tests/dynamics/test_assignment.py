@@ -20,7 +20,8 @@ from gaittool.signal.butterworth import butter_lowpass
 
 SAMPLE = Path(__file__).resolve().parents[2] / "sample_data" / "overground"
 WALKS = sorted(SAMPLE.glob("walk*.c3d"))
-EDGE = 2          # frames: a foot's own filtered load outlasts its true contact by up to this
+EDGE = 3          # frames: a foot's own filtered load outlasts its true contact by up to this (the 6 Hz
+                  # filter's edge, ~1/(2 pi 6 Hz) = 27 ms = 3 frames at 100 Hz, on the simulator's steep load transfer)
 LANDING = 4       # frames: a landing foot looks planted (low, slow) up to this before it touches
 
 

@@ -64,7 +64,7 @@ def test_regenerated_sample_sessions_equal_the_committed_ones(tmp_path):
                     assert sorted(za.files) == sorted(zb.files)
                     for k in za.files:
                         if za[k].dtype.kind in "fc":
-                            np.testing.assert_allclose(za[k], zb[k], rtol=1e-5, atol=1e-6)
+                            np.testing.assert_allclose(za[k], zb[k], rtol=1e-5, atol=1e-5)  # float32 truth, summed in another order
                         elif k == "meta":
                             _assert_meta_equal(str(za[k]), str(zb[k]))
                         else:
