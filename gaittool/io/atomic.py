@@ -17,7 +17,7 @@ from typing import IO, Iterator
 from gaittool.errors import OutputError
 
 @functools.cache
-def _file_mode() -> int:
+def file_mode() -> int:
     """0666 & ~umask: the usual mode of a new file (mkstemp's files are the owner's only). The umask is
     read once, when the first output is written (os.umask can only be read by setting it)."""
     umask = os.umask(0)
@@ -62,7 +62,7 @@ def atomic_write(path: str | os.PathLike, mode: str = "w", encoding: str | None 
     with output_errors(path):
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        os.chmod(tmp, _file_mode())
+        os.chmod(tmp, file_mode())
         try:
             with os.fdopen(fd, mode, encoding=None if "b" in mode else encoding) as fh:
                 yield fh
@@ -97,7 +97,7 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=suffix or path.suffix, dir=path.parent)
         os.close(fd)
-        os.chmod(tmp, _file_mode())
+        os.chmod(tmp, file_mode())
         tmp_path = Path(tmp)
         try:
             yield tmp_path

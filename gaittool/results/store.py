@@ -187,10 +187,10 @@ def _nanstat(fn, x) -> float | None:
 # ----------------------------------------------------------------------------------------- writing
 
 def _temp_copy(target: Path, data: bytes) -> Path:
-    from gaittool.io.atomic import _MODE
+    from gaittool.io.atomic import file_mode
 
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.chmod(tmp, _MODE)
+    os.chmod(tmp, file_mode())
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
