@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import ezc3d  # noqa: F401  before any test module: pypdfium2/pymupdf imported first break ezc3d's SWIG overloads
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
