@@ -28,6 +28,7 @@ import numpy as np
 from gaittool.io.c3d import read_c3d_model_outputs
 from gaittool.kinematics.angles import q_to_clinical
 from gaittool.pipeline import calibrate_session, solve_session
+from gaittool.io.mot import read_storage
 
 JOINTS = (("Hip", "HipFlex", 0), ("Hip", "HipAbAd", 1), ("Hip", "HipRot", 2), ("Knee", "KneeFlex", 0),
           ("Ankle", "AnkleFlex", 0))
@@ -66,15 +67,6 @@ def _session(folder: Path, links: dict[str, Path], toml: str, options: list[str]
     opts = "\n".join(["muscles = false", *options])
     (folder / "session.toml").write_text(toml + f"\n[options]\n{opts}\n")
     return folder
-
-
-def read_sto(path: Path) -> dict[str, np.ndarray]:
-    """Columns of an OpenSim .sto / .mot file."""
-    lines = path.read_text().splitlines()
-    i = next(k for k, line in enumerate(lines) if line.strip().lower() == "endheader")
-    cols = lines[i + 1].split("\t")
-    data = np.array([[float(v) for v in line.split()] for line in lines[i + 2:] if line.strip()])
-    return {c.strip(): data[:, k] for k, c in enumerate(cols)}
 
 
 def cadop(shared: Path, work: Path, options: list[str]) -> list[tuple]:
@@ -142,7 +134,7 @@ def opensim(shared: Path, work: Path, options: list[str]) -> list[tuple]:
     out = solve_session(folder, force=True)[0]
     t = out.kinematics.time
     a = q_to_clinical(out.kinematics.q)
-    ik = read_sto(pipe / "OutputReference" / "subject01_walk1_ik.mot")
+    ik = read_storage(pipe / "OutputReference" / "subject01_walk1_ik.mot")
     rows = []
     inside = lambda times: (times >= t[0]) & (times <= t[-1])   # the reference IK runs past the TRC's end
     for s in "rl":
@@ -159,7 +151,7 @@ def _opensim_moments(name: str, pipe: Path, t: np.ndarray, ours: dict, ik_time: 
     """Sagittal moments against OpenSim's ID over the times its IK input covers: the ID setup
     runs from 0.40 s but its coordinates file starts at 0.517 s, so OpenSim's first 0.12 s are
     extrapolated kinematics (docs/validity.md)."""
-    idr = read_sto(pipe / "OutputReference" / "ResultsInverseDynamics" / "InverseDynamicsOutput.sto")
+    idr = read_storage(pipe / "OutputReference" / "ResultsInverseDynamics" / "InverseDynamicsOutput.sto")
     time = idr["time"]
     keep = (time >= max(t[0], ik_time[0], OPENSIM_IK_START)) & (time <= min(t[-1], ik_time[-1]))
     rows = []
@@ -192,7 +184,7 @@ def opensim_gait2392_hip(shared: Path, work: Path, options: list[str]) -> list[t
                            filter_mode="zero-lag")
     loads, valid = foot_wrenches(grf)
     tau = inverse_dynamics(model, k.q, k.qd, k.qdd, foot_loads=loads, kinetics_valid=valid).tau
-    ik = read_sto(pipe / "OutputReference" / "subject01_walk1_ik.mot")
+    ik = read_storage(pipe / "OutputReference" / "subject01_walk1_ik.mot")
     a = q_to_clinical(k.q)
     inside = (ik["time"] >= k.time[0]) & (ik["time"] <= k.time[-1])
     rows = []

@@ -113,6 +113,12 @@ def _read_table(path: Path) -> tuple[list[str], np.ndarray]:
     return names, data
 
 
+def read_storage(path: str | Path) -> dict[str, np.ndarray]:
+    """Columns of an OpenSim storage file (.mot / .sto: header, ``endheader``, names, rows): name -> (N,)."""
+    names, data = _read_table(Path(path))
+    return {name: data[:, k] for k, name in enumerate(names)}
+
+
 def read_grf_mot(path: str | Path) -> tuple[ForcePlate, ...]:
     """Read an OpenSim GRF .mot into type-0 ForcePlates in the file's frame (OpenSim: Y up); see :func:`read_grf_mot_timed`."""
     return read_grf_mot_timed(path)[0]

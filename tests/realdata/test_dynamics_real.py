@@ -9,18 +9,11 @@ import numpy as np
 import pytest
 
 from gaittool.pipeline import measured_frames, solve_session
+from gaittool.io.mot import read_storage
 from tests.conftest import SHARED_DATA
 
 PIPE = SHARED_DATA / "opensim" / "opensim-models" / "Pipelines" / "Gait2392_Simbody"
 ID_REF = PIPE / "OutputReference" / "ResultsInverseDynamics" / "InverseDynamicsOutput.sto"
-
-
-def _read_sto(path):
-    lines = path.read_text().splitlines()
-    i = next(k for k, line in enumerate(lines) if line.strip() == "endheader")
-    cols = lines[i + 1].split("\t")
-    data = np.array([[float(v) for v in line.split()] for line in lines[i + 2:] if line.strip()])
-    return {c: data[:, k] for k, c in enumerate(cols)}
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +37,7 @@ PAIRS = [("Moment RHipFlex", "hip_flexion_r_moment", -1), ("Moment RKneeFlex", "
 
 
 def test_opensim_tutorial_walk_moments(opensim_session):
-    ref = _read_sto(ID_REF)
+    ref = read_storage(ID_REF)
     ch = opensim_session.results.channels
     rate = ch["Moment RHipFlex"].rate
     t = np.arange(len(ch["Moment RHipFlex"].data)) / rate

@@ -14,6 +14,7 @@ from gaittool.io.read import read_trial
 from gaittool.kinematics.angles import q_to_clinical
 from gaittool.kinematics.solve import compute_kinematics
 from gaittool.model.calibrate import FunctionalCentres, calibrate_static
+from gaittool.io.mot import read_storage
 from tests.conftest import shared_file
 
 TUTORIAL = ("opensim", "opensim-models", "Pipelines", "Gait2392_Simbody")
@@ -103,14 +104,6 @@ def test_pig_foot_subtalar_range_under_15_deg(cadop):
         assert hi - lo < 15.0          # 24.3 / 15.6 deg before the prior (issue 17 item 3)
 
 
-def _read_sto(path):
-    lines = path.read_text().splitlines()
-    i = next(k for k, line in enumerate(lines) if line.strip() == "endheader")
-    cols = lines[i + 1].split("\t")
-    data = np.array([[float(v) for v in line.split()] for line in lines[i + 2:] if line.strip()])
-    return {c: data[:, k] for k, c in enumerate(cols)}
-
-
 @pytest.mark.parametrize("hip", ["harrington", "gait2392"])
 def test_opensim_hip_moment_difference_is_the_hip_centre(hip):
     from gaittool.dynamics.forceplates import foot_wrenches, ground_reactions
@@ -120,7 +113,7 @@ def test_opensim_hip_moment_difference_is_the_hip_centre(hip):
 
     static = read_trial(shared_file(*TUTORIAL, "subject01_static.trc"), label_map=TOE_TIP)
     walk = read_trial(shared_file(*TUTORIAL, "subject01_walk1.trc"), label_map=TOE_TIP)
-    ref = _read_sto(shared_file(*TUTORIAL, "OutputReference", "ResultsInverseDynamics", "InverseDynamicsOutput.sto"))
+    ref = read_storage(shared_file(*TUTORIAL, "OutputReference", "ResultsInverseDynamics", "InverseDynamicsOutput.sto"))
     functional = FunctionalCentres(hip=GAIT2392_HIP, knee_axis={}, report={}) if hip == "gait2392" else None
     model = _calibrate(static, {"sex": "male", "mass": 72.6, "height": 1.8034}, functional=functional)
     k = compute_kinematics(model, walk)
