@@ -30,7 +30,7 @@ import numpy as np
 
 from gaittool.gait.cycles import mean_sd
 from gaittool.data import Cycle
-from gaittool.model.fk import forward_kinematics, marker_positions, segment_com
+from gaittool.model.fk import Poses, forward_kinematics, marker_positions, segment_com
 from gaittool.dofs import SEGMENT
 from gaittool.model.skeleton import Model, neutral_pose
 
@@ -61,9 +61,11 @@ class Stability:
     per_cycle: list
 
 
-def whole_body_com(model: Model, q: np.ndarray) -> np.ndarray:
-    """Whole-body centre of mass (T, 3) m: the segment CoMs weighted by the segment masses."""
-    c = segment_com(model, forward_kinematics(model, q))
+def whole_body_com(model: Model, q_or_poses) -> np.ndarray:
+    """Whole-body centre of mass (T, 3) m: the segment CoMs weighted by the segment masses
+    (``q`` (T, 21), or the segment poses of forward kinematics when already computed)."""
+    poses = q_or_poses if isinstance(q_or_poses, Poses) else forward_kinematics(model, q_or_poses)
+    c = segment_com(model, poses)
     return np.einsum("s,tsi->ti", model.mass, c) / float(np.sum(model.mass))
 
 
@@ -98,9 +100,9 @@ def contact_masks(time: np.ndarray, cycles: list[Cycle]) -> dict[str, np.ndarray
     return mask
 
 
-def _foot_points(model: Model, q: np.ndarray) -> dict[str, dict[str, np.ndarray]]:
+def _foot_points(model: Model, poses: Poses) -> dict[str, dict[str, np.ndarray]]:
     """Per side, the heel, forefoot (MT2) and lateral border (MT5, else LM) paths (T, 3) of the model."""
-    markers = marker_positions(model, q)
+    markers = marker_positions(model, poses)
     out = {}
     for s in "RL":
         lateral = f"{s}MT5" if f"{s}MT5" in model.marker_names else f"{s}LM"
@@ -159,13 +161,14 @@ def stability(model: Model, q: np.ndarray, qd_com: np.ndarray | None = None, *, 
     belt_speed : (T,) m/s belt speed (positive carrying the feet to -X), or None overground
     """
     time = np.arange(len(q)) / rate_hz
-    com = whole_body_com(model, q)
+    poses = forward_kinematics(model, q)      # once, for the CoM and the feet
+    com = whole_body_com(model, poses)
     v = np.gradient(com, 1.0 / rate_hz, axis=0) if qd_com is None else np.array(qd_com, float)
     if belt_speed is not None:
         v[:, 0] = v[:, 0] + np.nan_to_num(np.asarray(belt_speed, float))
     length = leg_length(model)
     xcom, omega0 = extrapolated_com(com, v, length)
-    feet = _foot_points(model, q)
+    feet = _foot_points(model, poses)
     contact = contact_masks(time, cycles)
     mos_ap, mos_ml = _continuous_margins(xcom, feet, contact)
     per_cycle = []

@@ -75,16 +75,6 @@ def _stats(x: np.ndarray) -> list[float]:
             float(x.std(ddof=1)) if len(x) > 1 else math.nan, float(x.max() - x.min())]
 
 
-def _value_at(x: np.ndarray, t: float, rate: float) -> float:
-    if not np.isfinite(t):
-        return math.nan
-    k = t * rate
-    i = int(np.floor(k))
-    if i < 0 or i + 1 >= len(x):
-        return float(x[min(max(i, 0), len(x) - 1)]) if 0 <= i < len(x) else math.nan
-    return float(x[i] + (k - i) * (x[i + 1] - x[i]))
-
-
 def cycle_rows(results: TrialResults, *, subject: str = "", session: str = "",
                kinds: Sequence[str] = DEFAULT_KINDS) -> list[dict]:
     """The feature rows (dicts, columns in order) of one trial's results (module docstring)."""
@@ -92,7 +82,8 @@ def cycle_rows(results: TrialResults, *, subject: str = "", session: str = "",
     cycles = sorted(side_car.get("cycles", []), key=lambda c: (c["side"], c["start"]))
     per = side_car.get("per_cycle", {})
     stab = {(r["side"], round(float(r["start"]), 6)): r for r in side_car.get("stability", {}).get("per_cycle", [])}
-    series = [(lab, ch) for lab, ch in results.channels.items()   # a DOF not tracked is exactly constant
+    series = [(lab, ch, np.asarray(ch.data, float), np.arange(len(ch.data)) / ch.rate)   # (label, channel, x, t)
+              for lab, ch in results.channels.items()   # a DOF not tracked is exactly constant
               if ch.rate > 0 and ch.kind in kinds and len(ch.data) > 1 and not lab.startswith("FP")
               and np.isfinite(ch.data).any() and np.nanmax(ch.data) > np.nanmin(ch.data)]
     rows = []
@@ -114,23 +105,23 @@ def cycle_rows(results: TrialResults, *, subject: str = "", session: str = "",
         for name, (column, factor) in STABILITY_COLUMNS.items():
             v = st.get(name)
             row[column] = float(v) * factor if v is not None else math.nan
-        for label, ch in series:
+        windows = {"cycle": (t0, t1), "stance": (t0, fo), "swing": (fo, t1)}
+        for label, ch, x, t in series:
             base = channel_base(label, s)
             if base is None:
                 continue
             valid = c["valid_kinetics"] if ch.kind in KINETIC_KINDS else c["valid_kinematics"]
-            x = np.asarray(ch.data, float)
-            t = np.arange(len(x)) / ch.rate
-            windows = {"cycle": (t0, t1), "stance": (t0, fo), "swing": (fo, t1)}
             name = f"{base} [{ch.unit}]"
             for phase in PHASES:
                 a, b = windows[phase]
-                inside = (t >= a - 1e-9) & (t <= b + 1e-9) if valid and np.isfinite(a) and np.isfinite(b) \
-                    else np.zeros(len(t), bool)
-                for stat, value in zip(STATS, _stats(x[inside])):
+                inside = x[:0]                  # the samples at a - 1e-9 <= t <= b + 1e-9 (t is sorted)
+                if valid and np.isfinite(a) and np.isfinite(b):
+                    inside = x[np.searchsorted(t, a - 1e-9, "left"):np.searchsorted(t, b + 1e-9, "right")]
+                for stat, value in zip(STATS, _stats(inside)):
                     row[f"{name} {phase} {stat}"] = value
-            row[f"{name} at heel strike"] = _value_at(x, t0, ch.rate) if valid else math.nan
-            row[f"{name} at foot off"] = _value_at(x, fo, ch.rate) if valid else math.nan
+            for event, when in (("heel strike", t0), ("foot off", fo)):
+                row[f"{name} at {event}"] = (float(np.interp(when, t, x, left=math.nan, right=math.nan))
+                                             if valid and np.isfinite(when) else math.nan)
         rows.append(row)
     return rows
 
