@@ -106,10 +106,9 @@ def run(session: str | Path, *, report: bool = True, force: bool = False, templa
     the PDF. Returns the PDF path, or with ``report=False`` the per-trial outputs of the solve."""
     from gaittool import pipeline
 
-    if report:
-        kwargs = {"progress": progress} if progress else {}
-        return pipeline.report_session(session, template=template, force=force, **kwargs)
     kwargs = {"progress": progress} if progress else {}
+    if report:
+        return pipeline.report_session(session, template=template, force=force, **kwargs)
     return pipeline.solve_session(session, force=force, **kwargs)
 
 
