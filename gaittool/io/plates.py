@@ -153,10 +153,55 @@ def _moment_unit(unit: str) -> float:
     return 1.0
 
 
+def _vertical_channel(ch: np.ndarray, plate: ForcePlate) -> np.ndarray:
+    """Plate-axis Fz (N) from the raw channels of a type-2, -3 or -4 plate."""
+    if plate.type == 3:
+        return ch[:, 4:8].sum(axis=1)
+    if plate.type == 4 and plate.cal_matrix is not None:
+        return ch @ np.asarray(plate.cal_matrix, dtype=float)[2, :6]
+    return ch[:, 2]
+
+
+#: An unloaded plate's offset is removed when it exceeds this (N) and stays below OFFSET_MAX_N, well
+#: under any standing person's weight; QUIET_WINDOW_S is the length of the windows it is measured in.
+OFFSET_MIN_N, OFFSET_MAX_N, QUIET_WINDOW_S, QUIET_TOTAL_S = 5.0, 100.0, 0.1, 0.2
+
+
+def _quiet_baseline(ch: np.ndarray, plate: ForcePlate) -> np.ndarray | None:
+    """Channel means over the record's unloaded stretches, for a plate without a ZERO range.
+
+    The record is cut into 0.1 s windows; the window whose mean |Fz| is least is the unloaded
+    level m0 (with standard deviation s0), and every window within 3 max(s0, 1 N) of it and no
+    noisier than 2 s0 + 1 N is unloaded too. Their channel means are the baseline, as a capture
+    program's "remove offset" takes it from an unloaded stretch (Qualisys Track Manager, force
+    plate settings; Vicon Nexus "zero level"), here from wherever the plate is unloaded rather than
+    only the first samples. None when the level is under 5 N (nothing worth removing), over 100 N
+    (the plate is loaded throughout, e.g. a one-plate treadmill) or quiet for under 0.2 s.
+    """
+    n = max(int(round(QUIET_WINDOW_S * plate.analog_rate)), 2) if plate.analog_rate else 20
+    W = len(ch) // n
+    if W * QUIET_WINDOW_S < QUIET_TOTAL_S:
+        return None
+    fz = _vertical_channel(ch[:W * n], plate).reshape(W, n)
+    mean, sd = fz.mean(axis=1), fz.std(axis=1)
+    k = int(np.argmin(np.abs(mean)))
+    if not OFFSET_MIN_N <= abs(mean[k]) <= OFFSET_MAX_N:
+        return None
+    quiet = (np.abs(mean - mean[k]) <= 3 * max(sd[k], 1.0)) & (sd <= 2 * sd[k] + 1.0)
+    if quiet.sum() * QUIET_WINDOW_S < QUIET_TOTAL_S:
+        return None
+    base = ch[:W * n].reshape(W, n, -1)[quiet].mean(axis=(0, 1))
+    warnings.warn(f"force plate {plate.name or '?'}: no FORCE_PLATFORM:ZERO range and an unloaded offset of "
+                  f"{abs(mean[k]):.0f} N; removed the baseline measured over {quiet.sum() * QUIET_WINDOW_S:.1f} s "
+                  "in which the plate is unloaded", GaitWarning, stacklevel=4)
+    return base
+
+
 def _remove_baseline(ch: np.ndarray, plate: ForcePlate, point_rate: float | None) -> np.ndarray:
     z0, z1 = (int(v) for v in plate.zero)
     if z0 < 1 or z1 < z0:
-        return ch
+        base = _quiet_baseline(ch, plate)
+        return ch if base is None else ch - base
     ratio = max(int(round(plate.analog_rate / point_rate)), 1) if point_rate else 1
     seg = ch[(z0 - 1) * ratio: z1 * ratio]
     if len(seg) == 0:
@@ -165,12 +210,7 @@ def _remove_baseline(ch: np.ndarray, plate: ForcePlate, point_rate: float | None
     # A baseline taken while the subject stands on the plate would remove the body weight: the
     # unloaded rest of the record would then pull (plate-axis Fz > 0, the body load being Fz < 0
     # in z-down plate axes). Refuse such a window.
-    if plate.type == 3:
-        fz = (ch[:, 4:8] - base[4:8]).sum(axis=1)
-    elif plate.type == 4 and plate.cal_matrix is not None:
-        fz = (ch - base) @ np.asarray(plate.cal_matrix, dtype=float)[2, :6]
-    else:
-        fz = ch[:, 2] - base[2]
+    fz = _vertical_channel(ch - base, plate)
     if np.mean(fz > 20.0) > 0.05:
         warnings.warn(f"force plate {plate.name or '?'}: the FORCE_PLATFORM:ZERO range {plate.zero} is not "
                       "quiet (the plate is loaded there); no baseline removed", GaitWarning, stacklevel=3)

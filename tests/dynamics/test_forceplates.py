@@ -124,9 +124,20 @@ def test_baseline_removal_from_the_zero_range():
     F, M = plate_wrench(plate, point_rate=100.0)            # marker frames 1-10 = samples 0-99
     np.testing.assert_allclose(F, ch[:, :3], atol=1e-9)
     np.testing.assert_allclose(M, ch[:, 3:], atol=1e-9)
-    F0, _ = plate_wrench(ForcePlate(type=2, corners=corners, origin=np.zeros(3), channels=raw,
+    rng = np.random.default_rng(3)
+    noisy = raw + rng.normal(0.0, 2.0, raw.shape)
+    with pytest.warns(GaitWarning, match="unloaded offset of [78] N; removed the baseline measured over 0.6 s"):
+        F0, _ = plate_wrench(ForcePlate(type=2, corners=corners, origin=np.zeros(3), channels=noisy,
+                                        analog_rate=1000.0, zero=(0, 0)), point_rate=100.0)
+    np.testing.assert_allclose(F0.mean(axis=0) - ch[:, :3].mean(axis=0), 0.0, atol=0.2)  # (0, 0): the unloaded level
+    small = ch + 0.5 * offset                               # under 5 N: left alone
+    F2, _ = plate_wrench(ForcePlate(type=2, corners=corners, origin=np.zeros(3), channels=small,
                                     analog_rate=1000.0, zero=(0, 0)), point_rate=100.0)
-    np.testing.assert_allclose(F0, raw[:, :3])               # (0, 0): no baseline removal
+    np.testing.assert_allclose(F2, small[:, :3])
+    standing = ch + np.array([0.0, 0.0, -300.0, 0.0, 0.0, 0.0])   # loaded throughout: left alone
+    F3, _ = plate_wrench(ForcePlate(type=2, corners=corners, origin=np.zeros(3), channels=standing,
+                                    analog_rate=1000.0, zero=(0, 0)), point_rate=100.0)
+    np.testing.assert_allclose(F3, standing[:, :3])
     loaded = ForcePlate(type=2, corners=corners, origin=np.zeros(3), channels=raw, analog_rate=1000.0,
                         zero=(31, 40))                        # subject on the plate: refused
     with pytest.warns(GaitWarning, match="not quiet"):
