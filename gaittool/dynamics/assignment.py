@@ -204,14 +204,16 @@ def _stands_on(pts: np.ndarray, slow: np.ndarray, poly, centre, normal, *, all_i
     return _clean_mask(on, MIN_FRAMES)
 
 
-def slowest_point_speed(pts: np.ndarray, rate: float) -> np.ndarray:
+def slowest_point_speed(pts: np.ndarray, rate: float, *, vertical: bool = False) -> np.ndarray:
     """(T,) m/s: the smallest horizontal speed over the foot's points, relative to the ground under it.
 
     The ground velocity is the median horizontal velocity of the lowest point in the foot's lowest
-    quarter of frames (0 overground, the belt's on a treadmill); NaN frames give +inf."""
+    quarter of frames (0 overground, the belt's on a treadmill); NaN frames give +inf. With
+    ``vertical`` the points' vertical speed counts too (|v - u| in 3-D): a foot still descending
+    onto a floor of unknown height is not yet standing."""
     if len(pts) < 3:
         return np.zeros(len(pts))
-    v = np.gradient(pts[:, :, :2], 1.0 / rate, axis=0)
+    v = np.gradient(pts[:, :, :3 if vertical else 2], 1.0 / rate, axis=0)
     z = pts[:, :, 2]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)   # frames without points give NaN
@@ -220,7 +222,9 @@ def slowest_point_speed(pts: np.ndarray, rate: float) -> np.ndarray:
         lowest = np.nanargmin(np.where(np.isfinite(z), z, np.inf), axis=1)
         v_low = v[np.arange(len(v)), lowest]
         good = low & np.isfinite(v_low).all(axis=1)
-        ground = np.median(v_low[good], axis=0) if good.any() else np.zeros(2)
+        ground = np.median(v_low[good], axis=0) if good.any() else np.zeros(v.shape[2])
+    if vertical:
+        ground[2] = 0.0
     speed = np.linalg.norm(v - ground, axis=2)
     return np.where(np.isfinite(speed), speed, np.inf).min(axis=1)
 

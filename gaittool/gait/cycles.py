@@ -35,9 +35,8 @@ def kinetics_mask(events, contacts, grf: GroundReactions, *, n_frames: int, rate
     slack at the contact's ends), or in swing while no plate load is given to S, no plate holds
     a load that no foot explains, and (overground, with ``foot_points``) the foot does not stand
     still beside the plates in the second half of the swing -- its slowest point slower than
-    0.5 m/s for 3 frames or more
-    (:func:`gaittool.dynamics.assignment.slowest_point_speed`): a strike detected late, e.g. the
-    foot-velocity strike of a foot stepping down from raised plates. Stance runs from each
+    0.5 m/s, vertical speed included, for 3 frames or more
+    (:func:`gaittool.dynamics.assignment.slowest_point_speed`): a strike detected late. Stance runs from each
     "Foot Strike" to the next "Foot Off" of S; swing from that foot off to the next strike, less
     ``SWING_EDGE_S`` at either end (the foot's own load, spread by the low-pass filter).
 
@@ -105,7 +104,8 @@ def kinetics_mask(events, contacts, grf: GroundReactions, *, n_frames: int, rate
                                                    f"{(f[-1] + 1) / rate_hz:.2f} s)"))
                 flagged |= carried
         if foot_points is not None and foot_points.get(s) is not None:
-            still = late_swing & (slowest_point_speed(np.asarray(foot_points[s], dtype=float), rate_hz) < PLANTED_SPEED)
+            still = late_swing & (slowest_point_speed(np.asarray(foot_points[s], dtype=float), rate_hz,
+                                                       vertical=True) < PLANTED_SPEED)
             if assign.size:
                 still &= ~(loaded & (assign == code)).any(axis=1)
             for f0, f1 in true_runs(still):

@@ -528,7 +528,10 @@ def velocity_events(markers: dict[str, np.ndarray], *, rate_hz: float, threshold
     sagittal speed falls below ``thresholds["heel"]``; toe off: the last frame before a swing
     speed peak of the toe where the toe's speed was below ``thresholds["toe"]``
     (Ghoussayni et al. 2004; O'Connor et al. 2007, Gait Posture 25:469-474). Crossings are
-    linearly interpolated.
+    linearly interpolated. A foot that lands forefoot first (stepping down from raised plates,
+    toe walking) has stopped its toe before its heel: the strike is then the toe's fall below
+    the heel threshold, where that comes up to 0.15 s before the heel's (initial contact is the
+    first part of the foot to touch, Perry & Burnfield 2010, Gait Analysis ch. 2).
 
     Parameters
     ----------
@@ -558,32 +561,44 @@ def velocity_events(markers: dict[str, np.ndarray], *, rate_hz: float, threshold
     speeds = foot_speeds(markers, rate_hz=rate_hz, cutoff_hz=cutoff_hz, belt_speeds=belt_speeds)
     out = []
     for side, pts in speeds.items():
-        for key, label in (("heel", FOOT_STRIKE), ("toe", FOOT_OFF)):
-            s = pts.get(key)
-            if s is None:
-                continue
-            s, bad = _bridge_nan(s)
-            level = thr[key]
-            peaks = _pick_extrema(s, bad, rate_hz=rate_hz, min_interval_s=min_interval_s, maxima=True)
-            pk = np.round(peaks).astype(int)
-            pk = pk[s[pk] > 2 * level]
-            below = np.flatnonzero(s < level)
-            for k in pk:  # loop over swings
-                if label == FOOT_STRIKE:
-                    j = np.searchsorted(below, k)          # first frame below after the peak
-                    if j >= below.size:
-                        continue
-                    i1 = below[j]
-                    t = i1 - 1 + _crossing(s[i1 - 1], s[i1], level)
-                else:
-                    j = np.searchsorted(below, k) - 1      # last frame below before the peak
-                    if j < 0:
-                        continue
-                    i0 = below[j]
-                    t = i0 + _crossing(s[i0], s[i0 + 1], level)
-                if not bad[int(np.floor(t)):int(np.ceil(t)) + 1].any():
-                    out.append(Event(label, side, float(t / rate_hz), "velocity"))
+        strikes = _crossings(pts.get("heel"), thr["heel"], rate_hz=rate_hz, min_interval_s=min_interval_s, falling=True)
+        toe_down = _crossings(pts.get("toe"), thr["heel"], rate_hz=rate_hz, min_interval_s=min_interval_s, falling=True)
+        for t in strikes:
+            first = toe_down[(toe_down < t) & (toe_down >= t - FOREFOOT_LEAD_S * rate_hz)]
+            out.append(Event(FOOT_STRIKE, side, float((first[0] if first.size else t) / rate_hz), "velocity"))
+        for t in _crossings(pts.get("toe"), thr["toe"], rate_hz=rate_hz, min_interval_s=min_interval_s, falling=False):
+            out.append(Event(FOOT_OFF, side, float(t / rate_hz), "velocity"))
     return sorted(_dedupe(out, min_interval_s), key=lambda e: e.time)
+
+
+FOREFOOT_LEAD_S = 0.15   # s: a toe landing this long at most before the heel's makes the strike
+
+
+def _crossings(s: np.ndarray | None, level: float, *, rate_hz: float, min_interval_s: float,
+               falling: bool) -> np.ndarray:
+    """Fractional frames where a point's speed crosses ``level`` next to each of its swing peaks.
+
+    ``falling``: the first fall below the level after each peak (a landing); else the last frame
+    below it before each peak, rising (a lift-off). Peaks under 2 x level are not swings; crossings
+    beside missing samples are dropped.
+    """
+    if s is None:
+        return np.zeros(0)
+    s, bad = _bridge_nan(s)
+    peaks = _pick_extrema(s, bad, rate_hz=rate_hz, min_interval_s=min_interval_s, maxima=True)
+    pk = np.round(peaks).astype(int)
+    pk = pk[s[pk] > 2 * level]
+    below = np.flatnonzero(s < level)
+    out = []
+    for k in pk:  # loop over swings
+        j = np.searchsorted(below, k) - (0 if falling else 1)
+        if not 0 <= j < below.size or (falling and below[j] == 0) or (not falling and below[j] + 1 >= s.size):
+            continue
+        i = below[j]
+        t = i - 1 + _crossing(s[i - 1], s[i], level) if falling else i + _crossing(s[i], s[i + 1], level)
+        if not bad[int(np.floor(t)):int(np.ceil(t)) + 1].any():
+            out.append(t)
+    return np.asarray(out, dtype=float)
 
 
 def _dedupe(events: list[Event], min_interval_s: float) -> list[Event]:

@@ -113,6 +113,35 @@ def test_velocity_estimates_belt_when_not_given():
     assert np.mean(np.abs(d) <= 2.0) >= 0.95
 
 
+def _forefoot_landing():
+    """One foot, 100 Hz: swings 0.5-1.0 s and 1.7-2.2 s (half-cosine, 1.2 m); at each landing the forefoot
+    (MT2) stops with the swing while the heel is still coming down, 0.10 m over 0.16 s to 0.08 s after it
+    (stepping down from raised plates). Heel strike by the heel alone: where the heel's speed, vertical
+    descent included, falls below 0.3 m/s: 0.0158 s before it lands, so 1.064 and 2.264 s; the toe falls
+    below 0.3 m/s 0.0127 s before its swing ends, at 0.987 and 2.187 s."""
+    t = np.arange(300) / RATE
+    x, heel_z = np.zeros_like(t), np.zeros_like(t)
+    for t0, t1, start in ((0.5, 1.0, 0.0), (1.7, 2.2, 1.2)):
+        x[t >= t0] = start + 1.2 * (1 - np.cos(np.pi * np.clip((t[t >= t0] - t0) / (t1 - t0), 0, 1))) / 2
+        lift = (t > t0) & (t <= t1 - 0.08)
+        heel_z[lift] = 0.10
+        down = (t > t1 - 0.08) & (t < t1 + 0.08)
+        heel_z[down] = 0.05 * (1 + np.cos(np.pi * (t[down] - (t1 - 0.08)) / 0.16))
+    heel = np.stack([x - 0.2, np.zeros_like(t), heel_z + 0.05], axis=1)
+    toe = np.stack([x, np.zeros_like(t), np.full_like(t, 0.05)], axis=1)
+    return heel, toe
+
+
+def test_a_forefoot_landing_strikes_when_the_toe_stops():
+    heel, toe = _forefoot_landing()
+    thr = {"heel": 0.3, "toe": 0.3}
+    both = velocity_events({"RHEE": heel, "RMT2": toe}, rate_hz=RATE, thresholds=thr, cutoff_hz=None)
+    heel_only = velocity_events({"RHEE": heel}, rate_hz=RATE, thresholds=thr, cutoff_hz=None)
+    strike = [e.time for e in both if e.label == FOOT_STRIKE]
+    np.testing.assert_allclose(strike, [0.987, 2.187], atol=0.01)
+    np.testing.assert_allclose([e.time for e in heel_only if e.label == FOOT_STRIKE], [1.064, 2.264], atol=0.01)
+
+
 def test_fuse_prefers_plate_and_reports_disagreement():
     plate = [Event(FOOT_STRIKE, "R", 1.00, "plate"), Event(FOOT_OFF, "R", 1.62, "plate")]
     kin = [Event(FOOT_STRIKE, "R", 1.01, "zeni"), Event(FOOT_OFF, "R", 1.70, "zeni"),
