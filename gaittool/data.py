@@ -1,7 +1,7 @@
 """The data passed between pipeline stages: frozen dataclasses of NumPy arrays.
 
-Every stage returns one of these and never mutates its input; the results writer
-(``results/write.py``, .mox + sidecar) and the report and TUI read them.
+Every stage returns one of these and never mutates its input; the results store
+(``results/store.py``, .mox + sidecar) writes them, and the report and TUI read them.
 Axis 0 is the frame (T). SI units inside (DESIGN.md §3).
 """
 from __future__ import annotations

@@ -108,3 +108,73 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
             with contextlib.suppress(FileNotFoundError):
                 tmp_path.unlink()
             raise
+
+
+def atomic_write_files(files: list[tuple[Path, bytes]]) -> None:
+    """Write several files as one: each to a temporary sibling (fsync), then all renamed into place.
+
+    If any write or rename fails, every previous file is put back and the new ones removed, so a
+    failure never leaves some files new and some old (the .mox and its sidecar belong together).
+    """
+    temps: list[tuple[Path, Path]] = []
+    try:
+        for target, data in files:
+            temps.append((_temp_copy(Path(target), data), Path(target)))
+    except BaseException:
+        for tmp, _ in temps:
+            tmp.unlink(missing_ok=True)
+        raise
+    _replace_all(temps)
+    for folder in dict.fromkeys(target.parent for _, target in temps):
+        with contextlib.suppress(OSError):   # make the renames durable where the platform allows it
+            fd = os.open(folder, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+
+
+def _temp_copy(target: Path, data: bytes) -> Path:
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    os.chmod(tmp, file_mode())
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    return Path(tmp)
+
+
+def _replace_all(pairs: list[tuple[Path, Path]]) -> None:
+    """Rename each (temp, target) into place; on any failure restore every previous target."""
+    backups: list[tuple[Path, Path]] = []
+    placed: list[Path] = []
+    try:
+        for _, target in pairs:
+            if target.exists():
+                fd, bak = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent)
+                os.close(fd)
+                os.replace(target, bak)
+                backups.append((Path(bak), target))
+        for tmp, target in pairs:
+            os.replace(tmp, target)
+            placed.append(target)
+    except BaseException:
+        restored = {target for _, target in backups}
+        for target in placed:
+            if target not in restored:
+                with contextlib.suppress(FileNotFoundError):
+                    target.unlink()
+        for bak, target in backups:
+            os.replace(bak, target)
+        for tmp, _ in pairs:
+            with contextlib.suppress(FileNotFoundError):
+                tmp.unlink()
+        raise
+    for bak, _ in backups:
+        with contextlib.suppress(FileNotFoundError):
+            bak.unlink()

@@ -28,6 +28,9 @@ GRAIL_DOF: dict[str, str] = {name: ("PelvicTil" if name == "PelvicTilt" else nam
 _DOF_FROM_GRAIL = {v: k for k, v in GRAIL_DOF.items()}
 
 KINDS = ("angle", "moment", "power", "force", "activation", "grf", "speed", "parameter", "residual", "other")
+#: Channel kinds that need the plates: normalised, pooled and summarised on the cycles with valid
+#: kinetics (all other kinds: on the cycles with valid kinematics).
+KINETIC_KINDS = frozenset({"moment", "power", "force", "activation", "grf"})
 
 
 @dataclass(frozen=True)

@@ -102,7 +102,7 @@ def side_curves(results: list, kind: str, base: str, side: str) -> SideCurves | 
     Left cycles of pelvic obliquity/rotation and trunk lean/rotation are mirrored (:func:`side_sign`).
     """
     blocks, unit, excluded = [], "", 0
-    flag = "valid_kinetics" if kind in ("moment", "power", "force", "activation", "grf") else "valid_kinematics"
+    flag = "valid_kinetics" if kind in L.KINETIC_KINDS else "valid_kinematics"
     for tr in results:
         ch = find_channel(tr, kind, base, side)
         if ch is None or ch.cycles is None or len(ch.cycles) == 0:

@@ -29,6 +29,7 @@ from gaittool.errors import InputError
 from gaittool.gait.indices import GPS_VARIABLES
 from gaittool.gait.normative import G, Normative, resolve_normative
 from gaittool.io.atomic import atomic_path
+from gaittool.io.channel_labels import KINETIC_KINDS
 from gaittool.report import content, plots
 from gaittool.report.template import KIND_UNITS, Page, Panel, Template, load_template
 
@@ -512,7 +513,7 @@ class _Builder:
             msg = "not tracked (no markers for this segment)"
         elif not present:
             msg = "not computed" if p.kind in ("activation", "force") else f"no {p.kind} data in the results"
-        elif p.kind in ("moment", "power", "grf", "force", "activation"):
+        elif p.kind in KINETIC_KINDS:
             msg = "no cycles with valid kinetics"
         else:
             msg = f"no valid {p.kind} cycles"

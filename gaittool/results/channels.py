@@ -18,14 +18,11 @@ from gaittool.kinematics.angles import power_per_kg, q_to_clinical, tau_to_clini
 from gaittool.dofs import DOF_NAMES
 from gaittool.io import channel_labels as L
 from gaittool.gait.cycles import normalise_cycles
+from gaittool.io.channel_labels import KINETIC_KINDS
 from gaittool.data import Channel, Cycle, Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult
 
 G = 9.80665  # m/s², standard gravity for % body weight
 _AXES = ("X", "Y", "Z")
-
-
-#: Channel kinds normalised on the cycles with valid kinetics (all others: valid kinematics).
-KINETIC_KINDS = frozenset({"moment", "power", "force", "activation", "grf"})
 
 
 def channel_cycles(kind: str, side: str, cycles: Sequence) -> list[Cycle]:

@@ -32,7 +32,6 @@ from gaittool.data import TrialResults
 
 #: Channel kinds summarised by default; muscle activations are added on request (43 per side).
 DEFAULT_KINDS = ("angle", "moment", "power", "grf")
-KINETIC_KINDS = ("moment", "power", "grf")
 PHASES = ("cycle", "stance", "swing")
 STATS = ("min", "max", "mean", "sd", "range")
 ID_COLUMNS = ("subject", "session", "trial", "side", "cycle", "valid_kinematics", "valid_kinetics", "reason",
@@ -110,7 +109,7 @@ def cycle_rows(results: TrialResults, *, subject: str = "", session: str = "",
             base = channel_base(label, s)
             if base is None:
                 continue
-            valid = c["valid_kinetics"] if ch.kind in KINETIC_KINDS else c["valid_kinematics"]
+            valid = c["valid_kinetics"] if ch.kind in L.KINETIC_KINDS else c["valid_kinematics"]
             name = f"{base} [{ch.unit}]"
             for phase in PHASES:
                 a, b = windows[phase]

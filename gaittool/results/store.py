@@ -7,19 +7,17 @@ the .mox cannot say: the exact rate, the runs of missing samples (NaN; written i
 .mox, see ``io/mox.py``), the kind and the cycle times. It also records the SHA-256 of the .mox it
 belongs to, so a pair that does not belong together is detected. JSON ``null`` stands for NaN.
 
-Both files are written to temporary siblings first (fsync), then renamed into place; if a rename
-fails, the previous pair is put back, so a failure never leaves one new and one old file.
+Both files are written as one atomic pair (:func:`gaittool.io.atomic.atomic_write_files`): a failure
+never leaves one new and one old file.
 """
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import datetime as _dt
 import hashlib
 import json
 import math
 import os
-import tempfile
 from collections.abc import Mapping
 from os import PathLike
 from pathlib import Path
@@ -28,6 +26,7 @@ import numpy as np
 
 from gaittool._version import __version__
 from gaittool.errors import InputError
+from gaittool.io.atomic import atomic_write_files
 from gaittool.io.mox import missing_runs, mox_bytes, read_mox, restore_missing
 from gaittool.dofs import DOF_NAMES
 from gaittool.results.channels import channel_cycles
@@ -186,54 +185,6 @@ def _nanstat(fn, x) -> float | None:
 
 # ----------------------------------------------------------------------------------------- writing
 
-def _temp_copy(target: Path, data: bytes) -> Path:
-    from gaittool.io.atomic import file_mode
-
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.chmod(tmp, file_mode())
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    return Path(tmp)
-
-
-def _replace_pair(pairs: list[tuple[Path, Path]]) -> None:
-    """Rename each (temp, target) into place; on any failure restore every previous target."""
-    backups: list[tuple[Path, Path]] = []
-    placed: list[Path] = []
-    try:
-        for _, target in pairs:
-            if target.exists():
-                fd, bak = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent)
-                os.close(fd)
-                os.replace(target, bak)
-                backups.append((Path(bak), target))
-        for tmp, target in pairs:
-            os.replace(tmp, target)
-            placed.append(target)
-    except BaseException:
-        restored = {target for _, target in backups}
-        for target in placed:
-            if target not in restored:
-                with contextlib.suppress(FileNotFoundError):
-                    target.unlink()
-        for bak, target in backups:
-            os.replace(bak, target)
-        for tmp, _ in pairs:
-            with contextlib.suppress(FileNotFoundError):
-                tmp.unlink()
-        raise
-    for bak, _ in backups:
-        with contextlib.suppress(FileNotFoundError):
-            bak.unlink()
-
-
 def _cycle_times(ch: Channel, cycles) -> list | None:
     if ch.cycles is None or not cycles:
         return None
@@ -273,19 +224,7 @@ def write_results(out_dir: str | PathLike, results: TrialResults) -> Path:
     sidecar["header"] = jsonable(results.header)
     sidecar["mox"] = {"file": mox_path.name, "sha256": _sha256(data), "channels": per_channel}
     text = json.dumps(sidecar, indent=1, allow_nan=False, ensure_ascii=False).encode("utf-8")
-    tmp_mox = _temp_copy(mox_path, data)
-    try:
-        tmp_side = _temp_copy(side_path, text)
-    except BaseException:
-        tmp_mox.unlink(missing_ok=True)
-        raise
-    _replace_pair([(tmp_mox, mox_path), (tmp_side, side_path)])
-    with contextlib.suppress(OSError):   # make the renames durable where the platform allows it
-        fd = os.open(out_dir, os.O_RDONLY)
-        try:
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+    atomic_write_files([(mox_path, data), (side_path, text)])
     return mox_path
 
 
