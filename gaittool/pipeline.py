@@ -363,6 +363,7 @@ def _solve_arrays(model: Model, trial: Trial, grf: GroundReactions | None, optio
 def _trial_results(session, model, model_file, model_hash, trial, name, inputs, options,
                    kin, grf, dyn, mus, gait) -> TrialResults:
     """Channels, sidecar and header of one trial's results."""
+    from gaittool.dynamics.residuals import measured_frames, pelvis_residuals
     from gaittool.gait.parameters import foot_progression
     from gaittool.gait.stability import stability_parameters
     from gaittool.results.channels import build_channels
@@ -382,7 +383,8 @@ def _trial_results(session, model, model_file, model_hash, trial, name, inputs, 
     sidecar["stability"] = {"leg_length_m": balance.leg_length, "omega0_per_s": balance.omega0,
                             "belt_frame": bool(trial.belt_speeds), "per_cycle": balance.per_cycle}
     if dyn is not None:
-        sidecar["quality"]["pelvis_residuals_measured_frames"] = _measured_residuals(kin, dyn, gait)
+        sidecar["quality"]["pelvis_residuals_measured_frames"] = pelvis_residuals(
+            dyn.tau, dyn.mass, measured_frames(kin.time, gait.cycles))
     if mus is not None:
         sidecar["quality"]["muscle_solver_paths"] = dict(mus.solver_paths)
     speed = gait.parameters.get("walking_speed", {}).get("", [None])[0]
@@ -408,29 +410,6 @@ def _result_options(model: Model, options: SolveOptions) -> dict:
     opts["hip_method"] = model.calibration.get("methods", {}).get("hip")
     opts["medial_markers"] = model.calibration.get("medial_markers")
     return opts
-
-
-def measured_frames(time: np.ndarray, cycles) -> np.ndarray:
-    """(T,) bool: frames whose every external load was measured, i.e. inside a gait cycle with valid
-    kinetics on both sides (overground, a foot on the floor beside the plates is not measured)."""
-    ok = {s: np.zeros(len(time), bool) for s in "RL"}
-    for c in cycles:
-        if c.valid_kinetics:
-            ok[c.side] |= (time >= c.start) & (time <= c.end)
-    return ok["R"] & ok["L"]
-
-
-def _measured_residuals(kin: Kinematics, dyn: Dynamics, gait: GaitAnalysis) -> dict:
-    """Pelvis residuals over the frames whose every external load was measured (measured_frames)."""
-    frames = measured_frames(kin.time, gait.cycles)
-    if not frames.any():
-        return {"frames": 0, "note": "no frame has every external load measured (both feet on plates or in swing)"}
-    F = np.linalg.norm(dyn.tau[frames, :3], axis=1)
-    M = np.linalg.norm(dyn.tau[frames, 3:6], axis=1)
-    weight = dyn.mass * 9.81
-    return {"frames": int(frames.sum()), "force_rms_N": float(np.sqrt(np.nanmean(F ** 2))),
-            "force_max_N": float(np.nanmax(F)), "force_rms_percent_bw": float(100 * np.sqrt(np.nanmean(F ** 2)) / weight),
-            "moment_rms_Nm": float(np.sqrt(np.nanmean(M ** 2))), "moment_max_Nm": float(np.nanmax(M))}
 
 
 def solve_session(session: Session | str | Path, *, force: bool = False, options: SolveOptions | None = None,

@@ -13,7 +13,8 @@ import pytest
 
 from gaittool.kinematics.solve import compute_kinematics
 from gaittool.dofs import DOF_NAMES, MUSCLE_DOFS
-from gaittool.pipeline import calibrate_session, measured_frames, session_options, solve_session
+from gaittool.dynamics.residuals import measured_frames
+from gaittool.pipeline import calibrate_session, session_options, solve_session
 from gaittool.session import load_session
 from gaittool.simulate.effects import Effects
 from gaittool.simulate.session import SessionSpec, simulate_session
@@ -54,7 +55,7 @@ def clean_treadmill(tmp_path_factory):
 
 
 def _covered(out):
-    """Frames whose every external load was measured (gaittool.pipeline.measured_frames)."""
+    """Frames whose every external load was measured (gaittool.dynamics.residuals.measured_frames)."""
     return measured_frames(out.kinematics.time, out.gait.cycles)
 
 

@@ -63,18 +63,16 @@ def _residual_line(o) -> str:
     over all frames, labelled: beside the plates a foot's load is unknown and appears as residual."""
     import numpy as np
 
-    from gaittool.pipeline import measured_frames
+    from gaittool.dynamics.residuals import measured_frames, pelvis_residuals
 
     f = np.linalg.norm(o.dynamics.tau[:, :3], axis=1)
-    weight = o.dynamics.mass * 9.81
-    measured = measured_frames(o.kinematics.time, o.gait.cycles)
     every = (f"  pelvis residual force over all frames (a foot beside the plates is not measured): "
              f"RMS {np.sqrt(np.nanmean(f ** 2)):.1f} N, peak {np.nanmax(f):.1f} N")
-    if not measured.any():
+    r = pelvis_residuals(o.dynamics.tau, o.dynamics.mass, measured_frames(o.kinematics.time, o.gait.cycles))
+    if not r["frames"]:
         return "  pelvis residual force: no frame has every load measured (both feet on plates or in swing)\n" + every
-    rms = float(np.sqrt(np.nanmean(f[measured] ** 2)))
-    return (f"  pelvis residual force RMS {rms:.1f} N ({100 * rms / weight:.1f} % BW), peak {np.nanmax(f[measured]):.1f} N "
-            f"over the {int(measured.sum())} frames with every load measured\n" + every)
+    return (f"  pelvis residual force RMS {r['force_rms_N']:.1f} N ({r['force_rms_percent_bw']:.1f} % BW), "
+            f"peak {r['force_max_N']:.1f} N over the {r['frames']} frames with every load measured\n" + every)
 
 
 def format_solve_summary(o) -> str:

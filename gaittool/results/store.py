@@ -29,6 +29,7 @@ from gaittool.errors import InputError
 from gaittool.io.atomic import atomic_write_files
 from gaittool.io.mox import missing_runs, mox_bytes, read_mox, restore_missing
 from gaittool.dofs import DOF_NAMES
+from gaittool.dynamics.residuals import pelvis_residuals
 from gaittool.results.channels import channel_cycles
 from gaittool.data import Channel, Cycle, TrialResults
 
@@ -143,14 +144,7 @@ def make_sidecar(*, subject: Mapping, inputs: Mapping[str, str], options: Mappin
                                         "max": int(np.max(kinematics.iterations))}
         quality["filter"] = {"cutoff_hz": kinematics.cutoff_hz, "mode": kinematics.filter_mode}
     if dynamics is not None:
-        tau = np.asarray(dynamics.tau, dtype=float)
-        force = np.linalg.norm(tau[:, :3], axis=1)
-        moment = np.linalg.norm(tau[:, 3:6], axis=1)
-        weight = dynamics.mass * 9.80665
-        quality["pelvis_residuals"] = {
-            "force_rms_N": _rms(force), "force_max_N": _nanstat(np.nanmax, force),
-            "force_rms_percent_bw": _rms(force) / weight * 100.0 if _rms(force) is not None else None,
-            "moment_rms_Nm": _rms(moment), "moment_max_Nm": _nanstat(np.nanmax, moment)}
+        quality["pelvis_residuals"] = pelvis_residuals(dynamics.tau, dynamics.mass)
         quality["kinetics_valid_frames"] = {s: int(np.sum(v)) for s, v in dynamics.kinetics_valid.items()}
     if muscles is not None:
         quality["reserves_Nm"] = {

@@ -4,6 +4,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 
 from gaittool.commands.solve import _residual_line
 from gaittool.data import Cycle
@@ -36,3 +37,19 @@ def test_without_measured_frames_the_headline_says_so():
     assert line.splitlines()[0].strip() == ("pelvis residual force: no frame has every load measured "
                                             "(both feet on plates or in swing)")
     assert "over all frames" in line.splitlines()[1]
+
+
+def test_pelvis_residuals_over_all_and_over_measured_frames():
+    from gaittool.dynamics.residuals import measured_frames, pelvis_residuals
+
+    o = _outputs((Cycle("R", 0.9, 2.0, 1.5, True, True), Cycle("L", 1.0, 2.1, 1.6, True, True)))
+    o.dynamics.tau[:, 3] = 4.0                               # a constant 4 N m root moment
+    o.dynamics.tau[0, :] = np.nan                            # a frame IK could not solve is left out
+    every = pelvis_residuals(o.dynamics.tau, 60.0)
+    rms = np.sqrt((101 * 10.0 ** 2 + 198 * 600.0 ** 2) / 299)
+    assert every["force_rms_N"] == pytest.approx(rms) and every["force_max_N"] == 600.0
+    assert every["force_rms_percent_bw"] == pytest.approx(100 * rms / (60.0 * 9.80665))
+    assert every["moment_rms_Nm"] == pytest.approx(4.0) and "frames" not in every
+    measured = pelvis_residuals(o.dynamics.tau, 60.0, measured_frames(o.kinematics.time, o.gait.cycles))
+    assert measured["frames"] == 101 and measured["force_rms_N"] == pytest.approx(10.0)
+    assert pelvis_residuals(o.dynamics.tau, 60.0, np.zeros(300, bool))["frames"] == 0

@@ -8,7 +8,8 @@ the issue note (`pytest -s`).
 import numpy as np
 import pytest
 
-from gaittool.pipeline import measured_frames, solve_session
+from gaittool.dynamics.residuals import measured_frames
+from gaittool.pipeline import solve_session
 from gaittool.io.mot import read_storage
 from tests.conftest import SHARED_DATA
 
@@ -65,7 +66,7 @@ def _session(tmp_path, files, toml):
 
 
 def _covered_frames(out):
-    """Frames whose every external load was measured (gaittool.pipeline.measured_frames)."""
+    """Frames whose every external load was measured (gaittool.dynamics.residuals.measured_frames)."""
     return measured_frames(out.kinematics.time, out.gait.cycles)
 
 
