@@ -6,6 +6,8 @@ Axis 0 is the frame (T). SI units inside (DESIGN.md §3).
 """
 from __future__ import annotations
 
+import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -249,3 +251,56 @@ class TrialResults:
     channels: dict
     sidecar: dict
     path: str = ""
+
+
+# ------------------------------------------------------------------------------------ stage cache
+
+_KIN_ARRAYS = ("q", "qd", "qdd", "q_raw", "marker_residuals", "frame_rms", "dof_status", "iterations")
+
+
+def stage_arrays(kin: Kinematics, dyn: Dynamics | None = None, mus: MuscleResult | None = None) -> dict:
+    """The kinematics, dynamics and muscle stages of one trial as flat named arrays (one ``.npz``,
+    the pipeline's ``TRIAL.solve.npz``); :func:`stages_from_arrays` reads them back unchanged."""
+    arrays = {k: getattr(kin, k) for k in _KIN_ARRAYS if getattr(kin, k) is not None}
+    arrays["marker_labels"] = np.array(kin.marker_labels)
+    arrays["kin_meta"] = np.array(json.dumps({"rate": kin.rate, "cutoff_hz": kin.cutoff_hz, "filter_mode": kin.filter_mode,
+                                              "outliers": [list(o) for o in kin.outliers]}))
+    if dyn is not None:
+        arrays.update(tau=dyn.tau, power=dyn.power, dyn_meta=np.array(json.dumps({"mass": dyn.mass})))
+        arrays.update({f"load_{s}": v for s, v in dyn.foot_loads.items()})
+        arrays.update({f"valid_{s}": v for s, v in dyn.kinetics_valid.items()})
+    if mus is not None:
+        arrays["muscle_names"] = np.array(mus.names)
+        for s in mus.force:
+            arrays.update({f"force_{s}": mus.force[s], f"activation_{s}": mus.activation[s], f"reserve_{s}": mus.reserve[s]})
+        arrays["mus_meta"] = np.array(json.dumps({"muscle_dofs": {s: list(d) for s, d in mus.muscle_dofs.items()},
+                                                  "solver_paths": mus.solver_paths}))
+    return arrays
+
+
+def stages_from_arrays(arrays: Mapping, *, time: np.ndarray
+                       ) -> tuple[Kinematics, Dynamics | None, MuscleResult | None]:
+    """(Kinematics, Dynamics or None, MuscleResult or None) from :func:`stage_arrays`'s arrays;
+    ``time`` (T,) s is the trial's. Raises KeyError or ValueError for arrays of another layout."""
+    meta = json.loads(str(arrays["kin_meta"]))
+    kin = Kinematics(**{k: arrays[k] for k in _KIN_ARRAYS if k in arrays}, rate=meta["rate"], time=time,
+                     marker_labels=tuple(str(s) for s in arrays["marker_labels"]),
+                     outliers=tuple(tuple(o) for o in meta["outliers"]),
+                     cutoff_hz=meta["cutoff_hz"], filter_mode=meta["filter_mode"])
+    dyn = mus = None
+    if "tau" in arrays:
+        sides = [s for s in "RL" if f"valid_{s}" in arrays]
+        dyn = Dynamics(tau=arrays["tau"], power=arrays["power"],
+                       foot_loads={s: arrays[f"load_{s}"] for s in "RL" if f"load_{s}" in arrays},
+                       kinetics_valid={s: arrays[f"valid_{s}"] for s in sides},
+                       mass=json.loads(str(arrays["dyn_meta"]))["mass"])
+    if "muscle_names" in arrays:
+        m = json.loads(str(arrays["mus_meta"]))
+        sides = [s for s in "RL" if f"force_{s}" in arrays]
+        mus = MuscleResult(names=tuple(str(s) for s in arrays["muscle_names"]),
+                           force={s: arrays[f"force_{s}"] for s in sides},
+                           activation={s: arrays[f"activation_{s}"] for s in sides},
+                           reserve={s: arrays[f"reserve_{s}"] for s in sides},
+                           muscle_dofs={s: tuple(d) for s, d in m["muscle_dofs"].items()},
+                           solver_paths=m["solver_paths"])
+    return kin, dyn, mus

@@ -26,7 +26,8 @@ from gaittool.io.read import read_trial
 from gaittool.io.plausibility import check_vertical_force
 from gaittool.io.trial import Trial, file_hash
 from gaittool.model.skeleton import Model
-from gaittool.data import Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult, TrialResults
+from gaittool.data import (Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult, TrialResults,
+                           stage_arrays, stages_from_arrays)
 from gaittool.session import Session, load_session
 
 Progress = Callable[[str, float], None]
@@ -217,56 +218,20 @@ def _cache_path(session: Session, trial_path: Path) -> Path:
 
 
 def _save_cache(path: Path, key: str, kin: Kinematics, dyn: Dynamics | None, mus: MuscleResult | None) -> None:
-    arrays = {"key": np.array(key), "q": kin.q, "qd": kin.qd, "qdd": kin.qdd, "q_raw": kin.q_raw,
-              "marker_residuals": kin.marker_residuals, "frame_rms": kin.frame_rms, "dof_status": kin.dof_status,
-              "iterations": kin.iterations, "marker_labels": np.array(kin.marker_labels),
-              "outliers": np.array(json.dumps([list(o) for o in kin.outliers])),
-              "kin_meta": np.array(json.dumps({"rate": kin.rate, "cutoff_hz": kin.cutoff_hz, "filter_mode": kin.filter_mode}))}
-    if dyn is not None:
-        arrays["tau"] = dyn.tau
-        for s in "RL":
-            if s in dyn.foot_loads:
-                arrays[f"load_{s}"] = dyn.foot_loads[s]
-            arrays[f"valid_{s}"] = dyn.kinetics_valid[s]
-    if mus is not None:
-        arrays["muscle_names"] = np.array(mus.names)
-        for s in "RL":
-            arrays[f"force_{s}"] = mus.force[s]
-            arrays[f"activation_{s}"] = mus.activation[s]
-            arrays[f"reserve_{s}"] = mus.reserve[s]
     with atomic_path(path, suffix=".npz") as tmp:
-        np.savez_compressed(tmp, **arrays)
+        np.savez_compressed(tmp, key=np.array(key), **stage_arrays(kin, dyn, mus))
 
 
-def _load_cache(path: Path, key: str, trial: Trial, mass: float):
+def _load_cache(path: Path, key: str, trial: Trial):
     """(Kinematics, Dynamics|None, MuscleResult|None) from the cache, or None when stale/absent."""
     if not path.is_file():
         return None
     try:
-        z = np.load(path, allow_pickle=False)
-        if str(z["key"]) != key:
-            return None
-        meta = json.loads(str(z["kin_meta"]))
-        kin = Kinematics(q=z["q"], qd=z["qd"], qdd=z["qdd"], rate=meta["rate"], time=trial.time, q_raw=z["q_raw"],
-                         marker_labels=tuple(str(s) for s in z["marker_labels"]),
-                         marker_residuals=z["marker_residuals"], frame_rms=z["frame_rms"], dof_status=z["dof_status"],
-                         outliers=tuple(tuple(o) for o in json.loads(str(z["outliers"]))), iterations=z["iterations"],
-                         cutoff_hz=meta["cutoff_hz"], filter_mode=meta["filter_mode"])
-        dyn = mus = None
-        if "tau" in z:
-            qd = kin.qd
-            power = z["tau"] * qd
-            power[:, :6] = np.nan
-            dyn = Dynamics(tau=z["tau"], power=power,
-                           foot_loads={s: z[f"load_{s}"] for s in "RL" if f"load_{s}" in z},
-                           kinetics_valid={s: z[f"valid_{s}"] for s in "RL"}, mass=mass)
-        if "muscle_names" in z:
-            from gaittool.dofs import MUSCLE_DOFS
-            mus = MuscleResult(names=tuple(str(s) for s in z["muscle_names"]),
-                               force={s: z[f"force_{s}"] for s in "RL"}, activation={s: z[f"activation_{s}"] for s in "RL"},
-                               reserve={s: z[f"reserve_{s}"] for s in "RL"}, muscle_dofs=dict(MUSCLE_DOFS))
-        return kin, dyn, mus
-    except (OSError, KeyError, ValueError):
+        with np.load(path, allow_pickle=False) as z:
+            if str(z["key"]) != key:
+                return None
+            return stages_from_arrays({k: z[k] for k in z.files}, time=trial.time)
+    except (OSError, KeyError, ValueError, TypeError):
         return None
 
 
@@ -290,7 +255,7 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
     grf = _plate_loads(session, trial, options)
     if grf is not None:
         check_vertical_force(grf.force[..., 2], trial.source, plate_names=grf.plate_names, mass=model.body_mass)
-    cached = None if force else _load_cache(cache, solve_key, trial, model.body_mass)
+    cached = None if force else _load_cache(cache, solve_key, trial)
     if cached is not None:
         kin, dyn, mus = cached
     else:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from gaittool.cli import main
+from gaittool.results.store import read_results
 from gaittool.simulate.effects import Effects
 from gaittool.simulate.session import SessionSpec, simulate_session
 
@@ -41,8 +42,14 @@ def test_second_solve_reuses_the_stage_cache(session):
     assert main(["solve", str(session), "--no-muscles"]) == 0
     cache = session / "gaittool" / "walk01.solve.npz"
     before = cache.stat().st_mtime_ns
+    fresh = read_results(session / "gaittool" / "walk01.mox")
     assert main(["solve", str(session), "--no-muscles"]) == 0
     assert cache.stat().st_mtime_ns == before
+    reused = read_results(session / "gaittool" / "walk01.mox")   # the cached stages give the same results
+    assert fresh.channels.keys() == reused.channels.keys()
+    for label, ch in fresh.channels.items():
+        np.testing.assert_array_equal(ch.data, reused.channels[label].data, err_msg=label)
+    assert fresh.sidecar["quality"] == reused.sidecar["quality"]
 
 
 def test_failed_solve_keeps_the_good_results(session, tmp_path, capsys):
