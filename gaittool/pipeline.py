@@ -252,7 +252,8 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
                             "muscles": options.muscles, "belt": options.assign_plates_by_belt,
                             "threshold": options.threshold_n, "version": __version__}, sort_keys=True)
     cache = _cache_path(session, trial_path)
-    grf = _plate_loads(session, trial, options)
+    treadmill = trial_on_treadmill(session, trial)
+    grf = _plate_loads(trial, options, treadmill=treadmill)
     if grf is not None:
         check_vertical_force(grf.force[..., 2], trial.source, plate_names=grf.plate_names, mass=model.body_mass)
     cached = None if force else _load_cache(cache, solve_key, trial)
@@ -264,7 +265,7 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
     progress(f"{name}: events", 0.0)
     # cycle kinetics validity comes from the clean plate contacts of each stance (gait/parameters)
     gait = analyse_gait(trial, grf=grf, kinematics=kin, use_file_events=options.use_file_events,
-                        threshold_n=options.threshold_n)
+                        threshold_n=options.threshold_n, treadmill=treadmill)
     results = _trial_results(session, model, model_file, model_hash, trial, name, inputs, options,
                              kin, grf, dyn, mus, gait)
     from gaittool.results.store import write_results
@@ -283,19 +284,26 @@ def _trial_inputs(session: Session, trial_path: Path, model_file: Path, *, trial
     return inputs
 
 
-def _plate_loads(session: Session, trial: Trial, options: SolveOptions) -> GroundReactions | None:
+def trial_on_treadmill(session: Session, trial: Trial) -> bool:
+    """Whether a trial is on a treadmill: session.toml ``[treadmill] enabled`` where it says, else
+    :func:`gaittool.gait.parameters.is_treadmill` (belt speeds, or a pelvis that stays put while the
+    heels move). Decided once per trial: the plate assignment and the gait analysis both take it."""
+    from gaittool.gait.parameters import is_treadmill
+
+    if session.config.treadmill.enabled is not None:
+        return bool(session.config.treadmill.enabled)
+    return is_treadmill(trial.markers, rate_hz=trial.rate, belt_speeds=trial.belt_speeds)
+
+
+def _plate_loads(trial: Trial, options: SolveOptions, *, treadmill: bool) -> GroundReactions | None:
     """The trial's ground reactions, or None without plates. On a split-belt treadmill each belt's
     outline spans the walking area of both feet, so the marker-based two-feet / off-edge checks
     would flag every contact: there the plates are assigned by belt alone."""
     from gaittool.dynamics.forceplates import ground_reactions
-    from gaittool.gait.parameters import is_treadmill
 
     if not trial.force_plates:
         return None
-    treadmill = session.config.treadmill.enabled
-    if treadmill is None:
-        treadmill = is_treadmill(trial.markers, rate_hz=trial.rate, belt_speeds=trial.belt_speeds)
-    by_belt = options.assign_plates_by_belt and bool(treadmill)
+    by_belt = options.assign_plates_by_belt and treadmill
     return ground_reactions(trial, foot_points=None if by_belt else _foot_points(trial),
                             cutoff_hz=options.cutoff_hz, threshold_n=options.threshold_n,
                             filter_mode=options.filter_mode, assign_by_belt=by_belt)

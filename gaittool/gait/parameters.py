@@ -297,9 +297,64 @@ def _kinematics_mask(trial: Trial, kinematics: Kinematics | None) -> dict[str, n
     return out
 
 
+def _trial_events(trial: Trial, plate: list, belt_speeds: dict | None, *, use_file_events: bool, heels: bool,
+                  tolerance_frames: float, notes: list) -> tuple[list, list]:
+    """(events, disagreements) of :func:`analyse_gait`: plate and kinematic events fused, or the file's
+    events compared against them; what was used is appended to ``notes``."""
+    markers, rate = trial.markers, trial.rate
+    if plate and sum(e.label == FOOT_STRIKE for e in plate) >= 1 and sum(e.label == FOOT_OFF for e in plate) >= 1:
+        kinematic = velocity_events(markers, rate_hz=rate, calibrate_from=plate, belt_speeds=belt_speeds)
+        kin_name = "foot velocity (thresholds calibrated on this trial's plate contacts)"
+    else:
+        kinematic = zeni_events(markers, rate_hz=rate) if heels else []
+        kin_name = "Zeni et al. 2008"
+    detected, disagreements = fuse_events(plate, kinematic, tolerance_frames=tolerance_frames, rate_hz=rate)
+
+    file_events = [e for e in normalise_event_labels(trial.events) if e.label in (FOOT_STRIKE, FOOT_OFF) and e.side in SIDES]
+    file_events = [Event(e.label, e.side, e.time, "file") for e in file_events]
+    if use_file_events:
+        if not file_events:
+            raise InputError(trial.source or None, "has no foot strike or foot off events stored",
+                             "run without --events file to detect them")
+        events = file_events
+        disagreements = compare_events(file_events, detected, rate_hz=rate, tolerance_frames=tolerance_frames)
+        notes.append(f"events from the file ({len(file_events)}); detected events ({kin_name}) used only for comparison")
+    else:
+        events = detected
+        if file_events:
+            disagreements += compare_events(file_events, detected, rate_hz=rate, tolerance_frames=tolerance_frames)
+            notes.append(f"{len(file_events)} events stored in the file were kept aside (not used); "
+                         "use the file's events to analyse with them")
+        if kinematic:
+            notes.append(f"kinematic events by {kin_name}")
+    return events, disagreements
+
+
+def _cycle_notes(events: list, cycles, contacts: list) -> list[str]:
+    """Per side, why there are few or no (valid) cycles, for :func:`analyse_gait`'s notes."""
+    notes = []
+    for s, name in (("L", "left"), ("R", "right")):
+        n_hs = sum(e.side == s and e.label == FOOT_STRIKE for e in events)
+        side_cycles = [c for c in cycles if c.side == s]
+        n_valid = sum(c.valid_kinematics for c in side_cycles)
+        if n_hs < 2:
+            notes.append(f"{n_hs} {name} heel strike{'s' if n_hs != 1 else ''}: no {name} gait cycle")
+        elif n_valid == 0:
+            notes.append(f"no valid {name} cycle ({len(side_cycles)} excluded): no {name} parameters")
+        elif n_valid == 1:
+            notes.append(f"a single valid {name} stride: no SD")
+        excluded = len(side_cycles) - n_valid
+        if excluded and n_valid:
+            notes.append(f"{excluded} of {len(side_cycles)} {name} cycles excluded (see their reasons)")
+        if not any(c.valid_kinetics for c in side_cycles) and contacts and \
+                any(c.clean and c.side == s for c in contacts):
+            notes.append(f"no {name} cycle has complete kinetics (a clean plate contact and a known swing)")
+    return notes
+
+
 def analyse_gait(trial: Trial, *, grf: GroundReactions | None = None, kinematics: Kinematics | None = None,
                  use_file_events: bool = False, kinematics_valid=None, kinetics_valid=None,
-                 threshold_n: float = 20.0, tolerance_frames: float = 3) -> GaitAnalysis:
+                 threshold_n: float = 20.0, tolerance_frames: float = 3, treadmill: bool | None = None) -> GaitAnalysis:
     """Events, gait cycles and spatio-temporal parameters of one trial.
 
     Events: plate contacts (:func:`plate_events`) where a clean contact exists, kinematic
@@ -324,6 +379,10 @@ def analyse_gait(trial: Trial, *, grf: GroundReactions | None = None, kinematics
         Vertical force threshold of a plate contact.
     tolerance_frames : float
         Events of two sources further apart than this are reported in ``disagreements``.
+    treadmill : bool or None
+        Whether the trial is on a treadmill, as the session decided it (session.toml
+        ``[treadmill] enabled``, else :func:`is_treadmill`; the plate assignment uses the same
+        answer); None: :func:`is_treadmill` decides here.
 
     Returns
     -------
@@ -345,33 +404,11 @@ def analyse_gait(trial: Trial, *, grf: GroundReactions | None = None, kinematics
     else:
         notes.append("no force plates: kinematic events only, no kinetic cycles")
 
-    treadmill = is_treadmill(markers, rate_hz=rate, belt_speeds=trial.belt_speeds) if len(missing) < 2 else False
+    if treadmill is None:
+        treadmill = is_treadmill(markers, rate_hz=rate, belt_speeds=trial.belt_speeds) if len(missing) < 2 else False
     belt_speeds = dict(trial.belt_speeds) if trial.belt_speeds else None
-    if plate and sum(e.label == FOOT_STRIKE for e in plate) >= 1 and sum(e.label == FOOT_OFF for e in plate) >= 1:
-        kinematic = velocity_events(markers, rate_hz=rate, calibrate_from=plate, belt_speeds=belt_speeds)
-        kin_name = "foot velocity (thresholds calibrated on this trial's plate contacts)"
-    else:
-        kinematic = zeni_events(markers, rate_hz=rate) if len(missing) < 2 else []
-        kin_name = "Zeni et al. 2008"
-    detected, disagreements = fuse_events(plate, kinematic, tolerance_frames=tolerance_frames, rate_hz=rate)
-
-    file_events = [e for e in normalise_event_labels(trial.events) if e.label in (FOOT_STRIKE, FOOT_OFF) and e.side in SIDES]
-    file_events = [Event(e.label, e.side, e.time, "file") for e in file_events]
-    if use_file_events:
-        if not file_events:
-            raise InputError(trial.source or None, "has no foot strike or foot off events stored",
-                             "run without --events file to detect them")
-        events = file_events
-        disagreements = compare_events(file_events, detected, rate_hz=rate, tolerance_frames=tolerance_frames)
-        notes.append(f"events from the file ({len(file_events)}); detected events ({kin_name}) used only for comparison")
-    else:
-        events = detected
-        if file_events:
-            disagreements += compare_events(file_events, detected, rate_hz=rate, tolerance_frames=tolerance_frames)
-            notes.append(f"{len(file_events)} events stored in the file were kept aside (not used); "
-                         "use the file's events to analyse with them")
-        if kinematic:
-            notes.append(f"kinematic events by {kin_name}")
+    events, disagreements = _trial_events(trial, plate, belt_speeds, use_file_events=use_file_events,
+                                          heels=len(missing) < 2, tolerance_frames=tolerance_frames, notes=notes)
 
     if treadmill and not belt_speeds:
         vb = estimate_belt_speed(markers, events, rate_hz=rate)
@@ -402,22 +439,7 @@ def analyse_gait(trial: Trial, *, grf: GroundReactions | None = None, kinematics
         if np.isfinite(v):
             params["walking_speed"][""] = (v, float("nan"), 1)
             notes.append("no valid cycle: walking speed from the pelvis displacement over the whole trial")
-    for s, name in (("L", "left"), ("R", "right")):
-        n_hs = sum(e.side == s and e.label == FOOT_STRIKE for e in events)
-        side_cycles = [c for c in cycles if c.side == s]
-        n_valid = sum(c.valid_kinematics for c in side_cycles)
-        if n_hs < 2:
-            notes.append(f"{n_hs} {name} heel strike{'s' if n_hs != 1 else ''}: no {name} gait cycle")
-        elif n_valid == 0:
-            notes.append(f"no valid {name} cycle ({len(side_cycles)} excluded): no {name} parameters")
-        elif n_valid == 1:
-            notes.append(f"a single valid {name} stride: no SD")
-        excluded = len(side_cycles) - n_valid
-        if excluded and n_valid:
-            notes.append(f"{excluded} of {len(side_cycles)} {name} cycles excluded (see their reasons)")
-        if not any(c.valid_kinetics for c in side_cycles) and contacts and \
-                any(c.clean and c.side == s for c in contacts):
-            notes.append(f"no {name} cycle has complete kinetics (a clean plate contact and a known swing)")
+    notes.extend(_cycle_notes(events, cycles, contacts))
     if not any(f"{s}MT2" in markers for s in SIDES):
         notes.append("no MT2 markers: foot progression angle from the MT1/MT5 fall-back" if
                      any(toe_marker(markers, s) is not None for s in SIDES) else
