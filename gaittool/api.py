@@ -122,7 +122,8 @@ def session_features(session_dir: str | Path, *, kinds: Iterable[str] | None = N
 
     session = load_session(session_dir)
     options = pipeline.session_options(session)
-    stale = [p for p in session.walking if force or not pipeline.trial_is_up_to_date(session, p, options)]
+    current = {} if force else pipeline.trials_up_to_date(session, options)
+    stale = [p for p in session.walking if not current.get(Path(p))]
     if stale:
         pipeline.solve_session(session, trials=stale, force=force)
     subject = str(session.subject.get("name") or session.subject.get("id") or "")

@@ -144,7 +144,7 @@ def calibrate_session(session: Session | str | Path, *, force: bool = False,
         except InputError:
             pass   # a damaged model file is simply recalibrated
     progress("calibrate", 0.0)
-    static = _read(session, session.static)
+    static = _static_trial(session)
     functional = None
     if session.config.options.hip_method == "functional" or session.functional_knee_left or session.functional_knee_right:
         hip_trials = {}
@@ -186,6 +186,15 @@ def calibrate_session(session: Session | str | Path, *, force: bool = False,
     save_model(model, out)
     progress("calibrate", 1.0)
     return model, out, True
+
+
+def _static_trial(session: Session) -> Trial:
+    """The static trial as load_session read it (read once per run), else read now."""
+    from gaittool.session import with_belt_speed
+
+    if session.static_trial is not None and Path(session.static_trial.source) == Path(session.static):
+        return with_belt_speed(session.static_trial, session.config)
+    return _read(session, session.static)
 
 
 def _extra_marker_assignment(session: Session, model: Model, explicit: dict) -> dict:
@@ -236,17 +245,21 @@ def _load_cache(path: Path, key: str, trial: Trial):
 
 
 def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Path, *,
-                options: SolveOptions, force: bool = False, progress: Progress = _noop) -> TrialOutputs:
+                options: SolveOptions, force: bool = False, progress: Progress = _noop,
+                shared_inputs: dict[str, str] | None = None) -> TrialOutputs:
     """Solve one walking trial and write its results (module docstring).
 
     Kinematics, dynamics and muscles are reused from ``TRIAL.solve.npz`` when its key (input
-    hashes, options, version) matches; plates, events and the results files are always redone."""
+    hashes, options, version) matches; plates, events and the results files are always redone.
+    ``shared_inputs`` (:func:`shared_inputs`) are the model file's and session.toml's hashes, taken
+    once per run by the caller that solves several trials; hashed here when None."""
     from gaittool.gait.parameters import analyse_gait
 
     name = Path(trial_path).stem
     progress(f"{name}: read", 0.0)
     trial = _read(session, trial_path)
-    inputs = _trial_inputs(session, trial_path, model_file, trial_hash=trial.source_hash)
+    shared = shared_inputs if shared_inputs is not None else shared_inputs_of(session, model_file)
+    inputs = _trial_inputs(trial_path, shared, trial_hash=trial.source_hash)
     model_hash = inputs[str(model_file)]
     solve_key = json.dumps({"inputs": inputs, "cutoff": options.cutoff_hz, "mode": options.filter_mode,
                             "muscles": options.muscles, "belt": options.assign_plates_by_belt,
@@ -275,13 +288,20 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
     return TrialOutputs(trial, kin, grf, dyn, mus, gait, results, path)
 
 
-def _trial_inputs(session: Session, trial_path: Path, model_file: Path, *, trial_hash: str = "") -> dict[str, str]:
-    """Path -> SHA-256 of what a trial's results depend on: the trial, the model file, session.toml."""
-    inputs = {str(trial_path): trial_hash or file_hash(trial_path), str(model_file): file_hash(model_file)}
+def shared_inputs_of(session: Session, model_file: Path) -> dict[str, str]:
+    """Path -> SHA-256 of what every walking trial's results depend on beside the trial itself: the
+    model file and session.toml. Taken once per run, not once per trial."""
+    inputs = {str(model_file): file_hash(model_file)}
     toml = session.folder / "session.toml"
     if toml.is_file():
         inputs[str(toml)] = file_hash(toml)
     return inputs
+
+
+def _trial_inputs(trial_path: Path, shared: dict[str, str], *, trial_hash: str = "") -> dict[str, str]:
+    """Path -> SHA-256 of what a trial's results depend on: the trial, then the model file and
+    session.toml (:func:`shared_inputs_of`)."""
+    return {str(trial_path): trial_hash or file_hash(trial_path), **shared}
 
 
 def trial_on_treadmill(session: Session, trial: Trial) -> bool:
@@ -394,7 +414,9 @@ def solve_session(session: Session | str | Path, *, force: bool = False, options
     todo = trials or list(session.walking)
     if not todo:
         raise InputError(session.folder, "has no walking trial", "add one or name it in session.toml [trials] walking")
-    return [solve_trial(session, model, mfile, Path(p), options=options, force=force, progress=progress) for p in todo]
+    shared = shared_inputs_of(session, mfile)
+    return [solve_trial(session, model, mfile, Path(p), options=options, force=force, progress=progress,
+                        shared_inputs=shared) for p in todo]
 
 
 def results_paths(session: Session) -> list[Path]:
@@ -402,25 +424,36 @@ def results_paths(session: Session) -> list[Path]:
     return [session.out_dir / f"{Path(p).stem}.mox" for p in session.walking]
 
 
+def trials_up_to_date(session: Session, options: SolveOptions, trials=None) -> dict[Path, bool]:
+    """For each walking trial (or each of ``trials``), whether its results exist and were made from the
+    current inputs and options. The model file and the session's hashes are read once for all of them."""
+    from gaittool.model.modelfile import load_model
+    from gaittool.results.store import is_stale
+
+    todo = [Path(p) for p in (session.walking if trials is None else trials)]
+    mfile = model_path(session)
+    try:
+        model = load_model(mfile) if mfile.is_file() else None
+    except InputError:
+        model = None
+    if model is None or model.calibration.get("inputs") != _calibration_inputs(session):
+        return {p: False for p in todo}
+    shared = shared_inputs_of(session, mfile)
+    opts = _result_options(model, options)
+
+    def current(p: Path) -> bool:
+        mox = session.out_dir / f"{p.stem}.mox"
+        try:
+            return mox.is_file() and not is_stale(mox, inputs=_trial_inputs(p, shared), options=opts)
+        except InputError:
+            return False
+
+    return {p: current(p) for p in todo}
+
+
 def trial_is_up_to_date(session: Session, trial_path: Path, options: SolveOptions) -> bool:
     """Whether a trial's results exist and were made from the current inputs and options."""
-    from gaittool.results.store import is_stale
-    mox = session.out_dir / f"{Path(trial_path).stem}.mox"
-    mfile = model_path(session)
-    if not mox.is_file() or not mfile.is_file():
-        return False
-    from gaittool.model.modelfile import load_model
-    try:
-        model = load_model(mfile)
-    except InputError:
-        return False
-    if model.calibration.get("inputs") != _calibration_inputs(session):
-        return False
-    try:
-        return not is_stale(mox, inputs=_trial_inputs(session, trial_path, mfile),
-                            options=_result_options(model, options))
-    except InputError:
-        return False
+    return trials_up_to_date(session, options, [trial_path])[Path(trial_path)]
 
 
 def default_report_path(session: Session) -> Path:
@@ -452,18 +485,17 @@ def _stamp_path(pdf: Path) -> Path:
     return pdf.with_suffix(".json")
 
 
-def session_is_up_to_date(session_dir: str | Path, *, template: str = "clinical",
+def session_is_up_to_date(session_dir: Session | str | Path, *, template: str = "clinical",
                           normative: str | Path | None = None) -> bool:
     """Whether the session's default report exists and was made from the current stages, template and normative data."""
     try:
-        session = load_session(session_dir)
+        session = session_dir if isinstance(session_dir, Session) else load_session(session_dir)
     except GaitError:
         return False
     pdf = default_report_path(session)
     if not pdf.is_file() or not session.walking:
         return False
-    options = session_options(session)
-    if not all(trial_is_up_to_date(session, p, options) for p in session.walking):
+    if not all(trials_up_to_date(session, session_options(session)).values()):
         return False
     return _report_is_current(session, pdf, template, normative)
 
@@ -476,23 +508,25 @@ def _report_is_current(session: Session, pdf: Path, template: str, normative) ->
     return pdf.is_file() and stored == _report_stamp(session, template, normative)
 
 
-def report_session(session_dir: str | Path, *, out_pdf: str | Path | None = None, template: str = "clinical",
+def report_session(session_dir: Session | str | Path, *, out_pdf: str | Path | None = None, template: str = "clinical",
                    normative: str | Path | None = None, force: bool = False, progress: Progress = _noop) -> Path:
     """Run every out-of-date stage of a session and write its PDF report."""
     from gaittool.report.pdf import write_report
     from gaittool.report.template import load_template
     from gaittool.results.store import read_results
 
-    session = load_session(session_dir)
+    session = session_dir if isinstance(session_dir, Session) else load_session(session_dir)
     options = session_options(session)
     model, mfile, _ = calibrate_session(session, force=force, progress=progress)
+    current = {} if force else trials_up_to_date(session, options)
+    shared = shared_inputs_of(session, mfile)
     results = []
     for p in session.walking:
-        if not force and trial_is_up_to_date(session, p, options):
+        if current.get(Path(p)):
             results.append(read_results(session.out_dir / f"{Path(p).stem}.mox"))
         else:
             results.append(solve_trial(session, model, mfile, Path(p), options=options, force=force,
-                                       progress=progress).results)
+                                       progress=progress, shared_inputs=shared).results)
     if not results:
         raise InputError(session.folder, "has no walking trial", "add one or name it in session.toml [trials] walking")
     progress("report", 0.0)

@@ -38,6 +38,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from gaittool.errors import InputError
+from gaittool.io.trial import Trial
 from gaittool.signal.butterworth import MAX_CUTOFF_HZ
 
 SESSION_FILE = "session.toml"
@@ -307,6 +308,9 @@ class Session:
     plates), and stand-in markers; they go into the model's calibration warnings and the report."""
     estimates: dict = field(default_factory=dict)
     """Estimated subject values: ``{key: {"value": ..., "method": ...}}``."""
+    static_trial: Trial | None = field(default=None, repr=False, compare=False)
+    """The static trial as read to fill in the subject (session labels and frame, the file's belt
+    speed only): read once per run, calibration uses the same read."""
 
     @property
     def trials(self) -> tuple[Path, ...]:
@@ -509,6 +513,7 @@ def load_session(path: str | Path, *, ignore_toml: bool = False) -> Session:
     conflicts: list[str] = []
     warns: list[str] = []
     estimates: dict = {}
+    static = None
     if roles["static"] is not None:
         from gaittool.io.read import read_trial
 
@@ -530,7 +535,8 @@ def load_session(path: str | Path, *, ignore_toml: bool = False) -> Session:
             warns.append(e["warning"])
         warns.extend(stand_in_warnings(static))
     return Session(folder=folder.resolve(), config=config, subject=subject, conflicts=conflicts,
-                   out_dir=(folder / OUTPUT_DIR).resolve(), notes=notes, warnings=warns, estimates=estimates, **roles)
+                   out_dir=(folder / OUTPUT_DIR).resolve(), notes=notes, warnings=warns, estimates=estimates,
+                   static_trial=static, **roles)
 
 
 def estimate_subject(static, subject: dict) -> dict:

@@ -45,14 +45,15 @@ def register(app: typer.Typer) -> None:
         for session in sessions:
             entry = {"session": str(session), "status": "", "pdf": None, "error": None}
             try:
-                if out is None and not force and pipeline.session_is_up_to_date(session, template=template,
+                loaded = load_session(session)   # read once: the static trial, the subject, the roles
+                if out is None and not force and pipeline.session_is_up_to_date(loaded, template=template,
                                                                                   normative=normative):
-                    pdf = pipeline.default_report_path(load_session(session))
+                    pdf = pipeline.default_report_path(loaded)
                     entry.update(status="up to date", pdf=str(pdf))
                     show.say(f"up to date: {pdf}")
                 else:
                     with show.progress(session.name) as progress:
-                        pdf = pipeline.report_session(session, out_pdf=out, template=template, normative=normative,
+                        pdf = pipeline.report_session(loaded, out_pdf=out, template=template, normative=normative,
                                                       force=force, progress=progress)
                     entry.update(status="written", pdf=str(pdf))
                     show.say(f"wrote {pdf}")

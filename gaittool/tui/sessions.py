@@ -345,8 +345,9 @@ def pipeline_stale(session_dir: Path | None, trial_name: str, cache: dict) -> st
 
     Uses :func:`gaittool.pipeline.trial_is_up_to_date` (input and model hashes, options, version)
     for the walking trial named ``trial_name`` of the session; a folder the pipeline cannot load
-    as a session, or a trial it does not list as walking, is not judged (""). ``cache`` keeps the
-    loaded session per folder across the trials of one scan.
+    as a session, or a trial it does not list as walking, is not judged (""). ``cache`` keeps, per
+    folder, the verdict on every walking trial across the trials of one scan (the session, its
+    model and its hashes are read once).
     """
     if session_dir is None or not session_dir.is_dir():
         return ""
@@ -356,16 +357,13 @@ def pipeline_stale(session_dir: Path | None, trial_name: str, cache: dict) -> st
     if session_dir not in cache:
         try:
             session = load_session(session_dir)
-            cache[session_dir] = (session, pipeline.session_options(session))
+            current = pipeline.trials_up_to_date(session, pipeline.session_options(session))
+            cache[session_dir] = {Path(p).stem: ok for p, ok in current.items()}
         except GaitError:
             cache[session_dir] = None
-    if cache[session_dir] is None:
+    if cache[session_dir] is None or trial_name not in cache[session_dir]:
         return ""
-    session, options = cache[session_dir]
-    trial = next((Path(p) for p in session.walking if Path(p).stem == trial_name), None)
-    if trial is None:
-        return ""
-    if pipeline.trial_is_up_to_date(session, trial, options):
+    if cache[session_dir][trial_name]:
         return ""
     return "the pipeline would recompute it (its inputs, model or options changed): re-run the report"
 

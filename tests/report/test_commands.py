@@ -24,8 +24,9 @@ def _session(tmp_path, name="s1", seed=0):
 
 def fake_report_session(session_dir, *, out_pdf=None, template="clinical", normative=None, force=False,
                         progress=None):
-    """Stand-in for the pipeline: report from the results already in SESSION/gaittool."""
-    session_dir = Path(session_dir)
+    """Stand-in for the pipeline: report from the results already in SESSION/gaittool (the command
+    passes the Session it loaded)."""
+    session_dir = Path(getattr(session_dir, "folder", session_dir))
     progress("events", 0.5)
     results = [read_results(p) for p in sorted((session_dir / "gaittool").glob("*.mox"))]
     out = Path(out_pdf) if out_pdf else session_dir / "gaittool" / "report.pdf"
