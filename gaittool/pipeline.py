@@ -169,20 +169,17 @@ def calibrate_session(session: Session | str | Path, *, force: bool = False,
             segments = {**{m: a["segment"] for m, a in assignment.items()}, **explicit}
             model = calibrate_static(static, subject, functional=functional, extra_segments=segments,
                                      convention=convention)
-    model.calibration["inputs"] = inputs
-    model.calibration["options"] = options
-    model.calibration["functional"] = functional.report if functional else {}
-    model.calibration["conflicts"] = list(session.conflicts)
-    model.calibration["session_notes"] = list(session.notes)
-    model.calibration["extra_markers"] = assignment
-    model.calibration["subject_estimates"] = {k: {"value": e["value"], "method": e["method"]}
-                                              for k, e in session.estimates.items()}
-    model.calibration.setdefault("warnings", [])
-    model.calibration["warnings"] = list(session.warnings) + model.calibration["warnings"] + [
+    warned = list(session.warnings) + list(model.calibration.get("warnings", [])) + [
         f"extra marker {m}: {a['method']}" for m, a in assignment.items() if a["segment"] != a["static_segment"]]
     for w in caught:
-        if str(w.message) not in model.calibration["warnings"]:
-            model.calibration["warnings"].append(str(w.message))
+        if str(w.message) not in warned:
+            warned.append(str(w.message))
+    model = replace(model, calibration={
+        **model.calibration, "inputs": inputs, "options": options,
+        "functional": functional.report if functional else {}, "conflicts": list(session.conflicts),
+        "session_notes": list(session.notes), "extra_markers": assignment,
+        "subject_estimates": {k: {"value": e["value"], "method": e["method"]} for k, e in session.estimates.items()},
+        "warnings": warned})
     save_model(model, out)
     progress("calibrate", 1.0)
     return model, out, True

@@ -14,7 +14,7 @@ S1/L5 from Reynolds et al. (1982) as the manual gives it; T10/T11 at 26 % from T
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -141,37 +141,12 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
         AJC-LM, so that levels compare with Plug-in Gait outputs and norms (docs/validity.md).
     """
     src = trial.source or "static trial"
-    for key, unit in (("mass", "kg"), ("height", "m")):
-        value = subject.get(key)
-        if value is None or value == "":
-            raise InputError(src, f"comes with no subject {key} (neither session.toml nor the file gives it)",
-                             f"add {key} = ... ({unit}) under [subject] in session.toml")
-        if not float(value) > 0:
-            raise InputError(src, f"comes with a subject {key} of {value} {unit}",
-                             f"give a positive {key} in {unit} under [subject] in session.toml")
+    _check_subject(subject, src)
     m, spread = static_pose(trial)
     missing = [n for n in REQUIRED_STATIC if n not in m]
     if missing:
         raise InputError(src, f"lacks the marker(s) {', '.join(missing)} that static calibration needs",
                          "check the label map in session.toml or re-label the static trial")
-    sex = _sex_key(subject.get("sex", "male"))
-    radius = 0.5 * float(subject.get("marker_diameter") or 0.014)
-    warn: list[str] = []
-    methods: dict[str, str] = {}
-
-    Rp, op = pelvis_frame(m)
-    up = Rp[:, 2]
-    to_p = lambda x: Rp.T @ (x - op)  # world -> pelvis frame
-    pw = float(np.linalg.norm(m["LASIS"] - m["RASIS"]))
-    pd = float(np.linalg.norm(0.5 * (m["LASIS"] + m["RASIS"]) - 0.5 * (m["LPSIS"] + m["RPSIS"])))
-    if functional is not None and functional.hip:
-        hip_p = {s: functional.hip.get(s, harrington_hip(pw, pd)[s]) for s in "RL"}
-        methods["hip"] = "functional (Halvorsen 2003)" if len(functional.hip) == 2 else "functional + Harrington"
-    else:
-        hip_p = harrington_hip(pw, pd)
-        methods["hip"] = "Harrington 2007"
-    hjc = {s: op + Rp @ hip_p[s] for s in "RL"}
-
     if convention not in ("hbm", "pig"):
         raise InputError(src, f"is to be calibrated with the unknown angle convention {convention!r}",
                          'use angle_convention = "hbm" or "pig" in session.toml [options]')
@@ -181,61 +156,27 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
         if absent:
             raise InputError(src, f"lacks the thigh/shank marker(s) {', '.join(absent)} that the Plug-in Gait "
                              "chord construction needs", 'set angle_convention = "hbm" or label those markers')
+    sex = _sex_key(subject.get("sex", "male"))
+    radius = 0.5 * float(subject.get("marker_diameter") or 0.014)
+    warn: list[str] = []
+    methods: dict[str, str] = {}
+
+    Rp, op = pelvis_frame(m)
+    pw = float(np.linalg.norm(m["LASIS"] - m["RASIS"]))
+    pd = float(np.linalg.norm(0.5 * (m["LASIS"] + m["RASIS"]) - 0.5 * (m["LPSIS"] + m["RPSIS"])))
+    hip_p = _hip_centres(pw, pd, functional, methods)
+    if pig:
         methods["convention"] = "pig"
+    hjc = {s: op + Rp @ hip_p[s] for s in "RL"}
     # medial direction: horizontal projection of RASIS -> LASIS (manual §4.1, §4.2)
     left = m["LASIS"] - m["RASIS"]
     left_h = left - (left @ np.array([0, 0, 1.0])) * np.array([0, 0, 1.0])
     left_h /= np.linalg.norm(left_h)
     kjc, ajc, knee_y, ankle_y = {}, {}, {}, {}
     for s in "RL":
-        medial = left_h if s == "R" else -left_h
-        lek, mek = m[f"{s}LEK"], m.get(f"{s}MEK")
-        if pig:
-            offset = _half_width(subject, s, "knee", lek, mek, radius, src) + radius
-            kjc[s] = chord_centre(m[f"{s}LTHI"], hjc[s], lek, offset, medial)
-            methods[f"{s}knee"] = "Plug-in Gait chord (LTHI)"
-        elif use_medial and mek is not None:
-            kjc[s] = 0.5 * (lek + mek)
-            methods[f"{s}knee"] = "medial marker"
-        else:
-            width = subject.get(f"{'right' if s == 'R' else 'left'}_knee_width")
-            if not width:
-                raise InputError(src, f"has no medial knee marker {s}MEK and the subject has no knee width",
-                                 f"add {'right' if s == 'R' else 'left'}_knee_width (m) to session.toml [subject]")
-            kjc[s] = lek + (0.5 * float(width) + radius) * medial
-            methods[f"{s}knee"] = "knee width"
-        if functional is not None and s in functional.knee_axis:
-            point, direction = functional.knee_axis[s]
-            direction = direction / np.linalg.norm(direction)
-            kjc[s] = point + ((kjc[s] - point) @ direction) * direction
-            methods[f"{s}knee"] = "functional axis (Gamage & Lasenby 2002)"
-            knee_y[s] = direction if direction @ left_h > 0 else -direction
-        else:
-            knee_y[s] = (kjc[s] - lek) if s == "R" else (lek - kjc[s])
-        lm, mm = m[f"{s}LM"], m.get(f"{s}MM")
-        if pig:
-            offset = _half_width(subject, s, "ankle", lm, mm, radius, src) + radius
-            ajc[s] = chord_centre(m[f"{s}LSHA"], kjc[s], lm, offset, medial)
-            methods[f"{s}ankle"] = "Plug-in Gait chord (LSHA)"
-            ankle_y[s] = (ajc[s] - lm) if s == "R" else (lm - ajc[s])
-        elif use_medial and mm is not None:
-            ajc[s] = 0.5 * (lm + mm)
-            methods[f"{s}ankle"] = "medial marker"
-            ankle_y[s] = (mm - lm) if s == "R" else (lm - mm)
-        else:
-            width = subject.get(f"{'right' if s == 'R' else 'left'}_ankle_width")
-            if not width:
-                raise InputError(src, f"has no medial ankle marker {s}MM and the subject has no ankle width",
-                                 f"add {'right' if s == 'R' else 'left'}_ankle_width (m) to session.toml [subject]")
-            ajc[s] = lm + (0.5 * float(width) + radius) * medial
-            methods[f"{s}ankle"] = "ankle width"
-            ankle_y[s] = left_h.copy()
-        if use_medial and mek is not None and subject.get(f"{'right' if s == 'R' else 'left'}_knee_width"):
-            measured = float(np.linalg.norm(lek - mek)) - 2 * radius
-            given = float(subject[f"{'right' if s == 'R' else 'left'}_knee_width"])
-            if abs(measured - given) > 0.02:
-                warn.append(f"{s} knee width {given * 1000:.0f} mm differs from the medial-marker distance "
-                            f"{measured * 1000:.0f} mm")
+        kjc[s], knee_y[s] = _knee_centre(m, s, subject, hjc[s], left_h, functional, pig, use_medial, radius,
+                                         src, methods, warn)
+        ajc[s], ankle_y[s] = _ankle_centre(m, s, subject, kjc[s], left_h, pig, use_medial, radius, src, methods)
 
     # segment frames (manual §4.1-4.3)
     Rf, Rs, Rft, stj, d_stj = {}, {}, {}, {}, {}
@@ -247,14 +188,155 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
         tibia = float(np.linalg.norm(m[f"{s}LEK"] - m[f"{s}LM"]))
         d_stj[s] = STJ_BASE_OFFSET * tibia / STJ_REFERENCE_TIBIA
         stj[s] = ajc[s] - d_stj[s] * Rft[s][:, 0]
+    trunk = _trunk(m, Rp, op, pw, pd, sex, float(subject["height"]), methods)
 
-    # trunk (manual §4.5)
+    q, offsets = _static_coordinates(m, Rp, op, Rf, Rs, Rft, stj, trunk)
+    geometry = SkeletonGeometry(
+        hip={s: hip_p[s] for s in "RL"}, s1l5=trunk.s1l5_pelvis, abdomen_length=trunk.abdomen_length,
+        thorax_length=trunk.thorax_length,
+        thigh_length={s: float(np.linalg.norm(hjc[s] - kjc[s])) for s in "RL"},
+        shank_length={s: float(np.linalg.norm(kjc[s] - ajc[s])) for s in "RL"}, stj_offset=d_stj, **offsets)
+
+    frames = {"Pelvis": (Rp, op), "Abdomen": (trunk.Ra, trunk.s1l5), "Thorax": (trunk.Rt, trunk.t1011)}
+    for s in "RL":
+        frames[f"{s}Femur"] = (Rf[s], hjc[s])
+        frames[f"{s}Shank"] = (Rs[s], kjc[s])
+        frames[f"{s}Foot"] = (Rft[s], stj[s])
+    centres = {"S1L5": trunk.s1l5, "T10T11": trunk.t1011}
+    for s in "RL":
+        centres.update({f"{s}HJC": hjc[s], f"{s}KJC": kjc[s], f"{s}AJC": ajc[s], f"{s}STJ": stj[s]})
+    markers = _segment_markers(m, frames, centres, extra_segments, trunk.tracked)
+
+    dof_active = np.ones(N_DOF, bool)
+    if not trunk.tracked:
+        dof_active[list(TRUNK_DOFS)] = False
+    warn += _pose_warnings(geometry, trunk)
+    for w in warn:
+        warnings.warn(w, GaitWarning, stacklevel=2)
+    subj = {**subject, "sex": sex}
+    calib = {"methods": methods, "joint_centres_static": {k: v.tolist() for k, v in centres.items()},
+             "static_spread_mm": {k: round(v * 1000, 2) for k, v in spread.items()},
+             "pelvic_width": pw, "pelvic_depth": pd, "warnings": warn, "trunk": trunk.tracked,
+             "medial_markers": bool(use_medial and all(f"{s}MEK" in m and f"{s}MM" in m for s in "RL")),
+             "source": trial.source, "source_hash": trial.source_hash}
+    model = build_model(geometry, markers=markers, subject=subj, dof_active=dof_active, q_static=q,
+                        calibration=calib)
+    subtalar = {f"{s}subtalar": "regularised towards the static pose (collinear foot markers)" if rear
+                else "free (Isman & Inman axis)" for s, rear in model.rearfoot_only.items()}
+    res = marker_positions(model, q[None])[0] - np.array([m[n] for n in model.marker_names])
+    residuals = {n: round(float(np.linalg.norm(r)) * 1000, 3) for n, r in zip(model.marker_names, res)}
+    return replace(model, calibration={**model.calibration, "methods": {**methods, **subtalar},
+                                       "static_residuals_mm": residuals})
+
+
+def _check_subject(subject: dict, src) -> None:
+    """InputError unless the subject has a positive mass and height."""
+    for key, unit in (("mass", "kg"), ("height", "m")):
+        value = subject.get(key)
+        if value is None or value == "":
+            raise InputError(src, f"comes with no subject {key} (neither session.toml nor the file gives it)",
+                             f"add {key} = ... ({unit}) under [subject] in session.toml")
+        if not float(value) > 0:
+            raise InputError(src, f"comes with a subject {key} of {value} {unit}",
+                             f"give a positive {key} in {unit} under [subject] in session.toml")
+
+
+def _hip_centres(pw: float, pd: float, functional: FunctionalCentres | None, methods: dict) -> dict[str, np.ndarray]:
+    """Hip centres in the pelvis frame (m): functional where fitted, else Harrington 2007 (method in ``methods``)."""
+    if functional is not None and functional.hip:
+        methods["hip"] = "functional (Halvorsen 2003)" if len(functional.hip) == 2 else "functional + Harrington"
+        return {s: functional.hip.get(s, harrington_hip(pw, pd)[s]) for s in "RL"}
+    methods["hip"] = "Harrington 2007"
+    return harrington_hip(pw, pd)
+
+
+def _knee_centre(m: dict, s: str, subject: dict, hjc: np.ndarray, left_h: np.ndarray,
+                 functional: FunctionalCentres | None, pig: bool, use_medial: bool, radius: float, src,
+                 methods: dict, warn: list) -> tuple[np.ndarray, np.ndarray]:
+    """Side ``s``'s knee centre and the femur's Y axis in the static pose (manual §4.1; method in ``methods``).
+
+    Plug-in Gait chord (LTHI), the medial-marker midpoint, or half the knee width plus the marker
+    radius medial of LEK; projected onto the functional knee axis where there is one, whose
+    direction is then the femur's Y axis (else LEK -> KJC)."""
+    medial = left_h if s == "R" else -left_h
+    lek, mek = m[f"{s}LEK"], m.get(f"{s}MEK")
+    side = "right" if s == "R" else "left"
+    if pig:
+        offset = _half_width(subject, s, "knee", lek, mek, radius, src) + radius
+        kjc = chord_centre(m[f"{s}LTHI"], hjc, lek, offset, medial)
+        methods[f"{s}knee"] = "Plug-in Gait chord (LTHI)"
+    elif use_medial and mek is not None:
+        kjc = 0.5 * (lek + mek)
+        methods[f"{s}knee"] = "medial marker"
+    else:
+        width = subject.get(f"{side}_knee_width")
+        if not width:
+            raise InputError(src, f"has no medial knee marker {s}MEK and the subject has no knee width",
+                             f"add {side}_knee_width (m) to session.toml [subject]")
+        kjc = lek + (0.5 * float(width) + radius) * medial
+        methods[f"{s}knee"] = "knee width"
+    if use_medial and mek is not None and subject.get(f"{side}_knee_width"):
+        measured = float(np.linalg.norm(lek - mek)) - 2 * radius
+        given = float(subject[f"{side}_knee_width"])
+        if abs(measured - given) > 0.02:
+            warn.append(f"{s} knee width {given * 1000:.0f} mm differs from the medial-marker distance "
+                        f"{measured * 1000:.0f} mm")
+    if functional is not None and s in functional.knee_axis:
+        point, direction = functional.knee_axis[s]
+        direction = direction / np.linalg.norm(direction)
+        methods[f"{s}knee"] = "functional axis (Gamage & Lasenby 2002)"
+        return point + ((kjc - point) @ direction) * direction, direction if direction @ left_h > 0 else -direction
+    return kjc, (kjc - lek) if s == "R" else (lek - kjc)
+
+
+def _ankle_centre(m: dict, s: str, subject: dict, kjc: np.ndarray, left_h: np.ndarray, pig: bool,
+                  use_medial: bool, radius: float, src, methods: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Side ``s``'s ankle centre and the shank's Y axis in the static pose (manual §4.2; method in
+    ``methods``): Plug-in Gait chord (LSHA), the malleoli midpoint, or half the ankle width plus the
+    marker radius medial of LM."""
+    medial = left_h if s == "R" else -left_h
+    lm, mm = m[f"{s}LM"], m.get(f"{s}MM")
+    side = "right" if s == "R" else "left"
+    if pig:
+        offset = _half_width(subject, s, "ankle", lm, mm, radius, src) + radius
+        ajc = chord_centre(m[f"{s}LSHA"], kjc, lm, offset, medial)
+        methods[f"{s}ankle"] = "Plug-in Gait chord (LSHA)"
+        return ajc, (ajc - lm) if s == "R" else (lm - ajc)
+    if use_medial and mm is not None:
+        methods[f"{s}ankle"] = "medial marker"
+        return 0.5 * (lm + mm), (mm - lm) if s == "R" else (lm - mm)
+    width = subject.get(f"{side}_ankle_width")
+    if not width:
+        raise InputError(src, f"has no medial ankle marker {s}MM and the subject has no ankle width",
+                         f"add {side}_ankle_width (m) to session.toml [subject]")
+    methods[f"{s}ankle"] = "ankle width"
+    return lm + (0.5 * float(width) + radius) * medial, left_h.copy()
+
+
+@dataclass(frozen=True)
+class _Trunk:
+    """The trunk in the static pose (manual §4.5): abdomen and thorax frames (3, 3), S1/L5 in the
+    lab and in the pelvis frame, T10/T11 (m), segment lengths (m), whether markers track it."""
+
+    Ra: np.ndarray
+    Rt: np.ndarray
+    s1l5: np.ndarray
+    s1l5_pelvis: np.ndarray
+    t1011: np.ndarray
+    abdomen_length: float
+    thorax_length: float
+    tracked: bool
+
+
+def _trunk(m: dict, Rp: np.ndarray, op: np.ndarray, pw: float, pd: float, sex: str, height: float,
+           methods: dict) -> _Trunk:
+    """S1/L5 by Reynolds et al. (1982), T10/T11 at 26 % from T10 to XIPH, the abdomen and thorax
+    frames from the trunk markers; without them an upright trunk of 0.17 x height, not tracked."""
     dep, wid = REYNOLDS[sex]
     s1l5_p = np.array([-dep * pd, 0.0, wid * pw])
     s1l5 = op + Rp @ s1l5_p
-    has_trunk = all(n in m for n in TRUNK_MARKERS)
-    height = float(subject["height"])
-    if has_trunk:
+    tracked = all(n in m for n in TRUNK_MARKERS)
+    if tracked:
         t1011 = m["T10"] + 0.26 * (m["XIPH"] - m["T10"])
         Ra = frame_from_axes(z=t1011 - s1l5, y=Rp[:, 1], primary="z", secondary="y")
         mid_low = 0.5 * (m["XIPH"] + m["T10"])
@@ -266,15 +348,21 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
         thorax_len = float(np.linalg.norm(mid_up - t1011))
         methods["trunk"] = "markers"
     else:
-        # no trunk markers: upright trunk of standard proportions, trunk DOF not solved
-        Ra = frame_from_axes(z=up * 0 + np.array([0, 0, 1.0]), y=Rp[:, 1], primary="z", secondary="y")
+        Ra = frame_from_axes(z=np.array([0, 0, 1.0]), y=Rp[:, 1], primary="z", secondary="y")
         t1011 = s1l5 + 0.17 * height * Ra[:, 2]
         Rt = Ra.copy()
         thorax_len = 0.17 * height
         methods["trunk"] = "not tracked (no trunk markers): rigid, upright"
-    abd_len = float(np.linalg.norm(t1011 - s1l5))
+    return _Trunk(Ra=Ra, Rt=Rt, s1l5=s1l5, s1l5_pelvis=s1l5_p, t1011=t1011,
+                  abdomen_length=float(np.linalg.norm(t1011 - s1l5)), thorax_length=thorax_len, tracked=tracked)
 
-    # relative rotations in the static pose -> q_static and constant offsets
+
+def _static_coordinates(m: dict, Rp, op, Rf: dict, Rs: dict, Rft: dict, stj: dict, trunk: _Trunk
+                        ) -> tuple[np.ndarray, dict]:
+    """(21,) q of the static pose from the relative segment rotations (pelvis Z-X-Y, joints Y-X-Z
+    Euler angles), and the constant offsets the model keeps: the knee's and ankle's off-axis
+    rotations, heel and toe along the foot, the trunk rotation split half to the abdomen and half
+    to the thorax (SkeletonGeometry's ``knee_offset`` ... ``thorax_offset``)."""
     q = np.zeros(N_DOF)
     q[:3] = op
     rot, obl, tilt = euler_zxy(Rp)
@@ -288,34 +376,20 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
         q[DOF[f"{s}KneeFlex"]] = a
         knee_off[s] = rot_x(b) @ rot_z(c)
         a, b, c = euler_yxz(Rs[s].T @ Rft[s])
-        q[DOF[f"{s}AnkleFlex"]] = a + np.pi
+        q[DOF[f"{s}AnkleFlex"]] = _wrap(a + np.pi)
         ankle_off[s] = rot_x(b) @ rot_z(c)
         heel_toe[s] = np.array([(Rft[s].T @ (m[f"{s}HEE"] - stj[s]))[2], (Rft[s].T @ (m[f"{s}MT2"] - stj[s]))[2]])
-    q[DOF["RAnkleFlex"]] = _wrap(q[DOF["RAnkleFlex"]])
-    q[DOF["LAnkleFlex"]] = _wrap(q[DOF["LAnkleFlex"]])
-    trunk_rel = Rp.T @ Rt
-    qt = euler_yxz(trunk_rel) if has_trunk else np.zeros(3)
+    qt = euler_yxz(Rp.T @ trunk.Rt) if trunk.tracked else np.zeros(3)
     half = rot_y(0.5 * qt[0]) @ rot_x(0.5 * qt[1]) @ rot_z(0.5 * qt[2])
-    abd_off = (Rp.T @ Ra) @ half.T
-    th_off = (Ra.T @ Rt) @ half.T
     q[list(TRUNK_DOFS)] = qt
+    return q, {"heel_toe": heel_toe, "knee_offset": knee_off, "ankle_offset": ankle_off,
+               "abdomen_offset": (Rp.T @ trunk.Ra) @ half.T, "thorax_offset": (trunk.Ra.T @ trunk.Rt) @ half.T}
 
-    geometry = SkeletonGeometry(
-        hip={s: hip_p[s] for s in "RL"}, s1l5=s1l5_p, abdomen_length=abd_len, thorax_length=thorax_len,
-        thigh_length={s: float(np.linalg.norm(hjc[s] - kjc[s])) for s in "RL"},
-        shank_length={s: float(np.linalg.norm(kjc[s] - ajc[s])) for s in "RL"},
-        stj_offset=d_stj, heel_toe=heel_toe, knee_offset=knee_off, ankle_offset=ankle_off,
-        abdomen_offset=abd_off, thorax_offset=th_off)
 
-    # markers: HBM ones on their segments, extra ones by the map or automatically
-    frames = {"Pelvis": (Rp, op), "Abdomen": (Ra, s1l5), "Thorax": (Rt, t1011)}
-    for s in "RL":
-        frames[f"{s}Femur"] = (Rf[s], hjc[s])
-        frames[f"{s}Shank"] = (Rs[s], kjc[s])
-        frames[f"{s}Foot"] = (Rft[s], stj[s])
-    centres = {"S1L5": s1l5, "T10T11": t1011}
-    for s in "RL":
-        centres.update({f"{s}HJC": hjc[s], f"{s}KJC": kjc[s], f"{s}AJC": ajc[s], f"{s}STJ": stj[s]})
+def _segment_markers(m: dict, frames: dict, centres: dict, extra_segments: dict | None, has_trunk: bool
+                     ) -> dict[str, tuple[str, np.ndarray, float]]:
+    """marker -> (segment, position in the segment frame (m), IK weight): the HBM markers on their
+    segments, the extra ones by ``extra_segments`` or the nearest bone (:func:`_nearest_segment`)."""
     assigned = dict(extra_segments or {})
     markers: dict[str, tuple[str, np.ndarray, float]] = {}
     for name, pos in m.items():
@@ -335,35 +409,19 @@ def calibrate_static(trial: Trial, subject: dict, *, functional: FunctionalCentr
             weight = EXTRA_MARKER_WEIGHT
         R, o = frames[seg]
         markers[name] = (seg, R.T @ (pos - o), weight)
+    return markers
 
-    dof_active = np.ones(N_DOF, bool)
-    if not has_trunk:
-        dof_active[list(TRUNK_DOFS)] = False
-    # warnings the clinician should see
+
+def _pose_warnings(geometry: SkeletonGeometry, trunk: _Trunk) -> list[str]:
+    """Warnings the clinician should see: legs of unequal length, a thorax far from upright."""
+    warn = []
     legs = {s: geometry.thigh_length[s] + geometry.shank_length[s] for s in "RL"}
     if abs(legs["R"] - legs["L"]) > 0.02:
         warn.append(f"leg length differs by {abs(legs['R'] - legs['L']) * 1000:.0f} mm between sides")
-    tilt_deg = np.degrees(np.arccos(np.clip(Rt[:, 2] @ np.array([0, 0, 1.0]), -1, 1))) if has_trunk else 0.0
+    tilt_deg = np.degrees(np.arccos(np.clip(trunk.Rt[:, 2] @ np.array([0, 0, 1.0]), -1, 1))) if trunk.tracked else 0.0
     if tilt_deg > 20:
         warn.append(f"static pose is {tilt_deg:.0f} deg from upright at the thorax")
-    for w in warn:
-        warnings.warn(w, GaitWarning, stacklevel=2)
-    subj = {k: v for k, v in subject.items()}
-    subj["sex"] = sex
-    calib = {"methods": methods, "joint_centres_static": {k: v.tolist() for k, v in centres.items()},
-             "static_spread_mm": {k: round(v * 1000, 2) for k, v in spread.items()},
-             "pelvic_width": pw, "pelvic_depth": pd, "warnings": warn, "trunk": has_trunk,
-             "medial_markers": bool(use_medial and all(f"{s}MEK" in m and f"{s}MM" in m for s in "RL")),
-             "source": trial.source, "source_hash": trial.source_hash}
-    model = build_model(geometry, markers=markers, subject=subj, dof_active=dof_active, q_static=q,
-                        calibration=calib)
-    for s, rear in model.rearfoot_only.items():
-        model.calibration["methods"][f"{s}subtalar"] = (
-            "regularised towards the static pose (collinear foot markers)" if rear else "free (Isman & Inman axis)")
-    res = marker_positions(model, q[None])[0] - np.array([m[n] for n in model.marker_names])
-    model.calibration["static_residuals_mm"] = {n: round(float(np.linalg.norm(r)) * 1000, 3)
-                                    for n, r in zip(model.marker_names, res)}
-    return model
+    return warn
 
 
 def _half_width(subject: dict, side: str, joint: str, lateral: np.ndarray, medial_marker, radius: float,
