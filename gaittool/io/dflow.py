@@ -134,6 +134,61 @@ def _rate_from(frames: np.ndarray, times: np.ndarray) -> float:
     return float(round(rate)) if abs(rate - round(rate)) < 0.01 * rate else float(rate)
 
 
+def _markers(path: Path, comps: dict[str, dict[str, int]], column, T: int, three_d: bool) -> dict[str, np.ndarray]:
+    """Marker name -> (T, 3) m in the file's axes from its ``NAME.PosX/Y/Z`` columns (``comps``: name ->
+    axis -> column index; 2-D files get Z = 0); a frame written as all zeros is missing (NaN)."""
+    raw: dict[str, np.ndarray] = {}
+    need = "XYZ" if three_d else "XY"
+    for name, cj in comps.items():
+        miss = [a for a in need if a not in cj]
+        if miss:
+            raise InputError(path, f"has marker {name} without its {name}.Pos{miss[0]} column",
+                             "export all marker coordinates from D-Flow")
+        xyz = np.stack([column(cj[a]) if a in cj else np.zeros(T) for a in "XYZ"], axis=1)
+        written = np.stack([column(cj[a]) for a in "XYZ" if a in cj], axis=1)
+        xyz[np.all(written == 0.0, axis=1)] = np.nan
+        raw[name] = xyz
+    if not raw:
+        raise InputError(path, "has no NAME.PosX marker columns", "export the D-Flow mocap module with markers")
+    return raw
+
+
+def _plate(path: Path, name: str, cj: dict[str, int], column, T: int, three_d: bool, rate: float):
+    """One plate's ForcePlate (lab frame, Y up) from its ``NAME.ForX ... MomZ`` (and ``CopX..Z``) columns;
+    without COP columns the COP on the floor (y = 0) from the moments about the lab origin."""
+    req = ["ForX", "ForY", "ForZ", "MomX", "MomY", "MomZ"] if three_d else ["ForX", "ForY", "MomZ"]
+    miss = [k for k in req if k not in cj]
+    if miss:
+        raise InputError(path, f"has force plate {name} without its {name}.{miss[0]} column",
+                         "export all force and moment columns of the plate from D-Flow")
+    F = np.stack([_plate_column(column, cj, k, T) for k in ("ForX", "ForY", "ForZ")], axis=1)
+    M = np.stack([_plate_column(column, cj, k, T) for k in ("MomX", "MomY", "MomZ")], axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if all(f"Cop{a}" in cj for a in "XYZ"):
+            cop = np.stack([column(cj[f"Cop{a}"]) for a in "XYZ"], axis=1)
+        else:  # COP on the floor (y = 0) from moments about the lab origin: Mz = px Fy, Mx = -pz Fy
+            cop = np.stack([M[:, 2] / F[:, 1], np.zeros(T), -M[:, 0] / F[:, 1]], axis=1)
+    cop[~(np.abs(F[:, 1]) > 20.0)] = np.nan
+    T_free = M - np.cross(np.nan_to_num(cop), F)
+    return lab_force_plate(F, cop, T_free, analog_rate=rate, name=name, up_axis=1)
+
+
+def _record(path: Path, record, grid_t: np.ndarray) -> tuple[dict[str, np.ndarray], list[Event]]:
+    """Belt speeds on the mocap time grid and the events of the record-module file (``record``, else
+    ``record-module-NNN.txt`` beside a ``mocap-module-NNN.txt``); none without one."""
+    if record is None and "mocap-module" in path.name:
+        guess = path.with_name(path.name.replace("mocap-module", "record-module"))
+        record = guess if guess.is_file() else None
+    belts: dict[str, np.ndarray] = {}
+    events: list[Event] = []
+    if record is not None:
+        rec = read_dflow_record(record)
+        for key, v in rec.speeds.items():
+            belts[key] = np.interp(grid_t, rec.time, v)
+        events = [Event(label=lab, side="", time=float(t - grid_t[0]), method="file") for lab, t in rec.events]
+    return belts, events
+
+
 def read_dflow(
     path: str | Path,
     *,
@@ -200,19 +255,7 @@ def read_dflow(
             comps.setdefault(m.group("name"), {})[m.group("ax").upper()] = j
         elif (m := _PLATE.match(n)):
             plates_c.setdefault(m.group("name").upper(), {})[m.group("kind").capitalize() + m.group("ax").upper()] = j
-    raw: dict[str, np.ndarray] = {}
-    need = "XYZ" if three_d else "XY"
-    for name, cj in comps.items():
-        miss = [a for a in need if a not in cj]
-        if miss:
-            raise InputError(path, f"has marker {name} without its {name}.Pos{miss[0]} column",
-                             "export all marker coordinates from D-Flow")
-        xyz = np.stack([column(cj[a]) if a in cj else np.zeros(T) for a in "XYZ"], axis=1)
-        written = np.stack([column(cj[a]) for a in "XYZ" if a in cj], axis=1)
-        xyz[np.all(written == 0.0, axis=1)] = np.nan
-        raw[name] = xyz
-    if not raw:
-        raise InputError(path, "has no NAME.PosX marker columns", "export the D-Flow mocap module with markers")
+    raw = _markers(path, comps, column, T, three_d)
     twice = next((n for n in names if names.count(n) > 1 and _MARKER.match(n)), None)
     if twice is not None:
         raise InputError(path, f"has the column {twice} twice, so one marker was relabelled by mistake",
@@ -222,23 +265,7 @@ def read_dflow(
                                                 "metres (or divide the NAME.PosX/Y/Z columns by 1000)")
 
     markers, original = apply_label_map(raw, label_map)
-    plates = []
-    for name, cj in sorted(plates_c.items()):
-        req = ["ForX", "ForY", "ForZ", "MomX", "MomY", "MomZ"] if three_d else ["ForX", "ForY", "MomZ"]
-        miss = [k for k in req if k not in cj]
-        if miss:
-            raise InputError(path, f"has force plate {name} without its {name}.{miss[0]} column",
-                             "export all force and moment columns of the plate from D-Flow")
-        F = np.stack([_plate_column(column, cj, k, T) for k in ("ForX", "ForY", "ForZ")], axis=1)
-        M = np.stack([_plate_column(column, cj, k, T) for k in ("MomX", "MomY", "MomZ")], axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            if all(f"Cop{a}" in cj for a in "XYZ"):
-                cop = np.stack([column(cj[f"Cop{a}"]) for a in "XYZ"], axis=1)
-            else:  # COP on the floor (y = 0) from moments about the lab origin: Mz = px Fy, Mx = -pz Fy
-                cop = np.stack([M[:, 2] / F[:, 1], np.zeros(T), -M[:, 0] / F[:, 1]], axis=1)
-        cop[~(np.abs(F[:, 1]) > 20.0)] = np.nan
-        T_free = M - np.cross(np.nan_to_num(cop), F)
-        plates.append(lab_force_plate(F, cop, T_free, analog_rate=rate, name=name, up_axis=1))
+    plates = [_plate(path, name, cj, column, T, three_d, rate) for name, cj in sorted(plates_c.items())]
 
     info = canonical_frame(markers, vertical=vertical, forward=forward,
                            plate_corners=[p.corners for p in plates], screen_up="+Y", source=str(path))
@@ -246,16 +273,7 @@ def read_dflow(
     markers = {k: rotate(R, v) for k, v in markers.items()}
     plates = [rotate_plate(p, R) for p in plates]
 
-    if record is None and "mocap-module" in path.name:
-        guess = path.with_name(path.name.replace("mocap-module", "record-module"))
-        record = guess if guess.is_file() else None
-    belts: dict[str, np.ndarray] = {}
-    events: list[Event] = []
-    if record is not None:
-        rec = read_dflow_record(record)
-        for key, v in rec.speeds.items():
-            belts[key] = np.interp(grid_t, rec.time, v)
-        events = [Event(label=lab, side="", time=float(t - grid_t[0]), method="file") for lab, t in rec.events]
+    belts, events = _record(path, record, grid_t)
     return Trial(markers=markers, rate=rate, timestamps=grid_t, analog_rate=rate if plates else 0.0,
                  force_plates=tuple(plates), events=tuple(events), belt_speeds=belts, rotation=R,
                  source=str(path), source_hash=file_hash(path), original_labels=original)
