@@ -110,3 +110,26 @@ def test_the_rules_catch_a_breach():
     assert upward_imports(graph) == ["gaittool.io.probe -> gaittool.results.store"]
     pair = {"gaittool.gait.a": {"gaittool.gait.b"}, "gaittool.gait.b": {"gaittool.gait.a"}}
     assert find_circle(pair) == ["gaittool.gait.a", "gaittool.gait.b", "gaittool.gait.a"]
+
+
+MAX_FUNCTION_LINES = 120
+#: Being split on another branch (issue 20 §5: write_c3d, with the C3D writer's speed work); a name
+#: goes from here when its split is merged.
+BEING_SPLIT = {"gaittool.io.c3d.write_c3d"}
+
+
+def long_functions(limit: int = MAX_FUNCTION_LINES) -> dict[str, int]:
+    """``module.function`` -> its length in lines (decorators, docstring and body) for every function over ``limit``."""
+    out = {}
+    for p in sorted(PACKAGE.rglob("*.py")):
+        for node in ast.walk(ast.parse(p.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                first = min([node.lineno] + [d.lineno for d in node.decorator_list])
+                if node.end_lineno - first + 1 > limit:
+                    out[f"{module_name(p)}.{node.name}"] = node.end_lineno - first + 1
+    return out
+
+
+def test_no_function_runs_over_120_lines():
+    assert {k: v for k, v in long_functions().items() if k not in BEING_SPLIT} == {}
+
