@@ -38,6 +38,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from gaittool.errors import InputError
+from gaittool.io.labels import stand_in_warnings
 from gaittool.io.trial import Trial
 from gaittool.signal.butterworth import MAX_CUTOFF_HZ
 
@@ -533,7 +534,7 @@ def load_session(path: str | Path, *, ignore_toml: bool = False) -> Session:
         for key, e in estimates.items():
             subject[key] = e["value"]
             warns.append(e["warning"])
-        warns.extend(stand_in_warnings(static))
+        warns.extend(stand_in_warnings(static.original_labels))
     return Session(folder=folder.resolve(), config=config, subject=subject, conflicts=conflicts,
                    out_dir=(folder / OUTPUT_DIR).resolve(), notes=notes, warnings=warns, estimates=estimates,
                    static_trial=static, **roles)
@@ -577,15 +578,3 @@ def with_belt_speed(trial, config: SessionConfig):
     if v is None or trial.belt_speeds:
         return trial
     return replace(trial, belt_speeds={"belt": np.full(trial.n_frames, float(v))})
-
-
-def stand_in_warnings(trial) -> list[str]:
-    """One sentence per HBM marker taken from a stand-in label (e.g. the OpenSim toe tip for MT2)."""
-    from gaittool.io.labels import stand_in_note
-
-    out = []
-    for name, label in sorted(trial.original_labels.items()):
-        note = stand_in_note(label, name)
-        if note:
-            out.append(note)
-    return out

@@ -40,7 +40,7 @@ def _rel(folder: Path, p: Path) -> str:
 def session_toml_text(session, trial_infos: list[dict]) -> tuple[str, list[str]]:
     """The text of a commented session.toml for a loaded session, and the lines left to fill in.
 
-    ``trial_infos`` are :func:`gaittool.commands.inspect.inspect_trial` summaries of its trials.
+    ``trial_infos`` are :func:`gaittool.io.preflight.inspect_trial` summaries of its trials.
     """
     from gaittool._version import __version__
     from gaittool.io.labels import HBM_MARKERS, SACRAL_LABELS, strip_prefix
@@ -143,7 +143,7 @@ def register(app: typer.Typer) -> None:
         force: Annotated[bool, typer.Option("--force", help="Overwrite an existing session.toml.")] = False,
     ) -> None:
         """Write a commented session.toml from what the session's files hold (trials by role, subject, labels)."""
-        from gaittool.commands.inspect import inspect_trial
+        from gaittool.io.preflight import inspect_trial
         import numpy as np
 
         from gaittool.gait.parameters import estimate_belt_speed, is_treadmill

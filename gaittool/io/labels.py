@@ -217,6 +217,12 @@ def stand_in_note(label: str, name: str) -> str:
     return f"{name} is taken from {strip_prefix(label)}: {STAND_INS[hit[2]]}"
 
 
+def stand_in_warnings(original_labels: Mapping[str, str]) -> list[str]:
+    """One sentence per HBM marker taken from a stand-in label (e.g. the OpenSim toe tip for MT2);
+    ``original_labels`` is a Trial's HBM name -> file label."""
+    return [note for name, label in sorted(original_labels.items()) if (note := stand_in_note(label, name))]
+
+
 def marker_set_of(label: str) -> str:
     """Name of the built-in marker set an alias comes from (``""`` if unknown)."""
     hit = ALIASES.get(strip_prefix(label).upper())
