@@ -8,6 +8,5 @@ def true_runs(mask) -> list[tuple[int, int]]:
     """Half-open ``[(start, stop), ...]`` of the runs of True in a (T,) mask, in order.
 
     The edges are where diff([False, mask, False]) is +1 (start) or -1 (stop)."""
-    m = np.concatenate(([False], np.asarray(mask, bool).ravel(), [False])).astype(np.int8)
-    d = np.diff(m)
+    d = np.diff(np.concatenate(([0], np.asarray(mask, bool).ravel().astype(np.int8), [0])))
     return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist()))

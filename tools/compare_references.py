@@ -29,6 +29,7 @@ from gaittool.io.c3d import read_c3d_model_outputs
 from gaittool.kinematics.angles import q_to_clinical
 from gaittool.pipeline import calibrate_session, solve_session
 from gaittool.io.mot import read_storage
+from gaittool.runs import true_runs
 
 JOINTS = (("Hip", "HipFlex", 0), ("Hip", "HipAbAd", 1), ("Hip", "HipRot", 2), ("Knee", "KneeFlex", 0),
           ("Ankle", "AnkleFlex", 0))
@@ -243,8 +244,7 @@ def early_stance(shared: Path) -> list[str]:
         ref = read_c3d_model_outputs(walk_path)
         for s in "RL":
             loaded = np.abs(ref[f"{s}AnkleMoment"][:, 0]) > 50.0          # the reference's stance
-            edges = np.flatnonzero(np.diff(np.concatenate([[0], loaded.astype(int), [0]])))
-            for i0, i1 in zip(edges[::2], edges[1::2]):
+            for i0, i1 in true_runs(loaded):
                 if i1 - i0 < 20:
                     continue
                 early = slice(i0, i0 + int(0.2 * (i1 - i0)) + 1)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gaittool.runs import true_runs
 from gaittool.errors import InputError
 from gaittool.io.trial import Event
 from gaittool.data import GroundReactions
@@ -275,9 +276,8 @@ def plate_contacts(grf: GroundReactions, *, rate_hz: float, threshold_n: float =
         hi, lo = fz > threshold_n, fz < lo_level
         idx = np.maximum.accumulate(np.where(hi | lo, frames, -1))
         state = np.where(idx >= 0, hi[np.maximum(idx, 0)], False)
-        edges = np.diff(state.astype(np.int8), prepend=0, append=0)
-        firsts, lasts = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
-        for a, b in zip(firsts, lasts):  # loop over contacts
+        for a, stop in true_runs(state):  # loop over contacts
+            b = stop - 1                  # the contact's last frame
             above = np.flatnonzero(hi[a:b + 1]) + a
             k = above[-1]
             start = np.nan if a == 0 else (a - 1 + _crossing(fz[a - 1], fz[a], threshold_n)) / rate_hz
