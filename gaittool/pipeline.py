@@ -528,7 +528,7 @@ def report_session(session_dir: Session | str | Path, *, out_pdf: str | Path | N
         raise InputError(session.folder, "has no walking trial", "add one or name it in session.toml [trials] walking")
     progress("report", 0.0)
     tpl = load_template(template)
-    from gaittool.gait.normative import resolve_normative
+    from gaittool.gait.normative_import import resolve_normative
     norm = resolve_normative(normative)  # None: the shipped default set; "none": no normative data
     info = {"folder": str(session.folder), "name": session.folder.name,
             "subject": {k: v for k, v in session.subject.items()},

@@ -44,7 +44,8 @@ def register(app: typer.Typer) -> None:
         quiet: Quiet = False, verbose: Verbose = False,
     ):
         """Convert published normative data to gaittool's normative JSON format."""
-        from gaittool.gait.normative import import_normative, merge_normative, write_normative
+        from gaittool.gait.normative import merge_normative, write_normative
+        from gaittool.gait.normative_import import import_normative
 
         show = Output(quiet, verbose)
         norm = merge_normative(*[import_normative(f, condition=condition) for f in files], name=name)

@@ -39,7 +39,7 @@ def register(app: typer.Typer) -> None:
             raise InputError(out, "was given with several sessions", "drop -o (each report goes to its session) "
                              "or report one session at a time")
         load_template(template)  # a bad template or normative file fails before any stage runs
-        from gaittool.gait.normative import resolve_normative
+        from gaittool.gait.normative_import import resolve_normative
         resolve_normative(normative)
         done, failed = [], []
         for session in sessions:

@@ -27,7 +27,8 @@ from reportlab.lib.utils import simpleSplit
 from gaittool._version import __version__
 from gaittool.errors import InputError
 from gaittool.gait.indices import GPS_VARIABLES
-from gaittool.gait.normative import G, Normative, resolve_normative
+from gaittool.gait.normative import G, Normative
+from gaittool.gait.normative_import import resolve_normative
 from gaittool.io.atomic import atomic_path
 from gaittool.io.channel_labels import KINETIC_KINDS
 from gaittool.report import content, plots
@@ -658,7 +659,7 @@ def write_report(results: list, *, session: dict | None = None, template: str | 
     normative : Normative, path, "none" or None
         Normative data: None (default) the set shipped with gaittool
         (:func:`gaittool.gait.normative.load_default`), a Normative, a file (gaittool JSON or any form
-        :func:`gaittool.gait.normative.import_normative` reads), or ``"none"``: no normative data (the
+        :func:`gaittool.gait.normative_import.import_normative` reads), or ``"none"``: no normative data (the
         report says so and draws no bands).
     out_pdf : path
         Written atomically.

@@ -384,7 +384,7 @@ def normative_for_browse(option: str | os.PathLike | None):
     """The normative set the browser draws and flags with, from ``--normative FILE|none``.
 
     ``None`` (no option): gaittool's default set; ``"none"``: no normative data; anything else:
-    a file in any form :func:`gaittool.gait.normative.import_normative` reads. Called in the
+    a file in any form :func:`gaittool.gait.normative_import.import_normative` reads. Called in the
     load worker: importing ``gaittool.gait`` takes about a second.
 
     Raises
@@ -393,12 +393,13 @@ def normative_for_browse(option: str | os.PathLike | None):
         When the file cannot be read as normative data.
     """
     from gaittool.gait import normative as norm_module
+    from gaittool.gait.normative_import import import_normative
 
     if option is None:
         return norm_module.load_default()
     if str(option).strip().lower() == "none":
         return None
-    return norm_module.import_normative(Path(option).expanduser())
+    return import_normative(Path(option).expanduser())
 
 
 def describe_error(exc: BaseException) -> str:
