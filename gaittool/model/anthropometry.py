@@ -75,10 +75,36 @@ def _sex(sex: str) -> str:
 
 def segment_properties(segment: str, *, sex: str, body_mass: float, length: float,
                        proximal: np.ndarray, distal: np.ndarray) -> MassProperties:
-    """Mass properties of one de Leva segment between two endpoints in its own frame.
+    """Mass properties of one de Leva segment between two endpoints, in the segment's own frame.
 
-    m = mperc/100 * M (eq. 1); CM on the proximal->distal line at cmperc (eq. 2);
-    I = m L^2 diag(r_sag, r_trans, r_long)^2 / 100^2 (eq. 3), axes of the HBM segment frame.
+    Manual §4.6, equations (1)-(3)::
+
+        m    = mperc / 100 * M                                     (1)
+        r_CM = p + cmperc / 100 * (d - p)                          (2)
+        I    = m L^2 diag(r_sag, r_trans, r_long)^2 / 100^2        (3)
+
+    with mperc, cmperc and the radii of gyration r (% of L) from de Leva's Table 4 for ``sex``; the
+    radii are about the sagittal (X), transverse (Y) and longitudinal (Z) axes of the HBM segment frame.
+
+    Parameters
+    ----------
+    segment : str
+        A de Leva segment name (``"thigh"``, ``"shank"``, ``"foot"``, ``"upper_trunk"``, ...).
+    sex : str
+        ``"male"`` or ``"female"`` (``"m"``, ``"f"`` ... accepted).
+    body_mass : float, kg
+    length : float, m
+        The segment length L the radii are scaled by (joint centre to joint centre).
+    proximal, distal : (3,) float, m
+        The segment's endpoints in its own frame (the CM lies on the line between them).
+
+    Returns
+    -------
+    MassProperties
+        ``mass`` kg; ``com`` (3,) m in the segment frame; ``inertia`` (3, 3) kg·m² about the CM.
+
+    Source: de Leva P. (1996) Adjustments to Zatsiorsky-Seluyanov's segment inertia parameters.
+    J Biomech 29(9):1223-1230, Table 4.
     """
     mperc, cmperc, rs, rt, rl = DE_LEVA[_sex(sex)][segment]
     m = mperc / 100.0 * body_mass

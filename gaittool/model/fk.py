@@ -50,7 +50,36 @@ class Poses:
 
 
 def forward_kinematics(model: Model, q: np.ndarray) -> Poses:
-    """Segment rotations and origins for every frame of q (T, 21) (or one pose (21,))."""
+    """Segment rotations and origins for every frame of ``q`` (manual §4; the operations of ``model/skeleton.py``).
+
+    Walking the tree root first (DESIGN segment order, parents before children), each segment
+    starts from its parent's pose at its joint centre and applies its compiled operations to the
+    moving frame in order::
+
+        R_s = R_parent,   o_s = o_parent + R_parent d_s        (d_s: joint centre in the parent frame)
+        ("R", C):          R_s <- R_s C
+        ("t", v):          o_s <- o_s + R_s v
+        ("tq", a, j):      o_s <- o_s + (R_s a) q_j
+        ("q", a, j, c):    R_s <- R_s Rot(a, c q_j)             (Rodrigues; in place about a coordinate axis)
+
+    so that a point p fixed in segment s is at r = o_s + R_s p (manual §5.1, eq. 5). The world axis
+    R_s a and point o_s of every q-dependent operation are kept for the Jacobian (Murray, Li &
+    Sastry 1994, ch. 3: dr/dq_j = c (R_s a) x (r - o_s) for a rotation, R_s a for a translation).
+
+    Parameters
+    ----------
+    model : Model
+        The calibrated model (joint offsets and operations).
+    q : (T, 21) or (21,) float
+        Generalised coordinates, DESIGN DOF order: m for PelvisX..Z, rad otherwise.
+
+    Returns
+    -------
+    Poses
+        ``R`` (T, 9, 3, 3) segment -> world rotations; ``o`` (T, 9, 3) m segment origins (the joint
+        centres; for the feet the subtalar joint); ``ankle`` (T, 2, 3) m the ankle centres (R, L);
+        ``axes``, ``axis_w``, ``axis_o`` (T, K, 3) the K operations' world axes and points.
+    """
     q = np.atleast_2d(np.asarray(q, float))
     T = q.shape[0]
     S = len(SEGMENT_NAMES)

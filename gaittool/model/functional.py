@@ -64,7 +64,42 @@ def _moments(points: np.ndarray):
 
 def sphere_fit(points: np.ndarray, *, bias_compensated: bool = True, max_iter: int = 50,
                tol: float = 1e-9) -> SphereFit:
-    """Centre of rotation of markers moving on concentric spheres (module docstring)."""
+    """Centre of rotation of markers moving on concentric spheres (manual §3.2).
+
+    Halvorsen's (2003) bias-compensated least-squares centre, built on the linear fit of Gamage &
+    Lasenby (2002)::
+
+        c = 1/2 (sum_m (C_m - s2 I))^-1 sum_m (v_m - 2 s2 xbar_m)
+
+    with, per marker m, C_m = cov(x) (3, 3) m², v_m = cov(x, x^T x) (3,) m³, xbar_m = mean(x) (3,) m;
+    the noise variance s2 (m²) is the mean over markers of the variance of their distances to c,
+    re-estimated until c moves less than ``tol``. ``bias_compensated=False`` gives the plain linear
+    fit (s2 = 0), biased inward by the noise.
+
+    Parameters
+    ----------
+    points : (N, K, 3) float, m
+        N frames of K markers in the frame that holds the centre fixed (e.g. the pelvis frame);
+        a marker's NaN frames are ignored, a marker with fewer than 4 valid frames is left out.
+    bias_compensated : bool
+    max_iter : int;  tol : float, m
+        Iterations of the s2 estimate, and the step of c below which it stops.
+
+    Returns
+    -------
+    SphereFit
+        ``centre`` (3,) m; ``radii`` (K,) m, each marker's mean distance to it; ``sigma`` m, the
+        noise SD sqrt(s2); ``iterations``.
+
+    Raises
+    ------
+    InputError
+        When no marker has four valid frames.
+
+    Source: Halvorsen K. (2003) Bias compensated least squares estimate of the center of rotation.
+    J Biomech 36:999-1008; Gamage S.S.H.U., Lasenby J. (2002) New least squares solutions for
+    estimating the average centre of rotation and the axis of rotation. J Biomech 35:87-93.
+    """
     points = np.asarray(points, float)
     C, v, xbar = _moments(points)
     K = len(C)
