@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaittool.model.fk import forward_kinematics
+from gaittool.model.fk import forward_kinematics, segment_com
 from gaittool.dofs import N_DOF, SEGMENT, SEGMENT_NAMES, SEGMENT_PARENT
 from gaittool.model.rotations import cross
 from gaittool.model.skeleton import Model
@@ -79,7 +79,7 @@ def inverse_dynamics(model: Model, q: np.ndarray, qd: np.ndarray, qdd: np.ndarra
                 om = om + wq
         omega[:, s], alpha[:, s], acc_o[:, s] = om, al, _rigid(a, al, om, P.o[:, s] - pt)
     # inertial wrench of each segment about the world origin
-    c = P.o + np.einsum("tsij,sj->tsi", P.R, model.com)
+    c = segment_com(model, P)
     r_c = c - P.o
     a_c = acc_o + cross(alpha, r_c) + cross(omega, cross(omega, r_c))
     F = model.mass[None, :, None] * (a_c - gravity)
