@@ -508,7 +508,7 @@ def _report_is_current(session: Session, pdf: Path, template: str, normative) ->
 def report_session(session_dir: Session | str | Path, *, out_pdf: str | Path | None = None, template: str = "clinical",
                    normative: str | Path | None = None, force: bool = False, progress: Progress = _noop) -> Path:
     """Run every out-of-date stage of a session and write its PDF report."""
-    from gaittool.report.pdf import write_report
+    from gaittool.report.pdf import ReportSession, write_report
     from gaittool.report.template import load_template
     from gaittool.results.store import read_results
 
@@ -530,15 +530,15 @@ def report_session(session_dir: Session | str | Path, *, out_pdf: str | Path | N
     tpl = load_template(template)
     from gaittool.gait.normative_import import resolve_normative
     norm = resolve_normative(normative)  # None: the shipped default set; "none": no normative data
-    info = {"folder": str(session.folder), "name": session.folder.name,
-            "subject": {k: v for k, v in session.subject.items()},
-            "model": {"hip_method": model.calibration.get("methods", {}).get("hip"),
-                      "medial_markers": model.calibration.get("medial_markers"),
-                      "methods": model.calibration.get("methods", {}),
-                      "filter": f"{options.cutoff_hz:g} Hz {options.filter_mode} Butterworth (2nd order)",
-                      "warnings": model.calibration.get("warnings", []),
-                      "trial roles": model.calibration.get("session_notes", [])},
-            "conflicts": list(session.conflicts)}
+    info = ReportSession(
+        name=session.folder.name, folder=str(session.folder), subject=dict(session.subject),
+        model={"hip_method": model.calibration.get("methods", {}).get("hip"),
+               "medial_markers": model.calibration.get("medial_markers"),
+               "methods": model.calibration.get("methods", {}),
+               "filter": f"{options.cutoff_hz:g} Hz {options.filter_mode} Butterworth (2nd order)",
+               "warnings": model.calibration.get("warnings", []),
+               "trial roles": model.calibration.get("session_notes", [])},
+        conflicts=tuple(session.conflicts))
     out = Path(out_pdf) if out_pdf else default_report_path(session)
     if out_pdf is None and not force and _report_is_current(session, out, template, normative):
         progress("report up to date", 1.0)  # nothing changed: the PDF is left as it is

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import datetime as _dt
 import io
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import matplotlib
@@ -266,15 +268,47 @@ def _kv_rows(d: dict) -> list[list[str]]:
     return rows
 
 
-def _patient_fields(results: list, session: dict) -> dict:
+@dataclass(frozen=True)
+class ReportSession:
+    """What a report prints about its session beside the trials' results (the cover tables).
+
+    Attributes
+    ----------
+    name, folder : str
+        The session folder's name and path (Session table).
+    patient : dict
+        Patient fields (``name``, ``id``, ``birth_date``, ``diagnosis`` ...); they override the
+        results' header (Patient table).
+    subject : dict
+        ``mass`` kg, ``height`` m, ``sex``: printed under Patient where the patient fields lack them;
+        they override the results' sidecar subject.
+    session : dict
+        Further Session-table fields (``date``, ``examiner`` ...).
+    model : dict
+        Model and processing fields, added to the results' provenance options; its ``methods``
+        (the calibration's) say whether the trunk was tracked (else its panels read "not tracked").
+    conflicts : tuple of str
+        Subject values on which session.toml and the static trial disagree (Session table).
+    """
+
+    name: str = ""
+    folder: str = ""
+    patient: Mapping = field(default_factory=dict)
+    subject: Mapping = field(default_factory=dict)
+    session: Mapping = field(default_factory=dict)
+    model: Mapping = field(default_factory=dict)
+    conflicts: tuple[str, ...] = ()
+
+
+def _patient_fields(results: list, session: ReportSession) -> dict:
     fields = {}
     for tr in results:
         fields.update(tr.header.get("patient") or {})
-    fields.update(session.get("patient") or {})
+    fields.update(session.patient)
     subject = {}
     for tr in results:
         subject.update(tr.sidecar.get("subject") or {})
-    subject.update(session.get("subject") or {})
+    subject.update(session.subject)
     for key, unit, decimals in (("mass", "kg", 1), ("height", "m", 2), ("sex", "", None)):
         value = subject.get(key)
         if key in fields or value in (None, ""):
@@ -288,12 +322,12 @@ def _patient_fields(results: list, session: dict) -> dict:
     return fields
 
 
-def _model_fields(results: list, session: dict) -> dict:
+def _model_fields(results: list, session: ReportSession) -> dict:
     fields = {}
     for tr in results:
         prov = tr.sidecar.get("provenance") or {}
         fields.update(prov.get("options") or {})
-    fields.update(session.get("model") or {})
+    fields.update(session.model)
     versions = sorted({str((tr.sidecar.get("provenance") or {}).get("gaittool_version", "")) for tr in results} - {""})
     fields["software"] = f"gaittool {__version__}" + (f" (results: {', '.join(versions)})" if versions else "")
     return fields
@@ -302,7 +336,7 @@ def _model_fields(results: list, session: dict) -> dict:
 class _Builder:
     """Builds the story (flowables) of a report from a template."""
 
-    def __init__(self, results, session, template: Template, normative: Normative | None):
+    def __init__(self, results, session: ReportSession, template: Template, normative: Normative | None):
         self.results, self.session, self.template, self.norm = results, session, template, normative
         self.st = _styles()
         self.plots = _PagePlots()
@@ -324,10 +358,10 @@ class _Builder:
         return [self._heading("Patient"), _table(rows, [45 * mm, FRAME_W - 45 * mm], self.st, header=False)]
 
     def table_session(self):
-        fields = {k: self.session[k] for k in ("name", "folder") if self.session.get(k)}
-        fields.update(self.session.get("session") or {})
+        fields = {k: getattr(self.session, k) for k in ("name", "folder") if getattr(self.session, k)}
+        fields.update(self.session.session)
         fields.setdefault("trials", ", ".join(tr.name for tr in self.results))
-        for i, conflict in enumerate(self.session.get("conflicts") or (), start=1):
+        for i, conflict in enumerate(self.session.conflicts, start=1):
             fields[f"conflict {i}"] = conflict
         fields["report date"] = _dt.date.today().isoformat()
         fields["template"] = self.template.name
@@ -483,7 +517,7 @@ class _Builder:
     # ----- panels
     def _untracked(self) -> set[str]:
         """Base names of the DOFs the calibration did not solve (no trunk markers: the trunk)."""
-        methods = (self.session.get("model") or {}).get("methods") or {}
+        methods = self.session.model.get("methods") or {}
         trunk = str(methods.get("trunk", ""))
         return {"TrunkTilt", "TrunkFlex", "TrunkRot"} if trunk.startswith("not tracked") else set()
 
@@ -642,7 +676,7 @@ def _assemble(text: PdfReader, figures: dict) -> PdfWriter:
     return writer
 
 
-def write_report(results: list, *, session: dict | None = None, template: str | Path | Template = "clinical",
+def write_report(results: list, *, session: ReportSession | None = None, template: str | Path | Template = "clinical",
                  normative: Normative | str | Path | None = None, out_pdf: str | Path,
                  layout: list | None = None) -> Path:
     """Write the PDF report of a session's trials, laid out by ``template``; returns the PDF path.
@@ -651,9 +685,9 @@ def write_report(results: list, *, session: dict | None = None, template: str | 
     ----------
     results : list of :class:`gaittool.data.TrialResults`
         The session's walking trials (cycles and parameters are pooled over them).
-    session : dict, optional
-        ``{"patient": {...}, "session": {...}, "model": {...}}``: fields printed on the cover (patient
-        fields override the results' header; model options add to the results' provenance options).
+    session : ReportSession, optional
+        What the cover prints about the session beside the results (patient fields override the
+        results' header; model fields add to the results' provenance options).
     template : name, path or Template
         ``"clinical"`` (default), ``"summary"``, or a TOML file (docs/report.md).
     normative : Normative, path, "none" or None
@@ -669,7 +703,7 @@ def write_report(results: list, *, session: dict | None = None, template: str | 
     """
     if not results:
         raise InputError(out_pdf, "has no trial results to report", "solve the session's walking trials first")
-    session = session or {}
+    session = session or ReportSession()
     tmpl = load_template(template)
     norm = resolve_normative(normative)
     _register_fonts()

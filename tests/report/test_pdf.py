@@ -11,14 +11,14 @@ from pypdf import PdfReader
 
 from gaittool.errors import InputError
 from gaittool.gait.normative import NormCurve, Normative, NormRange
-from gaittool.report.pdf import write_report
+from gaittool.report.pdf import ReportSession, write_report
 from gaittool.report.template import load_template
 from tests.report.synthetic import CURVES, make_trial
 
-SESSION = {"patient": {"name": "Jane Testperson", "id": "P-00417", "birth_date": "1984-03-02",
-                       "diagnosis": "hemiplegia (left)"},
-           "session": {"date": "2026-12-01", "examiner": "Dr A. Smith"},
-           "model": {"hjc_method": "Harrington 2007", "medial_markers": True, "filter": "6 Hz zero-lag"}}
+SESSION = ReportSession(patient={"name": "Jane Testperson", "id": "P-00417", "birth_date": "1984-03-02",
+                                 "diagnosis": "hemiplegia (left)"},
+                        session={"date": "2026-12-01", "examiner": "Dr A. Smith"},
+                        model={"hjc_method": "Harrington 2007", "medial_markers": True, "filter": "6 Hz zero-lag"})
 #: Independent statement of how the report prints each parameter: (scale to display unit, decimals).
 PRINTED = {"walking_speed": (1, 2), "cadence": (1, 1), "stride_length": (1, 3), "step_length": (1, 3),
            "step_width": (1, 3), "stance_pct": (1, 1), "double_support_pct": (1, 1), "stride_time": (1, 3),
@@ -192,3 +192,19 @@ def test_missing_channels_say_no_data(tmp_path):
     text = _pages(write_report([t], template="summary", out_pdf=tmp_path / "r.pdf"))[1]
     assert "no angle data" in text
     assert "Hip flexion (n L 5, R 5)" in text
+
+
+def test_the_report_session_fields_reach_the_cover(tmp_path):
+    """Every ReportSession field the pipeline fills is printed: folder name and path, the subject's
+    mass where the patient fields lack it, the conflicts; a trunk the calibration did not track
+    blanks the trunk panels."""
+    info = ReportSession(name="v1", folder="/clinic/P-9/v1", patient={"name": "Ann Other"},
+                         subject={"mass": 61.24}, conflicts=("subject mass: session.toml says 61.24, the file 64",),
+                         model={"methods": {"trunk": "not tracked (no trunk markers): rigid, upright"}})
+    pdf = write_report([make_trial()], session=info, template="clinical", normative="none", out_pdf=tmp_path / "r.pdf")
+    pages = _pages(pdf)
+    cover = pages[0]
+    assert "Ann Other" in cover and "/clinic/P-9/v1" in cover and "v1" in cover
+    assert "61.2 kg" in cover
+    assert "session.toml says 61.24, the file 64" in cover
+    assert any("not tracked" in p for p in pages[1:])
