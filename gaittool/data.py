@@ -225,6 +225,32 @@ class Channel:
 
 
 @dataclass(frozen=True)
+class Provenance:
+    """Where a trial's results come from (the sidecar's ``provenance``; ``results/store.py`` writes and reads it).
+
+    Attributes
+    ----------
+    gaittool_version : str
+        The gaittool that wrote them ("" for a .mox without sidecar).
+    inputs : dict[str, str]
+        Path -> SHA-256 of every input file (the trial, the model file, session.toml).
+    options : dict
+        The options the results depend on (JSON-ready), compared by the up-to-date test.
+    model_file, model_sha256 : str or None
+        The subject model file and its SHA-256.
+    created : str
+        When they were written (ISO 8601, UTC).
+    """
+
+    gaittool_version: str = ""
+    inputs: dict = field(default_factory=dict)
+    options: dict = field(default_factory=dict)
+    model_file: str | None = None
+    model_sha256: str | None = None
+    created: str = ""
+
+
+@dataclass(frozen=True)
 class TrialResults:
     """Everything a results file (``TRIAL.mox`` + ``TRIAL.gaittool.json``) holds for one trial.
 
@@ -241,9 +267,11 @@ class TrialResults:
         JSON-ready: ``events`` (list of {label, side, time, method}), ``cycles`` (list of Cycle
         fields), ``parameters`` ({name: {side: [mean, sd, n]}}), ``quality`` (marker residuals,
         gaps, bridged frames, pelvis residuals, reserves, disagreements, notes), ``subject``
-        (mass, height, sex), ``provenance`` (gaittool version, input hashes, model file, options).
+        (mass, height, sex).
     path : str
         Path of the .mox file it was read from or written to ("" in memory).
+    provenance : Provenance
+        Version, input hashes, model file and options the results were made with.
     """
 
     name: str
@@ -251,6 +279,7 @@ class TrialResults:
     channels: dict
     sidecar: dict
     path: str = ""
+    provenance: Provenance = field(default_factory=Provenance)
 
 
 # ------------------------------------------------------------------------------------ stage cache

@@ -325,10 +325,9 @@ def _patient_fields(results: list, session: ReportSession) -> dict:
 def _model_fields(results: list, session: ReportSession) -> dict:
     fields = {}
     for tr in results:
-        prov = tr.sidecar.get("provenance") or {}
-        fields.update(prov.get("options") or {})
+        fields.update(tr.provenance.options)
     fields.update(session.model)
-    versions = sorted({str((tr.sidecar.get("provenance") or {}).get("gaittool_version", "")) for tr in results} - {""})
+    versions = sorted({tr.provenance.gaittool_version for tr in results} - {""})
     fields["software"] = f"gaittool {__version__}" + (f" (results: {', '.join(versions)})" if versions else "")
     return fields
 

@@ -31,13 +31,13 @@ from gaittool.io.mox import missing_runs, mox_bytes, read_mox, restore_missing
 from gaittool.dofs import DOF_NAMES
 from gaittool.dynamics.residuals import pelvis_residuals
 from gaittool.results.channels import channel_cycles
-from gaittool.data import Channel, Cycle, TrialResults
+from gaittool.data import Channel, Cycle, Provenance, TrialResults
 
 SIDECAR_SUFFIX = ".gaittool.json"
 SCHEMA_VERSION = 1
 FORMAT = "gaittool results sidecar"
-_OWN_KEYS = ("format", "schema_version", "header", "mox")
-SIDECAR_KEYS = ("events", "cycles", "parameters", "quality", "subject", "provenance")
+_OWN_KEYS = ("format", "schema_version", "header", "mox", "provenance")
+SIDECAR_KEYS = ("events", "cycles", "parameters", "quality", "subject")
 
 
 # ------------------------------------------------------------------------------------------- paths
@@ -92,7 +92,9 @@ def make_trial_results(name: str, header: Mapping, channels: Mapping[str, Channe
     """A :class:`TrialResults` with a complete header and sidecar skeleton.
 
     ``header`` gets ``nr_of_samples`` (longest time series); ``sidecar`` gets empty ``events``,
-    ``cycles``, ``parameters``, ``quality``, ``subject`` where absent and ``provenance.gaittool_version``.
+    ``cycles``, ``parameters``, ``quality``, ``subject`` where absent. Its ``provenance`` (a
+    :class:`Provenance`, or the sidecar's JSON form as :func:`make_sidecar` gives it) becomes
+    :attr:`TrialResults.provenance`, with this gaittool's version where it names none.
     Raises ValueError if a channel's key differs from its label.
     """
     for key, ch in channels.items():
@@ -103,8 +105,32 @@ def make_trial_results(name: str, header: Mapping, channels: Mapping[str, Channe
     side = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in sidecar.items()}
     for key in SIDECAR_KEYS:
         side.setdefault(key, [] if key in ("events", "cycles") else {})
-    side["provenance"].setdefault("gaittool_version", __version__)
-    return TrialResults(name=name, header=head, channels=dict(channels), sidecar=side)
+    prov = side.pop("provenance", None)
+    prov = prov if isinstance(prov, Provenance) else provenance_from_json(prov)
+    if not prov.gaittool_version:
+        prov = dataclasses.replace(prov, gaittool_version=__version__)
+    return TrialResults(name=name, header=head, channels=dict(channels), sidecar=side, provenance=prov)
+
+
+def provenance_to_json(prov: Provenance) -> dict:
+    """The sidecar's ``provenance`` object: ``gaittool_version``, ``inputs``, ``options``,
+    ``model_file`` ({``path``, ``sha256``} or null) and ``created``."""
+    return {"gaittool_version": prov.gaittool_version, "inputs": dict(prov.inputs), "options": jsonable(prov.options),
+            "model_file": {"path": prov.model_file, "sha256": prov.model_sha256} if prov.model_file else None,
+            "created": prov.created}
+
+
+def provenance_from_json(data) -> Provenance:
+    """A :class:`Provenance` from the sidecar's ``provenance`` object (missing or malformed parts empty)."""
+    data = data if isinstance(data, Mapping) else {}
+    model = data.get("model_file")
+    model = model if isinstance(model, Mapping) else {}
+    inputs, options = data.get("inputs"), data.get("options")
+    return Provenance(gaittool_version=str(data.get("gaittool_version") or ""),
+                      inputs=dict(inputs) if isinstance(inputs, Mapping) else {},
+                      options=dict(options) if isinstance(options, Mapping) else {},
+                      model_file=model.get("path"), model_sha256=model.get("sha256"),
+                      created=str(data.get("created") or ""))
 
 
 def make_sidecar(*, subject: Mapping, inputs: Mapping[str, str], options: Mapping, model_file: str | None = None,
@@ -121,7 +147,8 @@ def make_sidecar(*, subject: Mapping, inputs: Mapping[str, str], options: Mappin
 
     Returns
     -------
-    dict with ``events``, ``cycles``, ``parameters``, ``quality``, ``subject``, ``provenance``.
+    dict with ``events``, ``cycles``, ``parameters``, ``quality``, ``subject`` (JSON-ready) and
+    ``provenance`` (a :class:`Provenance`, for :func:`make_trial_results`).
     Quality: marker residuals (mm), bridged / missing frames per DOF, outliers, IK iterations,
     pelvis residuals (N, N·m, % body weight), reserve moments (N·m), event disagreements and notes.
     """
@@ -159,11 +186,11 @@ def make_sidecar(*, subject: Mapping, inputs: Mapping[str, str], options: Mappin
         parameters = {name: {s: jsonable(list(v)) for s, v in by_side.items()} for name, by_side in gait.parameters.items()}
         quality["event_disagreements"] = jsonable(gait.disagreements)
         quality["notes"] = list(gait.notes)
-    provenance = {"gaittool_version": __version__, "inputs": dict(inputs), "options": jsonable(options),
-                  "model_file": {"path": model_file, "sha256": model_sha256} if model_file else None,
-                  "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
-    return jsonable({"events": events, "cycles": cycles, "parameters": parameters, "quality": quality,
-                     "subject": dict(subject), "provenance": provenance})
+    provenance = Provenance(gaittool_version=__version__, inputs=dict(inputs), options=jsonable(options),
+                            model_file=model_file, model_sha256=model_sha256 if model_file else None,
+                            created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
+    return {**jsonable({"events": events, "cycles": cycles, "parameters": parameters, "quality": quality,
+                        "subject": dict(subject)}), "provenance": provenance}
 
 
 def _rms(x) -> float | None:
@@ -211,10 +238,10 @@ def write_results(out_dir: str | PathLike, results: TrialResults) -> Path:
                 entry["cycle_times"] = times[label]
         per_channel[label] = entry
     sidecar = {"format": FORMAT, "schema_version": SCHEMA_VERSION}
-    sidecar.update(jsonable(results.sidecar))
-    sidecar.setdefault("provenance", {})
-    if isinstance(sidecar["provenance"], dict):
-        sidecar["provenance"].setdefault("gaittool_version", __version__)
+    sidecar.update(jsonable({k: v for k, v in results.sidecar.items() if k not in _OWN_KEYS}))
+    prov = results.provenance
+    sidecar["provenance"] = provenance_to_json(prov if prov.gaittool_version else
+                                               dataclasses.replace(prov, gaittool_version=__version__))
     sidecar["header"] = jsonable(results.header)
     sidecar["mox"] = {"file": mox_path.name, "sha256": _sha256(data), "channels": per_channel}
     text = json.dumps(sidecar, indent=1, allow_nan=False, ensure_ascii=False).encode("utf-8")
@@ -268,7 +295,8 @@ def read_results(path: str | PathLike) -> TrialResults:
                                               kind=entry.get("kind", ch.kind))
     header_out = side.get("header") or header
     sidecar = {k: v for k, v in side.items() if k not in _OWN_KEYS}
-    return TrialResults(name=mox_path.stem, header=header_out, channels=restored, sidecar=sidecar, path=str(mox_path))
+    return TrialResults(name=mox_path.stem, header=header_out, channels=restored, sidecar=sidecar, path=str(mox_path),
+                        provenance=provenance_from_json(side.get("provenance")))
 
 
 # -------------------------------------------------------------------------------------- staleness
@@ -318,10 +346,10 @@ def is_stale(results_path: str | PathLike, *, inputs: Mapping[str, str], options
     recorded = (side.get("mox") or {}).get("sha256")
     if recorded != _sha256(mox_path.read_bytes()):
         return f"{mox_path.name} is not the file its sidecar was written with"
-    prov = side.get("provenance") or {}
-    if prov.get("gaittool_version") != __version__:
-        return f"made by gaittool {prov.get('gaittool_version')}, this is gaittool {__version__}"
-    old_inputs = {os.path.normpath(k): v for k, v in (prov.get("inputs") or {}).items()}
+    prov = provenance_from_json(side.get("provenance"))
+    if prov.gaittool_version != __version__:
+        return f"made by gaittool {prov.gaittool_version or None}, this is gaittool {__version__}"
+    old_inputs = {os.path.normpath(k): v for k, v in prov.inputs.items()}
     new_inputs = {os.path.normpath(k): v for k, v in inputs.items()}
     moved = set(old_inputs) != set(new_inputs) and sorted(old_inputs.values()) == sorted(new_inputs.values())
     if old_inputs != new_inputs and not moved:
@@ -332,7 +360,7 @@ def is_stale(results_path: str | PathLike, *, inputs: Mapping[str, str], options
                 return f"input {key} is no longer used"
             if old_inputs[key] != new_inputs[key]:
                 return f"input {key} has changed"
-    old_opts = json.loads(_norm_options(prov.get("options") or {}))
+    old_opts = json.loads(_norm_options(prov.options))
     new_opts = json.loads(_norm_options(options))
     if old_opts != new_opts:
         return "option " + _first_difference(old_opts, new_opts)

@@ -311,9 +311,7 @@ def _dof_base(dof: str) -> str:
 
 def _model_file(results: TrialResults, results_dir: Path | None) -> dict | None:
     """The subject model file (JSON) named by the results' provenance, or None."""
-    prov = results.sidecar.get("provenance") or {}
-    model = prov.get("model_file") if isinstance(prov, dict) else None
-    path = model.get("path") if isinstance(model, dict) else None
+    path = results.provenance.model_file
     if not path:
         return None
     candidates = [Path(path)]

@@ -316,16 +316,10 @@ def provenance_stale(results: TrialResults, session_dir: Path | None) -> str:
     """
     from gaittool._version import __version__
 
-    prov = results.sidecar.get("provenance") or {}
-    if not isinstance(prov, dict):
-        return ""
-    version = prov.get("gaittool_version")
+    version = results.provenance.gaittool_version
     if version and version != __version__:
         return f"written by gaittool {version}, this is gaittool {__version__}: re-run the report"
-    inputs = prov.get("inputs") or {}
-    if not isinstance(inputs, dict):
-        return ""
-    for name, digest in inputs.items():
+    for name, digest in results.provenance.inputs.items():
         if not isinstance(digest, str) or not digest:
             continue
         found = _find_input(Path(name), session_dir)

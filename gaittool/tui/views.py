@@ -633,9 +633,8 @@ def summary_lines(results: TrialResults) -> list[str]:
     parts = [f"{k} {_quality_value(v)}" for k, v in subject.items() if k in ("mass", "height", "sex")]
     if parts:
         lines.append("subject " + ", ".join(parts))
-    prov = sc.get("provenance") or {}
-    if prov.get("gaittool_version") or prov.get("version"):
-        lines.append(f"gaittool {prov.get('gaittool_version') or prov.get('version')}")
+    if results.provenance.gaittool_version:
+        lines.append(f"gaittool {results.provenance.gaittool_version}")
     return lines
 
 

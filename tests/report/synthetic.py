@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaittool.data import Channel, TrialResults
+from gaittool.data import Channel, Provenance, TrialResults
 from gaittool.gait.normative import MIRRORED_ON_LEFT
 from gaittool.report.content import channel_label
 from gaittool.report.template import GAIT2392_MUSCLES
@@ -118,9 +118,9 @@ def make_trial(name="Walk01", *, n_cycles=5, seed=0, n_invalid_kinetics=1, offse
     sidecar = {
         "events": events, "cycles": cycles, "parameters": params, "quality": quality,
         "subject": {"mass": 71.5, "height": 1.78, "sex": "M"},
-        "provenance": {"gaittool_version": "0.1.0", "options": {"hjc_method": "Harrington 2007",
-                                                              "medial_markers": True, "filter": "6 Hz zero-lag"}},
     }
     header = {"patient": patient or {"name": "Jane Testperson", "id": "P-00417", "birth_date": "1984-03-02"},
               "trial": {"name": name}, "walking_velocity": 1.2345, "nr_of_samples": 500}
-    return TrialResults(name=name, header=header, channels=channels, sidecar=sidecar)
+    return TrialResults(name=name, header=header, channels=channels, sidecar=sidecar,
+                        provenance=Provenance(gaittool_version="0.1.0", options={
+                            "hjc_method": "Harrington 2007", "medial_markers": True, "filter": "6 Hz zero-lag"}))

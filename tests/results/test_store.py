@@ -88,6 +88,10 @@ def test_sidecar_content(tmp_path, results):
     prov = side["provenance"]
     assert prov["gaittool_version"] == __version__ and prov["inputs"] == INPUTS and prov["options"] == OPTIONS
     assert prov["model_file"] == {"path": "session/S01.model.json", "sha256": "c" * 64}
+    back = read_results(tmp_path / "walk01").provenance          # the typed form, read back as written
+    assert back == results.provenance and back.model_file == "session/S01.model.json"
+    assert back.inputs == INPUTS and back.created == prov["created"] and "provenance" not in read_results(
+        tmp_path / "walk01").sidecar
     q = side["quality"]
     assert q["bridged_frames"]["RKneeFlex"] == 5 and q["missing_frames"]["RKneeFlex"] == 0
     assert q["marker_residuals_mm"]["LHEE"]["missing_frames"] == 4
@@ -193,7 +197,7 @@ def test_make_trial_results_checks_labels():
         make_trial_results("t", {}, {"wrong": ch}, {})
     tr = make_trial_results("t", {}, {ch.label: ch}, {})
     assert tr.header["nr_of_samples"] == 3 and tr.sidecar["events"] == [] and \
-        tr.sidecar["provenance"]["gaittool_version"] == __version__
+        tr.provenance.gaittool_version == __version__
 
 
 def test_non_integer_rate_is_kept_in_the_sidecar(tmp_path):

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from gaittool._version import __version__
-from gaittool.data import Channel, TrialResults
+from gaittool.data import Channel, Provenance, TrialResults
 from gaittool.io.channel_labels import angle_label, moment_label, parameter_label, power_label
 
 PCT = np.linspace(0.0, 100.0, 101)
@@ -107,11 +107,11 @@ def make_trial(name: str = "walk01", *, seed: int = 0, n_cycles: int = 5, stride
             "notes": ["plate 2 contact of R at 1.95 s is invalid: foot on two plates"],
         },
         "subject": {"mass": 72.0, "height": 1.78, "sex": "M"},
-        "provenance": {"gaittool_version": __version__, "inputs": {f"{name}.c3d": "sha256:0"}},
     }
     header = {"patient": {"name": "Synthetic", "id": "S01"}, "trial": {"name": name},
               "walking_velocity": 1.25, "nr_of_samples": T}
-    return TrialResults(name=name, header=header, channels=channels, sidecar=sidecar, path=path)
+    return TrialResults(name=name, header=header, channels=channels, sidecar=sidecar, path=path,
+                        provenance=Provenance(gaittool_version=__version__, inputs={f"{name}.c3d": "sha256:0"}))
 
 
 def make_normative():

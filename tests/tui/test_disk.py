@@ -9,6 +9,7 @@ import sys
 import threading
 import time
 import types
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -33,12 +34,13 @@ def write_session(root: Path, name: str, seeds=(1, 2), *, inputs: bool = True) -
         if inputs:
             content = b"not a real c3d " + trial.name.encode()
             (session / f"{trial.name}.c3d").write_bytes(content)
-            trial.sidecar["provenance"]["inputs"] = {f"{trial.name}.c3d": hashlib.sha256(content).hexdigest()}
+            trial = replace(trial, provenance=replace(trial.provenance, inputs={
+                f"{trial.name}.c3d": hashlib.sha256(content).hexdigest()}))
         old = time.time() - 100
         if inputs:
             os.utime(session / f"{trial.name}.c3d", (old, old))
         write_results(session / "gaittool", make_trial_results(trial.name, trial.header, trial.channels,
-                                                               trial.sidecar))
+                                                               {**trial.sidecar, "provenance": trial.provenance}))
     return session
 
 
@@ -86,13 +88,11 @@ def test_stale_when_input_is_newer_or_changed(tmp_path):
     assert tree.trials[1].stale == ""
     # provenance: an input recorded by hash whose contents changed (times untouched)
     results = read_results(session / "gaittool" / "walk02.mox")
-    recorded = dict(results.sidecar, provenance={"gaittool_version": results.sidecar["provenance"]["gaittool_version"],
-                                                 "inputs": {"walk02.c3d": "0" * 64}})
-    stale = provenance_stale(type(results)(results.name, results.header, results.channels, recorded), session)
+    recorded = replace(results, provenance=replace(results.provenance, inputs={"walk02.c3d": "0" * 64}))
+    stale = provenance_stale(recorded, session)
     assert stale.startswith("input walk02.c3d has changed")
-    other = dict(results.sidecar, provenance={"gaittool_version": "0.0.1"})
-    assert "written by gaittool 0.0.1" in provenance_stale(
-        type(results)(results.name, results.header, results.channels, other), session)
+    other = replace(results, provenance=replace(results.provenance, gaittool_version="0.0.1", inputs={}))
+    assert "written by gaittool 0.0.1" in provenance_stale(other, session)
 
 
 # ------------------------------------------------------------------------- on disk in the app

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from gaittool.data import Channel, TrialResults
+from gaittool.data import Channel, Provenance, TrialResults
 from gaittool.tui.channels import default_group, filter_groups, group_channels, strip_side, untracked_dofs
 from gaittool.tui.views import (STACKED_COLUMNS, build_curve, cycle_rows, event_rows, format_stat, parameter_rows,
                                 parameter_table, quality_label, quality_rows)
@@ -99,8 +99,8 @@ def test_a_dof_the_model_did_not_solve_is_not_tracked(tmp_path):
     assert untracked_dofs(TrialResults("t", {}, chans, {})) == {"TrunkTilt"}
     active = [not n.startswith("Trunk") for n in DOF_NAMES]
     (tmp_path / "S01.model.json").write_text(json.dumps({"dof_names": list(DOF_NAMES), "dof_active": active}))
-    sidecar = {"provenance": {"model_file": {"path": "/elsewhere/S01.model.json", "sha256": "0"}}}
-    tr = TrialResults("t", {}, chans, sidecar, path=str(tmp_path / "t.mox"))
+    tr = TrialResults("t", {}, chans, {}, path=str(tmp_path / "t.mox"),
+                      provenance=Provenance(model_file="/elsewhere/S01.model.json", model_sha256="0"))
     assert untracked_dofs(tr, tmp_path) == {"TrunkTilt", "TrunkFlex", "TrunkRot"}   # found by name
     groups = {g.key: g for g in group_channels(chans, untracked=untracked_dofs(tr, tmp_path))}
     assert not groups["angle:TrunkTilt"].tracked and groups["angle:PelvicTilt"].tracked
