@@ -1,11 +1,13 @@
 """The data passed between pipeline stages: frozen dataclasses of NumPy arrays.
 
-Every stage returns one of these and never mutates its input; the results writer
-(``results/write.py``, .mox + sidecar) and the report and TUI read them.
+Every stage returns one of these and never mutates its input; the results store
+(``results/store.py``, .mox + sidecar) writes them, and the report and TUI read them.
 Axis 0 is the frame (T). SI units inside (DESIGN.md §3).
 """
 from __future__ import annotations
 
+import json
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -223,6 +225,32 @@ class Channel:
 
 
 @dataclass(frozen=True)
+class Provenance:
+    """Where a trial's results come from (the sidecar's ``provenance``; ``results/store.py`` writes and reads it).
+
+    Attributes
+    ----------
+    gaittool_version : str
+        The gaittool that wrote them ("" for a .mox without sidecar).
+    inputs : dict[str, str]
+        Path -> SHA-256 of every input file (the trial, the model file, session.toml).
+    options : dict
+        The options the results depend on (JSON-ready), compared by the up-to-date test.
+    model_file, model_sha256 : str or None
+        The subject model file and its SHA-256.
+    created : str
+        When they were written (ISO 8601, UTC).
+    """
+
+    gaittool_version: str = ""
+    inputs: dict = field(default_factory=dict)
+    options: dict = field(default_factory=dict)
+    model_file: str | None = None
+    model_sha256: str | None = None
+    created: str = ""
+
+
+@dataclass(frozen=True)
 class TrialResults:
     """Everything a results file (``TRIAL.mox`` + ``TRIAL.gaittool.json``) holds for one trial.
 
@@ -239,9 +267,11 @@ class TrialResults:
         JSON-ready: ``events`` (list of {label, side, time, method}), ``cycles`` (list of Cycle
         fields), ``parameters`` ({name: {side: [mean, sd, n]}}), ``quality`` (marker residuals,
         gaps, bridged frames, pelvis residuals, reserves, disagreements, notes), ``subject``
-        (mass, height, sex), ``provenance`` (gaittool version, input hashes, model file, options).
+        (mass, height, sex).
     path : str
         Path of the .mox file it was read from or written to ("" in memory).
+    provenance : Provenance
+        Version, input hashes, model file and options the results were made with.
     """
 
     name: str
@@ -249,3 +279,57 @@ class TrialResults:
     channels: dict
     sidecar: dict
     path: str = ""
+    provenance: Provenance = field(default_factory=Provenance)
+
+
+# ------------------------------------------------------------------------------------ stage cache
+
+_KIN_ARRAYS = ("q", "qd", "qdd", "q_raw", "marker_residuals", "frame_rms", "dof_status", "iterations")
+
+
+def stage_arrays(kin: Kinematics, dyn: Dynamics | None = None, mus: MuscleResult | None = None) -> dict:
+    """The kinematics, dynamics and muscle stages of one trial as flat named arrays (one ``.npz``,
+    the pipeline's ``TRIAL.solve.npz``); :func:`stages_from_arrays` reads them back unchanged."""
+    arrays = {k: getattr(kin, k) for k in _KIN_ARRAYS if getattr(kin, k) is not None}
+    arrays["marker_labels"] = np.array(kin.marker_labels)
+    arrays["kin_meta"] = np.array(json.dumps({"rate": kin.rate, "cutoff_hz": kin.cutoff_hz, "filter_mode": kin.filter_mode,
+                                              "outliers": [list(o) for o in kin.outliers]}))
+    if dyn is not None:
+        arrays.update(tau=dyn.tau, power=dyn.power, dyn_meta=np.array(json.dumps({"mass": dyn.mass})))
+        arrays.update({f"load_{s}": v for s, v in dyn.foot_loads.items()})
+        arrays.update({f"valid_{s}": v for s, v in dyn.kinetics_valid.items()})
+    if mus is not None:
+        arrays["muscle_names"] = np.array(mus.names)
+        for s in mus.force:
+            arrays.update({f"force_{s}": mus.force[s], f"activation_{s}": mus.activation[s], f"reserve_{s}": mus.reserve[s]})
+        arrays["mus_meta"] = np.array(json.dumps({"muscle_dofs": {s: list(d) for s, d in mus.muscle_dofs.items()},
+                                                  "solver_paths": mus.solver_paths}))
+    return arrays
+
+
+def stages_from_arrays(arrays: Mapping, *, time: np.ndarray
+                       ) -> tuple[Kinematics, Dynamics | None, MuscleResult | None]:
+    """(Kinematics, Dynamics or None, MuscleResult or None) from :func:`stage_arrays`'s arrays;
+    ``time`` (T,) s is the trial's. Raises KeyError or ValueError for arrays of another layout."""
+    meta = json.loads(str(arrays["kin_meta"]))
+    kin = Kinematics(**{k: arrays[k] for k in _KIN_ARRAYS if k in arrays}, rate=meta["rate"], time=time,
+                     marker_labels=tuple(str(s) for s in arrays["marker_labels"]),
+                     outliers=tuple(tuple(o) for o in meta["outliers"]),
+                     cutoff_hz=meta["cutoff_hz"], filter_mode=meta["filter_mode"])
+    dyn = mus = None
+    if "tau" in arrays:
+        sides = [s for s in "RL" if f"valid_{s}" in arrays]
+        dyn = Dynamics(tau=arrays["tau"], power=arrays["power"],
+                       foot_loads={s: arrays[f"load_{s}"] for s in "RL" if f"load_{s}" in arrays},
+                       kinetics_valid={s: arrays[f"valid_{s}"] for s in sides},
+                       mass=json.loads(str(arrays["dyn_meta"]))["mass"])
+    if "muscle_names" in arrays:
+        m = json.loads(str(arrays["mus_meta"]))
+        sides = [s for s in "RL" if f"force_{s}" in arrays]
+        mus = MuscleResult(names=tuple(str(s) for s in arrays["muscle_names"]),
+                           force={s: arrays[f"force_{s}"] for s in sides},
+                           activation={s: arrays[f"activation_{s}"] for s in sides},
+                           reserve={s: arrays[f"reserve_{s}"] for s in sides},
+                           muscle_dofs={s: tuple(d) for s, d in m["muscle_dofs"].items()},
+                           solver_paths=m["solver_paths"])
+    return kin, dyn, mus

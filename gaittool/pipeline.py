@@ -26,7 +26,8 @@ from gaittool.io.read import read_trial
 from gaittool.io.plausibility import check_vertical_force
 from gaittool.io.trial import Trial, file_hash
 from gaittool.model.skeleton import Model
-from gaittool.data import Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult, TrialResults
+from gaittool.data import (Dynamics, GaitAnalysis, GroundReactions, Kinematics, MuscleResult, TrialResults,
+                           stage_arrays, stages_from_arrays)
 from gaittool.session import Session, load_session
 
 Progress = Callable[[str, float], None]
@@ -143,7 +144,7 @@ def calibrate_session(session: Session | str | Path, *, force: bool = False,
         except InputError:
             pass   # a damaged model file is simply recalibrated
     progress("calibrate", 0.0)
-    static = _read(session, session.static)
+    static = _static_trial(session)
     functional = None
     if session.config.options.hip_method == "functional" or session.functional_knee_left or session.functional_knee_right:
         hip_trials = {}
@@ -168,23 +169,29 @@ def calibrate_session(session: Session | str | Path, *, force: bool = False,
             segments = {**{m: a["segment"] for m, a in assignment.items()}, **explicit}
             model = calibrate_static(static, subject, functional=functional, extra_segments=segments,
                                      convention=convention)
-    model.calibration["inputs"] = inputs
-    model.calibration["options"] = options
-    model.calibration["functional"] = functional.report if functional else {}
-    model.calibration["conflicts"] = list(session.conflicts)
-    model.calibration["session_notes"] = list(session.notes)
-    model.calibration["extra_markers"] = assignment
-    model.calibration["subject_estimates"] = {k: {"value": e["value"], "method": e["method"]}
-                                              for k, e in session.estimates.items()}
-    model.calibration.setdefault("warnings", [])
-    model.calibration["warnings"] = list(session.warnings) + model.calibration["warnings"] + [
+    warned = list(session.warnings) + list(model.calibration.get("warnings", [])) + [
         f"extra marker {m}: {a['method']}" for m, a in assignment.items() if a["segment"] != a["static_segment"]]
     for w in caught:
-        if str(w.message) not in model.calibration["warnings"]:
-            model.calibration["warnings"].append(str(w.message))
+        if str(w.message) not in warned:
+            warned.append(str(w.message))
+    model = replace(model, calibration={
+        **model.calibration, "inputs": inputs, "options": options,
+        "functional": functional.report if functional else {}, "conflicts": list(session.conflicts),
+        "session_notes": list(session.notes), "extra_markers": assignment,
+        "subject_estimates": {k: {"value": e["value"], "method": e["method"]} for k, e in session.estimates.items()},
+        "warnings": warned})
     save_model(model, out)
     progress("calibrate", 1.0)
     return model, out, True
+
+
+def _static_trial(session: Session) -> Trial:
+    """The static trial as load_session read it (read once per run), else read now."""
+    from gaittool.session import with_belt_speed
+
+    if session.static_trial is not None and Path(session.static_trial.source) == Path(session.static):
+        return with_belt_speed(session.static_trial, session.config)
+    return _read(session, session.static)
 
 
 def _extra_marker_assignment(session: Session, model: Model, explicit: dict) -> dict:
@@ -217,80 +224,49 @@ def _cache_path(session: Session, trial_path: Path) -> Path:
 
 
 def _save_cache(path: Path, key: str, kin: Kinematics, dyn: Dynamics | None, mus: MuscleResult | None) -> None:
-    arrays = {"key": np.array(key), "q": kin.q, "qd": kin.qd, "qdd": kin.qdd, "q_raw": kin.q_raw,
-              "marker_residuals": kin.marker_residuals, "frame_rms": kin.frame_rms, "dof_status": kin.dof_status,
-              "iterations": kin.iterations, "marker_labels": np.array(kin.marker_labels),
-              "outliers": np.array(json.dumps([list(o) for o in kin.outliers])),
-              "kin_meta": np.array(json.dumps({"rate": kin.rate, "cutoff_hz": kin.cutoff_hz, "filter_mode": kin.filter_mode}))}
-    if dyn is not None:
-        arrays["tau"] = dyn.tau
-        for s in "RL":
-            if s in dyn.foot_loads:
-                arrays[f"load_{s}"] = dyn.foot_loads[s]
-            arrays[f"valid_{s}"] = dyn.kinetics_valid[s]
-    if mus is not None:
-        arrays["muscle_names"] = np.array(mus.names)
-        for s in "RL":
-            arrays[f"force_{s}"] = mus.force[s]
-            arrays[f"activation_{s}"] = mus.activation[s]
-            arrays[f"reserve_{s}"] = mus.reserve[s]
     with atomic_path(path, suffix=".npz") as tmp:
-        np.savez_compressed(tmp, **arrays)
+        np.savez_compressed(tmp, key=np.array(key), **stage_arrays(kin, dyn, mus))
 
 
-def _load_cache(path: Path, key: str, trial: Trial, mass: float):
+def _load_cache(path: Path, key: str, trial: Trial):
     """(Kinematics, Dynamics|None, MuscleResult|None) from the cache, or None when stale/absent."""
     if not path.is_file():
         return None
     try:
-        z = np.load(path, allow_pickle=False)
-        if str(z["key"]) != key:
-            return None
-        meta = json.loads(str(z["kin_meta"]))
-        kin = Kinematics(q=z["q"], qd=z["qd"], qdd=z["qdd"], rate=meta["rate"], time=trial.time, q_raw=z["q_raw"],
-                         marker_labels=tuple(str(s) for s in z["marker_labels"]),
-                         marker_residuals=z["marker_residuals"], frame_rms=z["frame_rms"], dof_status=z["dof_status"],
-                         outliers=tuple(tuple(o) for o in json.loads(str(z["outliers"]))), iterations=z["iterations"],
-                         cutoff_hz=meta["cutoff_hz"], filter_mode=meta["filter_mode"])
-        dyn = mus = None
-        if "tau" in z:
-            qd = kin.qd
-            power = z["tau"] * qd
-            power[:, :6] = np.nan
-            dyn = Dynamics(tau=z["tau"], power=power,
-                           foot_loads={s: z[f"load_{s}"] for s in "RL" if f"load_{s}" in z},
-                           kinetics_valid={s: z[f"valid_{s}"] for s in "RL"}, mass=mass)
-        if "muscle_names" in z:
-            from gaittool.dofs import MUSCLE_DOFS
-            mus = MuscleResult(names=tuple(str(s) for s in z["muscle_names"]),
-                               force={s: z[f"force_{s}"] for s in "RL"}, activation={s: z[f"activation_{s}"] for s in "RL"},
-                               reserve={s: z[f"reserve_{s}"] for s in "RL"}, muscle_dofs=dict(MUSCLE_DOFS))
-        return kin, dyn, mus
-    except (OSError, KeyError, ValueError):
+        with np.load(path, allow_pickle=False) as z:
+            if str(z["key"]) != key:
+                return None
+            return stages_from_arrays({k: z[k] for k in z.files}, time=trial.time)
+    except (OSError, KeyError, ValueError, TypeError):
         return None
 
 
 def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Path, *,
-                options: SolveOptions, force: bool = False, progress: Progress = _noop) -> TrialOutputs:
+                options: SolveOptions, force: bool = False, progress: Progress = _noop,
+                shared_inputs: dict[str, str] | None = None) -> TrialOutputs:
     """Solve one walking trial and write its results (module docstring).
 
     Kinematics, dynamics and muscles are reused from ``TRIAL.solve.npz`` when its key (input
-    hashes, options, version) matches; plates, events and the results files are always redone."""
+    hashes, options, version) matches; plates, events and the results files are always redone.
+    ``shared_inputs`` (:func:`shared_inputs`) are the model file's and session.toml's hashes, taken
+    once per run by the caller that solves several trials; hashed here when None."""
     from gaittool.gait.parameters import analyse_gait
 
     name = Path(trial_path).stem
     progress(f"{name}: read", 0.0)
     trial = _read(session, trial_path)
-    inputs = _trial_inputs(session, trial_path, model_file, trial_hash=trial.source_hash)
+    shared = shared_inputs if shared_inputs is not None else shared_inputs_of(session, model_file)
+    inputs = _trial_inputs(trial_path, shared, trial_hash=trial.source_hash)
     model_hash = inputs[str(model_file)]
     solve_key = json.dumps({"inputs": inputs, "cutoff": options.cutoff_hz, "mode": options.filter_mode,
                             "muscles": options.muscles, "belt": options.assign_plates_by_belt,
                             "threshold": options.threshold_n, "version": __version__}, sort_keys=True)
     cache = _cache_path(session, trial_path)
-    grf = _plate_loads(session, trial, options)
+    treadmill = trial_on_treadmill(session, trial)
+    grf = _plate_loads(trial, options, treadmill=treadmill)
     if grf is not None:
         check_vertical_force(grf.force[..., 2], trial.source, plate_names=grf.plate_names, mass=model.body_mass)
-    cached = None if force else _load_cache(cache, solve_key, trial, model.body_mass)
+    cached = None if force else _load_cache(cache, solve_key, trial)
     if cached is not None:
         kin, dyn, mus = cached
     else:
@@ -299,7 +275,7 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
     progress(f"{name}: events", 0.0)
     # cycle kinetics validity comes from the clean plate contacts of each stance (gait/parameters)
     gait = analyse_gait(trial, grf=grf, kinematics=kin, use_file_events=options.use_file_events,
-                        threshold_n=options.threshold_n)
+                        threshold_n=options.threshold_n, treadmill=treadmill)
     results = _trial_results(session, model, model_file, model_hash, trial, name, inputs, options,
                              kin, grf, dyn, mus, gait)
     from gaittool.results.store import write_results
@@ -309,28 +285,42 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
     return TrialOutputs(trial, kin, grf, dyn, mus, gait, results, path)
 
 
-def _trial_inputs(session: Session, trial_path: Path, model_file: Path, *, trial_hash: str = "") -> dict[str, str]:
-    """Path -> SHA-256 of what a trial's results depend on: the trial, the model file, session.toml."""
-    inputs = {str(trial_path): trial_hash or file_hash(trial_path), str(model_file): file_hash(model_file)}
+def shared_inputs_of(session: Session, model_file: Path) -> dict[str, str]:
+    """Path -> SHA-256 of what every walking trial's results depend on beside the trial itself: the
+    model file and session.toml. Taken once per run, not once per trial."""
+    inputs = {str(model_file): file_hash(model_file)}
     toml = session.folder / "session.toml"
     if toml.is_file():
         inputs[str(toml)] = file_hash(toml)
     return inputs
 
 
-def _plate_loads(session: Session, trial: Trial, options: SolveOptions) -> GroundReactions | None:
+def _trial_inputs(trial_path: Path, shared: dict[str, str], *, trial_hash: str = "") -> dict[str, str]:
+    """Path -> SHA-256 of what a trial's results depend on: the trial, then the model file and
+    session.toml (:func:`shared_inputs_of`)."""
+    return {str(trial_path): trial_hash or file_hash(trial_path), **shared}
+
+
+def trial_on_treadmill(session: Session, trial: Trial) -> bool:
+    """Whether a trial is on a treadmill: session.toml ``[treadmill] enabled`` where it says, else
+    :func:`gaittool.gait.parameters.is_treadmill` (belt speeds, or a pelvis that stays put while the
+    heels move). Decided once per trial: the plate assignment and the gait analysis both take it."""
+    from gaittool.gait.parameters import is_treadmill
+
+    if session.config.treadmill.enabled is not None:
+        return bool(session.config.treadmill.enabled)
+    return is_treadmill(trial.markers, rate_hz=trial.rate, belt_speeds=trial.belt_speeds)
+
+
+def _plate_loads(trial: Trial, options: SolveOptions, *, treadmill: bool) -> GroundReactions | None:
     """The trial's ground reactions, or None without plates. On a split-belt treadmill each belt's
     outline spans the walking area of both feet, so the marker-based two-feet / off-edge checks
     would flag every contact: there the plates are assigned by belt alone."""
     from gaittool.dynamics.forceplates import ground_reactions
-    from gaittool.gait.parameters import is_treadmill
 
     if not trial.force_plates:
         return None
-    treadmill = session.config.treadmill.enabled
-    if treadmill is None:
-        treadmill = is_treadmill(trial.markers, rate_hz=trial.rate, belt_speeds=trial.belt_speeds)
-    by_belt = options.assign_plates_by_belt and bool(treadmill)
+    by_belt = options.assign_plates_by_belt and treadmill
     return ground_reactions(trial, foot_points=None if by_belt else _foot_points(trial),
                             cutoff_hz=options.cutoff_hz, threshold_n=options.threshold_n,
                             filter_mode=options.filter_mode, assign_by_belt=by_belt)
@@ -363,6 +353,7 @@ def _solve_arrays(model: Model, trial: Trial, grf: GroundReactions | None, optio
 def _trial_results(session, model, model_file, model_hash, trial, name, inputs, options,
                    kin, grf, dyn, mus, gait) -> TrialResults:
     """Channels, sidecar and header of one trial's results."""
+    from gaittool.dynamics.residuals import measured_frames, pelvis_residuals
     from gaittool.gait.parameters import foot_progression
     from gaittool.gait.stability import stability_parameters
     from gaittool.results.channels import build_channels
@@ -382,7 +373,8 @@ def _trial_results(session, model, model_file, model_hash, trial, name, inputs, 
     sidecar["stability"] = {"leg_length_m": balance.leg_length, "omega0_per_s": balance.omega0,
                             "belt_frame": bool(trial.belt_speeds), "per_cycle": balance.per_cycle}
     if dyn is not None:
-        sidecar["quality"]["pelvis_residuals_measured_frames"] = _measured_residuals(kin, dyn, gait)
+        sidecar["quality"]["pelvis_residuals_measured_frames"] = pelvis_residuals(
+            dyn.tau, dyn.mass, measured_frames(kin.time, gait.cycles))
     if mus is not None:
         sidecar["quality"]["muscle_solver_paths"] = dict(mus.solver_paths)
     speed = gait.parameters.get("walking_speed", {}).get("", [None])[0]
@@ -410,29 +402,6 @@ def _result_options(model: Model, options: SolveOptions) -> dict:
     return opts
 
 
-def measured_frames(time: np.ndarray, cycles) -> np.ndarray:
-    """(T,) bool: frames whose every external load was measured, i.e. inside a gait cycle with valid
-    kinetics on both sides (overground, a foot on the floor beside the plates is not measured)."""
-    ok = {s: np.zeros(len(time), bool) for s in "RL"}
-    for c in cycles:
-        if c.valid_kinetics:
-            ok[c.side] |= (time >= c.start) & (time <= c.end)
-    return ok["R"] & ok["L"]
-
-
-def _measured_residuals(kin: Kinematics, dyn: Dynamics, gait: GaitAnalysis) -> dict:
-    """Pelvis residuals over the frames whose every external load was measured (measured_frames)."""
-    frames = measured_frames(kin.time, gait.cycles)
-    if not frames.any():
-        return {"frames": 0, "note": "no frame has every external load measured (both feet on plates or in swing)"}
-    F = np.linalg.norm(dyn.tau[frames, :3], axis=1)
-    M = np.linalg.norm(dyn.tau[frames, 3:6], axis=1)
-    weight = dyn.mass * 9.81
-    return {"frames": int(frames.sum()), "force_rms_N": float(np.sqrt(np.nanmean(F ** 2))),
-            "force_max_N": float(np.nanmax(F)), "force_rms_percent_bw": float(100 * np.sqrt(np.nanmean(F ** 2)) / weight),
-            "moment_rms_Nm": float(np.sqrt(np.nanmean(M ** 2))), "moment_max_Nm": float(np.nanmax(M))}
-
-
 def solve_session(session: Session | str | Path, *, force: bool = False, options: SolveOptions | None = None,
                   trials: list[Path] | None = None, progress: Progress = _noop) -> list[TrialOutputs]:
     """Calibrate (if stale) and solve every walking trial of a session."""
@@ -442,7 +411,9 @@ def solve_session(session: Session | str | Path, *, force: bool = False, options
     todo = trials or list(session.walking)
     if not todo:
         raise InputError(session.folder, "has no walking trial", "add one or name it in session.toml [trials] walking")
-    return [solve_trial(session, model, mfile, Path(p), options=options, force=force, progress=progress) for p in todo]
+    shared = shared_inputs_of(session, mfile)
+    return [solve_trial(session, model, mfile, Path(p), options=options, force=force, progress=progress,
+                        shared_inputs=shared) for p in todo]
 
 
 def results_paths(session: Session) -> list[Path]:
@@ -450,25 +421,36 @@ def results_paths(session: Session) -> list[Path]:
     return [session.out_dir / f"{Path(p).stem}.mox" for p in session.walking]
 
 
+def trials_up_to_date(session: Session, options: SolveOptions, trials=None) -> dict[Path, bool]:
+    """For each walking trial (or each of ``trials``), whether its results exist and were made from the
+    current inputs and options. The model file and the session's hashes are read once for all of them."""
+    from gaittool.model.modelfile import load_model
+    from gaittool.results.store import is_stale
+
+    todo = [Path(p) for p in (session.walking if trials is None else trials)]
+    mfile = model_path(session)
+    try:
+        model = load_model(mfile) if mfile.is_file() else None
+    except InputError:
+        model = None
+    if model is None or model.calibration.get("inputs") != _calibration_inputs(session):
+        return {p: False for p in todo}
+    shared = shared_inputs_of(session, mfile)
+    opts = _result_options(model, options)
+
+    def current(p: Path) -> bool:
+        mox = session.out_dir / f"{p.stem}.mox"
+        try:
+            return mox.is_file() and not is_stale(mox, inputs=_trial_inputs(p, shared), options=opts)
+        except InputError:
+            return False
+
+    return {p: current(p) for p in todo}
+
+
 def trial_is_up_to_date(session: Session, trial_path: Path, options: SolveOptions) -> bool:
     """Whether a trial's results exist and were made from the current inputs and options."""
-    from gaittool.results.store import is_stale
-    mox = session.out_dir / f"{Path(trial_path).stem}.mox"
-    mfile = model_path(session)
-    if not mox.is_file() or not mfile.is_file():
-        return False
-    from gaittool.model.modelfile import load_model
-    try:
-        model = load_model(mfile)
-    except InputError:
-        return False
-    if model.calibration.get("inputs") != _calibration_inputs(session):
-        return False
-    try:
-        return not is_stale(mox, inputs=_trial_inputs(session, trial_path, mfile),
-                            options=_result_options(model, options))
-    except InputError:
-        return False
+    return trials_up_to_date(session, options, [trial_path])[Path(trial_path)]
 
 
 def default_report_path(session: Session) -> Path:
@@ -500,18 +482,17 @@ def _stamp_path(pdf: Path) -> Path:
     return pdf.with_suffix(".json")
 
 
-def session_is_up_to_date(session_dir: str | Path, *, template: str = "clinical",
+def session_is_up_to_date(session_dir: Session | str | Path, *, template: str = "clinical",
                           normative: str | Path | None = None) -> bool:
     """Whether the session's default report exists and was made from the current stages, template and normative data."""
     try:
-        session = load_session(session_dir)
+        session = session_dir if isinstance(session_dir, Session) else load_session(session_dir)
     except GaitError:
         return False
     pdf = default_report_path(session)
     if not pdf.is_file() or not session.walking:
         return False
-    options = session_options(session)
-    if not all(trial_is_up_to_date(session, p, options) for p in session.walking):
+    if not all(trials_up_to_date(session, session_options(session)).values()):
         return False
     return _report_is_current(session, pdf, template, normative)
 
@@ -524,38 +505,40 @@ def _report_is_current(session: Session, pdf: Path, template: str, normative) ->
     return pdf.is_file() and stored == _report_stamp(session, template, normative)
 
 
-def report_session(session_dir: str | Path, *, out_pdf: str | Path | None = None, template: str = "clinical",
+def report_session(session_dir: Session | str | Path, *, out_pdf: str | Path | None = None, template: str = "clinical",
                    normative: str | Path | None = None, force: bool = False, progress: Progress = _noop) -> Path:
     """Run every out-of-date stage of a session and write its PDF report."""
-    from gaittool.report.pdf import write_report
+    from gaittool.report.pdf import ReportSession, write_report
     from gaittool.report.template import load_template
     from gaittool.results.store import read_results
 
-    session = load_session(session_dir)
+    session = session_dir if isinstance(session_dir, Session) else load_session(session_dir)
     options = session_options(session)
     model, mfile, _ = calibrate_session(session, force=force, progress=progress)
+    current = {} if force else trials_up_to_date(session, options)
+    shared = shared_inputs_of(session, mfile)
     results = []
     for p in session.walking:
-        if not force and trial_is_up_to_date(session, p, options):
+        if current.get(Path(p)):
             results.append(read_results(session.out_dir / f"{Path(p).stem}.mox"))
         else:
             results.append(solve_trial(session, model, mfile, Path(p), options=options, force=force,
-                                       progress=progress).results)
+                                       progress=progress, shared_inputs=shared).results)
     if not results:
         raise InputError(session.folder, "has no walking trial", "add one or name it in session.toml [trials] walking")
     progress("report", 0.0)
     tpl = load_template(template)
-    from gaittool.gait.normative import resolve_normative
+    from gaittool.gait.normative_import import resolve_normative
     norm = resolve_normative(normative)  # None: the shipped default set; "none": no normative data
-    info = {"folder": str(session.folder), "name": session.folder.name,
-            "subject": {k: v for k, v in session.subject.items()},
-            "model": {"hip_method": model.calibration.get("methods", {}).get("hip"),
-                      "medial_markers": model.calibration.get("medial_markers"),
-                      "methods": model.calibration.get("methods", {}),
-                      "filter": f"{options.cutoff_hz:g} Hz {options.filter_mode} Butterworth (2nd order)",
-                      "warnings": model.calibration.get("warnings", []),
-                      "trial roles": model.calibration.get("session_notes", [])},
-            "conflicts": list(session.conflicts)}
+    info = ReportSession(
+        name=session.folder.name, folder=str(session.folder), subject=dict(session.subject),
+        model={"hip_method": model.calibration.get("methods", {}).get("hip"),
+               "medial_markers": model.calibration.get("medial_markers"),
+               "methods": model.calibration.get("methods", {}),
+               "filter": f"{options.cutoff_hz:g} Hz {options.filter_mode} Butterworth (2nd order)",
+               "warnings": model.calibration.get("warnings", []),
+               "trial roles": model.calibration.get("session_notes", [])},
+        conflicts=tuple(session.conflicts))
     out = Path(out_pdf) if out_pdf else default_report_path(session)
     if out_pdf is None and not force and _report_is_current(session, out, template, normative):
         progress("report up to date", 1.0)  # nothing changed: the PDF is left as it is

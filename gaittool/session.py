@@ -38,6 +38,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from gaittool.errors import InputError
+from gaittool.io.labels import stand_in_warnings
+from gaittool.io.trial import Trial
 from gaittool.signal.butterworth import MAX_CUTOFF_HZ
 
 SESSION_FILE = "session.toml"
@@ -307,6 +309,9 @@ class Session:
     plates), and stand-in markers; they go into the model's calibration warnings and the report."""
     estimates: dict = field(default_factory=dict)
     """Estimated subject values: ``{key: {"value": ..., "method": ...}}``."""
+    static_trial: Trial | None = field(default=None, repr=False, compare=False)
+    """The static trial as read to fill in the subject (session labels and frame, the file's belt
+    speed only): read once per run, calibration uses the same read."""
 
     @property
     def trials(self) -> tuple[Path, ...]:
@@ -509,6 +514,7 @@ def load_session(path: str | Path, *, ignore_toml: bool = False) -> Session:
     conflicts: list[str] = []
     warns: list[str] = []
     estimates: dict = {}
+    static = None
     if roles["static"] is not None:
         from gaittool.io.read import read_trial
 
@@ -528,9 +534,10 @@ def load_session(path: str | Path, *, ignore_toml: bool = False) -> Session:
         for key, e in estimates.items():
             subject[key] = e["value"]
             warns.append(e["warning"])
-        warns.extend(stand_in_warnings(static))
+        warns.extend(stand_in_warnings(static.original_labels))
     return Session(folder=folder.resolve(), config=config, subject=subject, conflicts=conflicts,
-                   out_dir=(folder / OUTPUT_DIR).resolve(), notes=notes, warnings=warns, estimates=estimates, **roles)
+                   out_dir=(folder / OUTPUT_DIR).resolve(), notes=notes, warnings=warns, estimates=estimates,
+                   static_trial=static, **roles)
 
 
 def estimate_subject(static, subject: dict) -> dict:
@@ -571,15 +578,3 @@ def with_belt_speed(trial, config: SessionConfig):
     if v is None or trial.belt_speeds:
         return trial
     return replace(trial, belt_speeds={"belt": np.full(trial.n_frames, float(v))})
-
-
-def stand_in_warnings(trial) -> list[str]:
-    """One sentence per HBM marker taken from a stand-in label (e.g. the OpenSim toe tip for MT2)."""
-    from gaittool.io.labels import stand_in_note
-
-    out = []
-    for name, label in sorted(trial.original_labels.items()):
-        note = stand_in_note(label, name)
-        if note:
-            out.append(note)
-    return out

@@ -316,16 +316,10 @@ def provenance_stale(results: TrialResults, session_dir: Path | None) -> str:
     """
     from gaittool._version import __version__
 
-    prov = results.sidecar.get("provenance") or {}
-    if not isinstance(prov, dict):
-        return ""
-    version = prov.get("gaittool_version")
+    version = results.provenance.gaittool_version
     if version and version != __version__:
         return f"written by gaittool {version}, this is gaittool {__version__}: re-run the report"
-    inputs = prov.get("inputs") or {}
-    if not isinstance(inputs, dict):
-        return ""
-    for name, digest in inputs.items():
+    for name, digest in results.provenance.inputs.items():
         if not isinstance(digest, str) or not digest:
             continue
         found = _find_input(Path(name), session_dir)
@@ -345,8 +339,9 @@ def pipeline_stale(session_dir: Path | None, trial_name: str, cache: dict) -> st
 
     Uses :func:`gaittool.pipeline.trial_is_up_to_date` (input and model hashes, options, version)
     for the walking trial named ``trial_name`` of the session; a folder the pipeline cannot load
-    as a session, or a trial it does not list as walking, is not judged (""). ``cache`` keeps the
-    loaded session per folder across the trials of one scan.
+    as a session, or a trial it does not list as walking, is not judged (""). ``cache`` keeps, per
+    folder, the verdict on every walking trial across the trials of one scan (the session, its
+    model and its hashes are read once).
     """
     if session_dir is None or not session_dir.is_dir():
         return ""
@@ -356,16 +351,13 @@ def pipeline_stale(session_dir: Path | None, trial_name: str, cache: dict) -> st
     if session_dir not in cache:
         try:
             session = load_session(session_dir)
-            cache[session_dir] = (session, pipeline.session_options(session))
+            current = pipeline.trials_up_to_date(session, pipeline.session_options(session))
+            cache[session_dir] = {Path(p).stem: ok for p, ok in current.items()}
         except GaitError:
             cache[session_dir] = None
-    if cache[session_dir] is None:
+    if cache[session_dir] is None or trial_name not in cache[session_dir]:
         return ""
-    session, options = cache[session_dir]
-    trial = next((Path(p) for p in session.walking if Path(p).stem == trial_name), None)
-    if trial is None:
-        return ""
-    if pipeline.trial_is_up_to_date(session, trial, options):
+    if cache[session_dir][trial_name]:
         return ""
     return "the pipeline would recompute it (its inputs, model or options changed): re-run the report"
 
@@ -386,7 +378,7 @@ def normative_for_browse(option: str | os.PathLike | None):
     """The normative set the browser draws and flags with, from ``--normative FILE|none``.
 
     ``None`` (no option): gaittool's default set; ``"none"``: no normative data; anything else:
-    a file in any form :func:`gaittool.gait.normative.import_normative` reads. Called in the
+    a file in any form :func:`gaittool.gait.normative_import.import_normative` reads. Called in the
     load worker: importing ``gaittool.gait`` takes about a second.
 
     Raises
@@ -395,12 +387,13 @@ def normative_for_browse(option: str | os.PathLike | None):
         When the file cannot be read as normative data.
     """
     from gaittool.gait import normative as norm_module
+    from gaittool.gait.normative_import import import_normative
 
     if option is None:
         return norm_module.load_default()
     if str(option).strip().lower() == "none":
         return None
-    return norm_module.import_normative(Path(option).expanduser())
+    return import_normative(Path(option).expanduser())
 
 
 def describe_error(exc: BaseException) -> str:
