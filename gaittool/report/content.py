@@ -392,7 +392,18 @@ _QUALITY = {
     "reserves_Nm": _q_reserves,
     "event_disagreements": _q_disagreements,
     "notes": lambda v: [("note", str(n)) for n in v],
+    "muscle_solver_paths": lambda v: [("muscle solver (share of frames)", ", ".join(
+        f"{_SOLVER_PATHS.get(k, human_key(k))} {100 * float(x):.0f} %" for k, x in v.items()))],
 }
+
+_SOLVER_PATHS = {"active_set_certified": "active set, KKT-certified", "piqp": "PIQP"}
+
+#: Printed order of the quality items: residuals over the measured frames (the headline) before the
+#: all-frames figure; items not named here follow in the sidecar's order.
+_QUALITY_ORDER = ["marker_residuals_mm", "frame_rms_mm", "bridged_frames", "missing_frames", "outliers",
+                  "ik_iterations", "filter", "pelvis_residuals_measured_frames", "pelvis_residuals",
+                  "kinetics_valid_frames", "reserves_Nm", "muscle_solver_paths", "event_disagreements",
+                  "calibration_warnings", "notes"]
 
 
 def quality_rows(results: list) -> list[tuple[str, str, str, bool]]:
@@ -406,7 +417,9 @@ def quality_rows(results: list) -> list[tuple[str, str, str, bool]]:
     """
     rows = []
     for tr in results:
-        for key, val in (tr.sidecar.get("quality") or {}).items():
+        quality = tr.sidecar.get("quality") or {}
+        order = [k for k in _QUALITY_ORDER if k in quality] + [k for k in quality if k not in _QUALITY_ORDER]
+        for key, val in ((k, quality[k]) for k in order):
             if key in _QUALITY and isinstance(val, (dict, list, tuple)):
                 found = _QUALITY[key](val)
             elif isinstance(val, dict):

@@ -68,7 +68,7 @@ def _styles() -> dict[str, ParagraphStyle]:
         "cell": ParagraphStyle("cell", parent=base, fontSize=7.5, leading=9),
         "h1": ParagraphStyle("h1", parent=base, fontName=FONT_BOLD, fontSize=14, leading=18, spaceAfter=4),
         "h2": ParagraphStyle("h2", parent=base, fontName=FONT_BOLD, fontSize=9.5, leading=12, spaceBefore=6,
-                             spaceAfter=3),
+                             spaceAfter=3, keepWithNext=1),
         "note": ParagraphStyle("note", parent=base, fontSize=7.5, leading=9.5, textColor=colors.HexColor("#444444")),
     }
 
@@ -243,7 +243,7 @@ FIELD_LABELS = {"hjc_method": "Hip joint centre method", "hip_method": "Hip join
                 "filter": "Filter", "cutoff_hz": "Filter cut-off (Hz)", "filter_mode": "Filter mode",
                 "birth_date": "Birth date", "id": "ID", "mass": "Body mass", "height": "Height",
                 "threshold_n": "Force plate threshold (N)", "use_file_events": "Events from the file",
-                "assign_plates_by_belt": "Treadmill plates assigned by belt", "muscles": "Muscle forces",
+                "plate_assignment": "Force plate assignment", "muscles": "Muscle forces",
                 "methods": "Calibration methods", "warnings": "Calibration warnings"}
 
 
@@ -264,7 +264,7 @@ def _kv_rows(d: dict) -> list[list[str]]:
             v = ", ".join(f"{a}: {b}" for a, b in v.items())
         elif isinstance(v, (list, tuple)):
             v = ", ".join(str(x) for x in v)
-        rows.append([_field_label(k), "" if v is None else str(v)])
+        rows.append([_field_label(k), "none" if v is None or str(v).strip() == "" else str(v)])
     return rows
 
 
@@ -327,6 +327,15 @@ def _model_fields(results: list, session: ReportSession) -> dict:
     for tr in results:
         fields.update(tr.provenance.options)
     fields.update(session.model)
+    if "filter" in fields:                      # "6 Hz zero-lag Butterworth (2nd order)" says both
+        fields.pop("cutoff_hz", None)
+        fields.pop("filter_mode", None)
+    if "methods" in fields:                     # "hip: Harrington 2007, ..." says it
+        fields.pop("hip_method", None)
+        fields.pop("hjc_method", None)
+    if "assign_plates_by_belt" in fields:
+        fields["plate_assignment"] = ("by belt on a treadmill, by the feet's markers overground"
+                                      if fields.pop("assign_plates_by_belt") else "by the feet's markers")
     versions = sorted({tr.provenance.gaittool_version for tr in results} - {""})
     fields["software"] = f"gaittool {__version__}" + (f" (results: {', '.join(versions)})" if versions else "")
     return fields
@@ -472,7 +481,7 @@ class _Builder:
         """Quality items: one column per trial (up to 3 trials), else one row per trial and item.
         Values that need checking are bold and red."""
         found = content.quality_rows(self.results)
-        out = [self._heading("Data quality")]
+        out = [self._heading("Quality by trial")]
         if not found:
             return out + [Paragraph("The results hold no quality figures.", self.st["body"])]
 
@@ -612,8 +621,9 @@ class _Builder:
         head = [_SectionMark(page.title, self.state), Paragraph(_esc(page.title), self.st["h1"])]
         if page.text:
             head.append(Paragraph(_esc(page.text), self.st["body"]))
-        for t in page.tables:
-            head += getattr(self, f"table_{t}")()
+        tables = [f for t in page.tables for f in getattr(self, f"table_{t}")()]
+        if not page.panels_first:
+            head += tables
         story = ([] if first else [PageBreak()]) + head
         curves = [p for p in page.panels if p.type == "curve"]
         specials = [p for p in page.panels if p.type != "curve"]
@@ -647,7 +657,7 @@ class _Builder:
                           Paragraph("Not shown: the Movement Analysis Profile needs normative data.", self.st["body"])]
             else:
                 story.append(KeepTogether([self._heading(p.title), _FigureSlot(draw, FRAME_W, h, self.plots)]))
-        return story
+        return story + tables if page.panels_first else story
 
 
 def _assemble(text: PdfReader, figures: dict) -> PdfWriter:

@@ -63,7 +63,7 @@ STATISTICS = ("mean_sd", "cycles")
 SIDES = ("L", "R")
 
 _TEMPLATE_KEYS = {"name", "title", "description", "page"}
-_PAGE_KEYS = {"title", "columns", "tables", "panel", "text", "panel_height_mm"}
+_PAGE_KEYS = {"title", "columns", "tables", "panel", "text", "panel_height_mm", "panels_first"}
 _PANEL_KEYS = {"channel", "kind", "title", "sides", "statistic", "ylim", "normative", "units", "ylabel", "type"}
 
 
@@ -105,7 +105,8 @@ class Panel:
 
 @dataclass(frozen=True)
 class Page:
-    """One template page: title, tables (in order) then a grid of panels with ``columns`` columns."""
+    """One template page: title, tables (in order) then a grid of panels with ``columns`` columns
+    (the panels first with ``panels_first``: charts of fixed height above tables that may run on)."""
 
     title: str
     tables: tuple = ()
@@ -113,6 +114,7 @@ class Page:
     columns: int = 3
     text: str = ""
     panel_height_mm: float = 0.0
+    panels_first: bool = False
 
 
 @dataclass(frozen=True)
@@ -195,7 +197,8 @@ def parse_template(data: dict, *, path: str | Path = "", name: str = "") -> Temp
         if not 1 <= columns <= 4:
             raise InputError(path, f"{where} has columns = {columns}", "use 1 to 4 columns")
         pages.append(Page(title=rp["title"], tables=tables, panels=panels, columns=columns,
-                          text=rp.get("text", ""), panel_height_mm=float(rp.get("panel_height_mm", 0.0))))
+                          text=rp.get("text", ""), panel_height_mm=float(rp.get("panel_height_mm", 0.0)),
+                          panels_first=bool(rp.get("panels_first", False))))
     return Template(name=data.get("name", name), title=data.get("title", "Gait analysis report"),
                     pages=tuple(pages), path=str(path), description=data.get("description", ""))
 

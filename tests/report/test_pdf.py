@@ -1,6 +1,7 @@
 """The PDF report from synthetic trial results, checked through its text (pypdf)."""
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import re
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 from pypdf import PdfReader
 
+from gaittool.data import Provenance
 from gaittool.errors import InputError
 from gaittool.gait.normative import NormCurve, Normative, NormRange
 from gaittool.report.pdf import ReportSession, write_report
@@ -208,3 +210,26 @@ def test_the_report_session_fields_reach_the_cover(tmp_path):
     assert "61.2 kg" in cover
     assert "session.toml says 61.24, the file 64" in cover
     assert any("not tracked" in p for p in pages[1:])
+
+
+def test_the_cover_says_each_option_once_and_none_for_an_empty_one(tmp_path):
+    """The filter row replaces the cut-off and mode rows, the methods row the hip-centre row; an empty
+    list reads "none"; plate assignment is described for both surfaces instead of a bare yes/no."""
+    info = ReportSession(name="v1", model={"filter": "6 Hz zero-lag Butterworth (2nd order)", "warnings": [],
+                                           "methods": {"hip": "Harrington 2007"}})
+    options = {"cutoff_hz": 6.0, "filter_mode": "zero-lag", "muscles": True, "use_file_events": False,
+               "assign_plates_by_belt": True, "threshold_n": 20.0, "hip_method": "Harrington 2007"}
+    trial = dataclasses.replace(make_trial(), provenance=Provenance(gaittool_version="0.1.0", options=options))
+    pdf = write_report([trial], session=info, template="clinical", normative="none", out_pdf=tmp_path / "r.pdf")
+    cover = _pages(pdf)[0]
+    assert "Filter cut-off" not in cover and "Filter mode" not in cover and "Hip joint centre method" not in cover
+    assert re.search(r"Calibration warnings\s+none", cover)
+    assert re.search(r"Force plate assignment\s+by belt on a treadmill, by the feet's markers overground", cover)
+
+
+def test_the_quality_charts_come_before_the_tables_that_run_on(reports):
+    """Data quality page: fixed-height charts first, then the tables, which may continue on the next page."""
+    _, out = reports
+    text = "\n".join(p for p in _pages(out["plain"]) if "Data quality" in p.split("\n")[0] or "Excluded gait" in p)
+    assert text.index("Gait events by detection method") < text.index("Marker residuals") \
+        < text.index("Quality by trial") < text.index("Excluded gait cycles")
