@@ -9,6 +9,7 @@ exit 3, is an output that cannot be written).
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
 from os import PathLike
 
 
@@ -39,6 +40,20 @@ class GaitError(Exception):
 
     def __reduce__(self):  # keep picklable for batch worker processes
         return (type(self), (self.path, self.problem, self.fix))
+
+
+@contextmanager
+def naming(path: str | PathLike):
+    """Give a :class:`GaitError` raised inside without a file the one it was raised for.
+
+    Kernels see arrays, not files ("has none of the pelvis markers ..."); the caller that read the
+    arrays knows which file they came from."""
+    try:
+        yield
+    except GaitError as exc:
+        if exc.path is not None:
+            raise
+        raise type(exc)(path, exc.problem, exc.fix) from exc
 
 
 class InputError(GaitError):

@@ -20,7 +20,7 @@ from typing import Callable
 import numpy as np
 
 from gaittool._version import __version__
-from gaittool.errors import GaitError, GaitWarning, InputError, SolveError
+from gaittool.errors import GaitError, GaitWarning, InputError, SolveError, naming
 from gaittool.io.atomic import atomic_path, output_errors
 from gaittool.io.read import read_trial
 from gaittool.io.plausibility import check_vertical_force
@@ -255,29 +255,30 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
     name = Path(trial_path).stem
     progress(f"{name}: read", 0.0)
     trial = _read(session, trial_path)
-    shared = shared_inputs if shared_inputs is not None else shared_inputs_of(session, model_file)
-    inputs = _trial_inputs(trial_path, shared, trial_hash=trial.source_hash)
-    model_hash = inputs[str(model_file)]
-    solve_key = json.dumps({"inputs": inputs, "cutoff": options.cutoff_hz, "mode": options.filter_mode,
-                            "muscles": options.muscles, "belt": options.assign_plates_by_belt,
-                            "threshold": options.threshold_n, "version": __version__}, sort_keys=True)
-    cache = _cache_path(session, trial_path)
-    treadmill = trial_on_treadmill(session, trial)
-    grf = _plate_loads(trial, options, treadmill=treadmill)
-    if grf is not None:
-        check_vertical_force(grf.force[..., 2], trial.source, plate_names=grf.plate_names, mass=model.body_mass)
-    cached = None if force else _load_cache(cache, solve_key, trial)
-    if cached is not None:
-        kin, dyn, mus = cached
-    else:
-        kin, dyn, mus = _solve_arrays(model, trial, grf, options, lambda stage, f: progress(f"{name}: {stage}", f))
-        _save_cache(cache, solve_key, kin, dyn, mus)
-    progress(f"{name}: events", 0.0)
-    # cycle kinetics validity comes from the clean plate contacts of each stance (gait/parameters)
-    gait = analyse_gait(trial, grf=grf, kinematics=kin, use_file_events=options.use_file_events,
-                        threshold_n=options.threshold_n, treadmill=treadmill)
-    results = _trial_results(session, model, model_file, model_hash, trial, name, inputs, options,
-                             kin, grf, dyn, mus, gait)
+    with naming(trial_path):
+        shared = shared_inputs if shared_inputs is not None else shared_inputs_of(session, model_file)
+        inputs = _trial_inputs(trial_path, shared, trial_hash=trial.source_hash)
+        model_hash = inputs[str(model_file)]
+        solve_key = json.dumps({"inputs": inputs, "cutoff": options.cutoff_hz, "mode": options.filter_mode,
+                                "muscles": options.muscles, "belt": options.assign_plates_by_belt,
+                                "threshold": options.threshold_n, "version": __version__}, sort_keys=True)
+        cache = _cache_path(session, trial_path)
+        treadmill = trial_on_treadmill(session, trial)
+        grf = _plate_loads(trial, options, treadmill=treadmill)
+        if grf is not None:
+            check_vertical_force(grf.force[..., 2], trial.source, plate_names=grf.plate_names, mass=model.body_mass)
+        cached = None if force else _load_cache(cache, solve_key, trial)
+        if cached is not None:
+            kin, dyn, mus = cached
+        else:
+            kin, dyn, mus = _solve_arrays(model, trial, grf, options, lambda stage, f: progress(f"{name}: {stage}", f))
+            _save_cache(cache, solve_key, kin, dyn, mus)
+        progress(f"{name}: events", 0.0)
+        # cycle kinetics validity comes from the clean plate contacts of each stance (gait/parameters)
+        gait = analyse_gait(trial, grf=grf, kinematics=kin, use_file_events=options.use_file_events,
+                            threshold_n=options.threshold_n, treadmill=treadmill)
+        results = _trial_results(session, model, model_file, model_hash, trial, name, inputs, options,
+                                 kin, grf, dyn, mus, gait)
     from gaittool.results.store import write_results
     with output_errors(session.out_dir):
         path = write_results(session.out_dir, results)
