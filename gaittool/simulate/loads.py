@@ -28,6 +28,8 @@ from gaittool.simulate.spectral import spectral_derivative
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 FOOT = (SEGMENT["RFoot"], SEGMENT["LFoot"])
+#: weight of the trailing foot in taking up the centre-of-pressure difference in double support
+TRAIL_BIAS = 8.0
 
 
 def whole_body_wrench(model: Model, q: np.ndarray, *, period: float, speed: float = 0.0) -> dict:
@@ -68,7 +70,10 @@ def split_loads(wrench: dict, share: np.ndarray, cop_design: np.ndarray, fore_af
 
     Vertical force and free moment by the load shares w_s (sum_s w_s = 1): F_z,s = w_s F_z,
     T_s = w_s T_z; the centres of pressure p_s = p_s,design + k_s (p - sum_s w_s p_s,design),
-    k_s = w_s^3 / sum_s w_s^4, so that sum_s w_s p_s = p and a lightly loaded foot keeps its design.
+    k_s = g_s / sum_s w_s g_s with g_s = b_s w_s^3, so that sum_s w_s p_s = p and a lightly loaded
+    foot keeps its design; b_s = TRAIL_BIAS for the trailing foot (its share falling), 1 for the
+    landing one: where the body's centre of pressure lags the design at a heel strike, the trailing
+    foot's moves back from its toes towards mid-foot rather than the landing foot's behind its heel.
     Horizontal force: w_s F_h plus, in double support, an internal pair along
     the line joining the two centres of pressure (equal and opposite: no net force, no moment),
     sized so that each foot's fore-aft force is its design's, d_R = f_x,R - w_R (f_x,R + f_x,L):
@@ -81,7 +86,9 @@ def split_loads(wrench: dict, share: np.ndarray, cop_design: np.ndarray, fore_af
     design = np.where(np.isfinite(cop_design), cop_design, 0.0)
     mean_design = (share[:, :, None] * design).sum(1)
     delta = p - mean_design
-    k = share**3 / (share**4).sum(1, keepdims=True)
+    trailing = (np.roll(share, -1, 0) - np.roll(share, 1, 0)) < 0
+    g = share**3 * np.where(trailing, TRAIL_BIAS, 1.0)
+    k = g / (share * g).sum(1, keepdims=True)
     cop = design + k[:, :, None] * delta[:, None, :]
     cop[:, :, 2] = 0.0
     loaded = share > 0

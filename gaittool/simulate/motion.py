@@ -7,12 +7,14 @@ The gait pattern (``gait.py``) gives every joint angle; then (s: stance fraction
    equals speed x stride time.
 2. **Stance feet planted.** Each stance foot follows a designed pose: fixed footprint
    (position, yaw), rolling about a heel pivot (the pattern's orientation blended on SO(3)
-   to level by s = 0.12), level, then about the forefoot pivot from s = 0.55 (``forefoot``
+   to level by s = 0.2), level, then about the forefoot pivot from s = 0.55, turning back to the
+   pattern's orientation over s = 0.55-0.95 (``forefoot``
    contact: forefoot pivot only). The six leg DOFs are solved exactly for that pose (Newton
    on a finite-difference Jacobian of the model's forward kinematics), joining the pattern's
-   own foot path over the first and last 10 % of stance; the corrections are kept to
-   ``CORRECTION_HARMONICS`` harmonics and the solve is repeated with the corrected path as
-   the pattern (a fixed point), which leaves a few millimetres of foot motion in stance.
+   own foot path over the first and last 10 % of stance; the corrections are fitted smoothly
+   (``spectral.smooth_fit``: stance frames weighted, swing frames pulled towards no correction,
+   harmonics above ``CORRECTION_CORNER`` damped) and the solve is repeated with the corrected
+   path as the pattern (a fixed point), which leaves a few millimetres of foot motion in stance.
 3. **Pelvis.** Lateral sway towards the stance foot; a first height that keeps the binding
    stance knee at its pattern flexion (at least 6 deg). Each swing heel is brought onto its
    footprint's lateral position at contact by a hip ab/adduction offset faded over the swing
@@ -56,7 +58,7 @@ from gaittool.model.fk import forward_kinematics
 from gaittool.dofs import DOF, SEGMENT
 from gaittool.simulate.loads import centre_of_mass, split_loads, true_joint_forces, whole_body_wrench
 from gaittool.simulate.gait import GaitPattern, foot_grf, make_pattern
-from gaittool.simulate.spectral import lowpass, spectral_derivative
+from gaittool.simulate.spectral import lowpass, smooth_fit, spectral_derivative
 from gaittool.simulate.subject import Subject
 
 G = 9.81
@@ -76,16 +78,23 @@ COM_HARMONICS = 20
 COM_ROUNDS, COM_PASSES = 3, 2
 #: factor on the designed vertical excursion of the centre of mass
 VERTICAL_GAIN = 1.0
-#: harmonics kept in the stance-leg corrections
-CORRECTION_HARMONICS = 6
+#: stance-leg corrections: harmonics kept, the harmonic above which they are damped as k^-4, and the
+#: weight of the swing frames (where the correction is pulled to zero) relative to the stance frames
+#: (``spectral.smooth_fit``: a hard cut-off rang at the cut-off, 5-6 Hz ripple in the joint moments)
+CORRECTION_HARMONICS, CORRECTION_CORNER, SWING_WEIGHT = 12, 3.0, 0.2
 #: stance fractions: end of the heel rocker (foot flat) and heel off
-S_FOOT_FLAT, S_HEEL_OFF = 0.12, 0.55
+S_FOOT_FLAT, S_HEEL_OFF = 0.2, 0.55
+#: stance fraction over which the foot turns from level to the pattern's orientation after heel off
+#: (0.15 turned it within ~100 ms: a 7 Hz swing of the stance leg's angular momentum)
+HEEL_RISE = 0.4
+#: vertical load shares w_s = f_s^p / sum f^p of the designed forces f (``_Builder.shares``)
+SHARE_POWER = 0.6
 #: the forefoot rocker's pivot on the sole, FOREFOOT_AT of the way from the metatarsal heads to the toe
 #: tip (the rigid foot has no toe joint: a pivot under the metatarsal heads pushes the toes through
 #: the floor in terminal stance, one at the toe tip lifts the metatarsal heads)
 FOREFOOT, FOREFOOT_AT = "forefoot", 0.3
 #: how far from the metatarsal heads towards the toe tip the designed centre of pressure ends
-COP_END = 0.45
+COP_END = 0.15
 #: R0: foot frame of a level foot pointing along +X (X up, Y left, Z backwards)
 R0 = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
 
@@ -194,12 +203,15 @@ class _Builder:
         return np.where(tau < self.to, tau / self.to, np.nan)
 
     def shares(self) -> np.ndarray:
-        """(N, 2) vertical load shares of the right and left feet: w_s = sqrt(f_s) / sum sqrt(f), f the
-        designed vertical force of each foot (Winter 1991, ``gait.foot_grf``): the landing foot takes
-        the load over the double support as the trailing one gives it up. The square root makes
-        the share rise and fall steeply at contact and toe off, so a 20 N threshold is crossed
-        within a millisecond or two of the true events, as at a real heel strike and toe off."""
-        f = np.sqrt(np.stack([foot_grf(self.stance_fraction(s), "vertical") for s in "RL"], 1))
+        """(N, 2) vertical load shares of the right and left feet: w_s = f_s^p / sum f^p (p = SHARE_POWER),
+        f the designed vertical force of each foot (Winter 1991, ``gait.foot_grf``): the landing foot
+        takes the load over the double support as the trailing one gives it up. p < 1 makes the
+        share rise and fall steeply at contact and toe off, so a 20 N threshold is crossed within a
+        millisecond or two of the true events, as at a real heel strike and toe off; p = 0.6 rather
+        than 0.5 moves the designed whole-body centre of pressure forward more gradually at the
+        opposite heel strike, where the body's own one lags it (with 0.5 the trailing foot's centre
+        of pressure was pulled back 9 cm, a knee moment spike)."""
+        f = np.stack([foot_grf(self.stance_fraction(s), "vertical") for s in "RL"], 1) ** SHARE_POWER
         return f / f.sum(1, keepdims=True)
 
     def designed_grf(self) -> tuple[np.ndarray, np.ndarray]:
@@ -260,14 +272,14 @@ class _Builder:
 
         Orientation: the pattern's foot orientation R_pat in the rocker phases, level with the
         footprint's yaw in foot flat, blended on SO(3): R = R_flat exp(alpha log(R_flat^T R_pat)),
-        alpha = 1 - smootherstep(s / s_ff) before mid-stance and smootherstep((s - s_ho) / 0.15)
+        alpha = 1 - smootherstep(s / s_ff) before mid-stance and smootherstep((s - s_ho) / HEEL_RISE)
         after it (``forefoot`` contact: alpha = 1, the heel never comes down). Position: the
         rocker pivot (heel, then forefoot) stays on its footprint point.
         """
         sole = self.subject.sole[side]
         Rflat = _rz(fp["yaw"]) @ R0
         if contact == "heel":
-            alpha = np.where(s < 0.35, 1 - _smootherstep(s / S_FOOT_FLAT), _smootherstep((s - S_HEEL_OFF) / 0.15))
+            alpha = np.where(s < 0.35, 1 - _smootherstep(s / S_FOOT_FLAT), _smootherstep((s - S_HEEL_OFF) / HEEL_RISE))
         else:
             alpha = np.ones_like(s)
         rel = _vee_log(np.einsum("ji,njk->nik", Rflat, R_pat))
@@ -284,15 +296,16 @@ class _Builder:
         """Designed centre of pressure (n, 3) on the floor under the stance foot.
 
         Heel contact: from the heel pivot forward along the sole,
-        f(u) = (smootherstep(u) + u) / 2 with u = (s - S_FOOT_FLAT / 2) / (0.9 - S_FOOT_FLAT / 2),
-        to COP_END of the way from the metatarsal heads to the toe tip (e.g. Winter 2009 ch. 5). Forefoot contact: from the forefoot pivot, smootherstep.
+        f(u) = (smootherstep(u) + u) / 2 with u = s / 0.9 (leaving the heel at contact: a centre of
+        pressure held at the heel in loading gave a -0.6 N·m/kg dorsiflexor moment, normal -0.1 to
+        -0.2), to COP_END of the way from the metatarsal heads to the toe tip (e.g. Winter 2009 ch. 5). Forefoot contact: from the forefoot pivot, smootherstep.
         Lateral in mid-stance, medial under the first rays at push-off."""
         sole = self.subject.sole[side]
         sgn = 1.0 if side == "R" else -1.0
         W = np.ptp(sole["outline"][:, 1])
         z_end = sole["mt"][2] + COP_END * (sole["toe"][2] - sole["mt"][2])
         if contact == "heel":
-            u = np.clip((s - 0.5 * S_FOOT_FLAT) / (0.9 - 0.5 * S_FOOT_FLAT), 0, 1)
+            u = np.clip(s / 0.9, 0, 1)
             z = sole["heel"][2] + (z_end - sole["heel"][2]) * (0.5 * _smootherstep(u) + 0.5 * u)
         else:
             z = sole["mt"][2] + (z_end - sole["mt"][2]) * _smootherstep(s)
@@ -495,8 +508,9 @@ class _Builder:
         """Stance feet on their designed poses: fixed-point passes of exact IK, band-limited.
 
         Each pass solves the stance legs (joining the current path at touch-down and lift-off
-        with the ``_landing`` weights), then keeps CORRECTION_HARMONICS harmonics of the
-        correction; the corrected path becomes the next pass's pattern, so the blends vanish.
+        with the ``_landing`` weights), then fits the correction smoothly (``smooth_fit`` with
+        CORRECTION_HARMONICS, CORRECTION_CORNER, SWING_WEIGHT); the corrected path becomes the next
+        pass's pattern, so the blends vanish.
         """
         legs = LEG_DOFS["R"] + LEG_DOFS["L"]
         for _ in range(passes):
@@ -508,7 +522,11 @@ class _Builder:
                 o_tt = o_t + lam[:, None] * (P_pat.o[idx, FOOT_SEG[side]] - o_t)
                 rel = _vee_log(np.einsum("nji,njk->nik", R_t, P_pat.R[idx, FOOT_SEG[side]]))
                 q = self.ik_stance(q, side, R_t @ _exp(lam[:, None] * rel), o_tt, idx)
-            q[:, legs] = q_pat[:, legs] + lowpass(q[:, legs] - q_pat[:, legs], CORRECTION_HARMONICS)
+            for side in "RL":
+                dofs = LEG_DOFS[side]
+                w = np.where(np.isfinite(s_frac[side]), 1.0, SWING_WEIGHT)
+                q[:, dofs] = q_pat[:, dofs] + smooth_fit(q[:, dofs] - q_pat[:, dofs], w, harmonics=CORRECTION_HARMONICS,
+                                                         corner=CORRECTION_CORNER)
         return q
 
 
@@ -565,6 +583,56 @@ def _mean_cop_error(st: Stride) -> float:
     return float(np.mean(cop_d[:, 0] - total[:, 0]))
 
 
+def _footprints_and_targets(b: _Builder, nat: dict, s_frac: dict, stance: np.ndarray, P0) -> tuple:
+    """Footprints, designed centres of pressure (N, 2, 3) and stance-foot pose targets of the stride.
+
+    The right heel pivot lies under its pattern position at contact and the left one a natural
+    step on (``_Builder.natural_stride``), at +-step_width/2 about the progression line; targets
+    maps side -> (stance frames, foot rotations, foot origins, ankle centres).
+    """
+    pattern, subject, N, T, v = b.pattern, b.subject, b.N, b.T, b.v
+    x0 = float(nat["rel"][("R", "heel")][0, 0])
+    if pattern.contact != "heel":
+        x0 = float(nat["rel"][("R", FOREFOOT)][0, 0] - b.flat_offset("R", nat["yaw"]["R"])[0])
+    x_heel = {"R": x0, "L": x0 + nat["step_rl"]}
+    # lateral: footprints at +-step_width/2 about the progression line
+    footprint = {side: {"heel": np.array([x_heel[side], (-0.5 if side == "R" else 0.5) * pattern.step_width, 0.0]),
+                        "yaw": nat["yaw"][side], "t_hs": HS_PHASE[side] * T} for side in "RL"}
+
+    def fp_now(side, idx):
+        """Footprint heel position for stance frames idx (shifted by a stride for earlier contacts)."""
+        fp = footprint[side]
+        started = b.t[idx] - s_frac[side][idx] * b.to * T
+        k = np.round((started - fp["t_hs"]) / T)
+        return fp["heel"][None] + np.outer(k * v * T, [1.0, 0, 0])
+
+    # designed centre of pressure under each stance foot (heel -> forefoot -> toes)
+    cop_d = np.full((N, 2, 3), np.nan)
+    for i, side in enumerate("RL"):
+        idx = np.flatnonzero(stance[:, i])
+        heels = fp_now(side, idx)
+        for shift in np.unique(heels[:, 0]):
+            sel = heels[:, 0] == shift
+            fp = dict(footprint[side], heel=heels[sel][0])
+            cop_d[idx[sel], i] = b.cop_path(side, fp, s_frac[side][idx[sel]], pattern.contact)
+
+    # designed pose of each stance foot (the pattern's own orientation at touch-down and lift-off)
+    targets = {}
+    for i, side in enumerate("RL"):
+        idx = np.flatnonzero(stance[:, i])
+        heels = fp_now(side, idx)
+        R_t = np.empty((len(idx), 3, 3))
+        o_t = np.empty((len(idx), 3))
+        for shift in np.unique(heels[:, 0]):
+            sel = heels[:, 0] == shift
+            fp = dict(footprint[side], heel=heels[sel][0])
+            R_t[sel], o_t[sel] = b.foot_targets(side, fp, s_frac[side][idx[sel]], pattern.contact,
+                                                P0.R[idx[sel], FOOT_SEG[side]])
+        ankle_t = o_t + R_t[:, :, 0] * subject.geometry.stj_offset[side]
+        targets[side] = (idx, R_t, o_t, ankle_t)
+    return footprint, cop_d, targets
+
+
 def _build_stride_once(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0, plant_passes: int = 6,
                        balance_iterations: int = 12) -> Stride:
     """Solve one periodic stride of the pattern for the subject (module docstring).
@@ -603,48 +671,9 @@ def _build_stride_once(subject: Subject, pattern: GaitPattern, *, rate: float = 
     stance = np.stack([np.isfinite(s_frac["R"]), np.isfinite(s_frac["L"])], 1)
     P0 = forward_kinematics(b.model, q)         # pelvis translation zero: positions relative to the pelvis
 
-    # 2. footprints: right heel pivot under its pattern position at contact, left one natural step on;
-    x0 = float(nat["rel"][("R", "heel")][0, 0])
-    if pattern.contact != "heel":
-        x0 = float(nat["rel"][("R", FOREFOOT)][0, 0] - b.flat_offset("R", nat["yaw"]["R"])[0])
-    x_heel = {"R": x0, "L": x0 + nat["step_rl"]}
-    # lateral: footprints at +-step_width/2 about the progression line
-    footprint = {side: {"heel": np.array([x_heel[side], (-0.5 if side == "R" else 0.5) * pattern.step_width, 0.0]),
-                        "yaw": nat["yaw"][side], "t_hs": HS_PHASE[side] * T} for side in "RL"}
-
-    def fp_now(side, idx):
-        """Footprint heel position for stance frames idx (shifted by a stride for earlier contacts)."""
-        fp = footprint[side]
-        started = b.t[idx] - s_frac[side][idx] * b.to * T
-        k = np.round((started - fp["t_hs"]) / T)
-        return fp["heel"][None] + np.outer(k * v * T, [1.0, 0, 0])
-
-    # 3. designed centre of pressure under each stance foot (heel -> forefoot -> toes)
-    cop_d = np.full((N, 2, 3), np.nan)
-    for i, side in enumerate("RL"):
-        idx = np.flatnonzero(stance[:, i])
-        heels = fp_now(side, idx)
-        for shift in np.unique(heels[:, 0]):
-            sel = heels[:, 0] == shift
-            fp = dict(footprint[side], heel=heels[sel][0])
-            cop_d[idx[sel], i] = b.cop_path(side, fp, s_frac[side][idx[sel]], pattern.contact)
+    # 2-4. footprints, the designed centre of pressure and the stance feet's designed poses
+    footprint, cop_d, targets = _footprints_and_targets(b, nat, s_frac, stance, P0)
     cop_total_d = np.nansum(cop_d * share[:, :, None], 1)
-
-    # 4. stance feet planted exactly: the six leg DOFs solved for the designed foot pose,
-    # joining the pattern's own foot path at touch-down and lift-off (corrections vanish there)
-    targets = {}
-    for i, side in enumerate("RL"):
-        idx = np.flatnonzero(stance[:, i])
-        heels = fp_now(side, idx)
-        R_t = np.empty((len(idx), 3, 3))
-        o_t = np.empty((len(idx), 3))
-        for shift in np.unique(heels[:, 0]):
-            sel = heels[:, 0] == shift
-            fp = dict(footprint[side], heel=heels[sel][0])
-            R_t[sel], o_t[sel] = b.foot_targets(side, fp, s_frac[side][idx[sel]], pattern.contact,
-                                                P0.R[idx[sel], FOOT_SEG[side]])
-        ankle_t = o_t + R_t[:, :, 0] * subject.geometry.stj_offset[side]
-        targets[side] = (idx, R_t, o_t, ankle_t)
     # 5. pelvis path: progression at constant speed, lateral sway towards the stance foot;
     # the height keeps the binding stance knee at its pattern flexion (at least 6 deg)
     ph = b.phase

@@ -29,3 +29,26 @@ def lowpass(x: np.ndarray, harmonics: int) -> np.ndarray:
     X = np.fft.rfft(x, axis=0)
     X[harmonics + 1:] = 0
     return np.fft.irfft(X, n=x.shape[0], axis=0)
+
+
+def smooth_fit(x: np.ndarray, weight: np.ndarray, *, harmonics: int, corner: float) -> np.ndarray:
+    """The smooth periodic curve that best fits weighted samples x (N, ...) over one period.
+
+    c(t) = a_0 + sum_{k<=K} a_k cos(2 pi k n / N) + b_k sin(2 pi k n / N) minimises
+    sum_n w_n |c_n - x_n|^2 + (sum_n w_n / 2) sum_k (k / corner)^4 (a_k^2 + b_k^2)
+    (penalised least squares with an acceleration-like roughness, e.g. Green & Silverman 1994,
+    *Nonparametric Regression and Generalized Linear Models*, ch. 2): harmonics below ``corner``
+    follow the data where it has weight, those above are damped as k^-4, so a correction known
+    only over part of the period (w = 0 elsewhere) is joined smoothly instead of ringing.
+    """
+    N = x.shape[0]
+    n = np.arange(N) / N
+    k = np.arange(1, harmonics + 1)
+    arg = 2 * np.pi * np.outer(n, k)
+    B = np.concatenate([np.ones((N, 1)), np.cos(arg), np.sin(arg)], 1)
+    w = np.asarray(weight, float)
+    pen = np.concatenate([[0.0], (k / corner) ** 4, (k / corner) ** 4]) * w.sum() / 2
+    A = B.T @ (w[:, None] * B) + np.diag(pen + 1e-12 * w.sum())
+    flat = x.reshape(N, -1)
+    coef = np.linalg.solve(A, B.T @ (w[:, None] * flat))
+    return (B @ coef).reshape(x.shape)

@@ -96,20 +96,11 @@ def normal():
     return subject, build_stride(subject, make_pattern("normal"))
 
 
-#: Features the simulator does not bring into range yet (issue 18, open; docs/simulate.md): the
-#: stance knee is flexed too much in terminal stance (extensor moment at 45-55 %), the centre of
-#: pressure stays behind the ankle too long in loading, and the hip flexor power peaks in early
-#: swing above 1 W/kg. They are reported, not asserted.
-NOT_YET = frozenset({"knee moment 45-55 %, largest |value| (N·m/kg)", "ankle dorsiflexor moment 0-15 % (N·m/kg)",
-                     "hip power in swing 65-100 %, largest |value| (W/kg)"})
-
-
 @pytest.mark.parametrize("side", ["R", "L"])
 def test_normal_gait_kinetics_and_ground_reactions_lie_within_adult_ranges(normal, side):
     subject, stride = normal
     bad = features_out_of_range(stride_curves(stride, subject.mass, side))
-    print(side, {k: round(v, 2) for k, v in bad.items()})
-    assert set(bad) <= NOT_YET
+    assert bad == {}
 
 
 def test_the_range_check_rejects_the_old_sample_features():
