@@ -1,5 +1,9 @@
 """Regenerate the bundled sample sessions: ``python tools/make_sample_data.py [OUTDIR]``.
 
+``python tools/make_sample_data.py --check SESSION...`` checks, after ``gaittool report SESSION``
+(on a copy), every valid kinetic cycle against the normal adult ranges of
+``gaittool/simulate/normal_ranges.py`` and prints the count outside them per feature.
+
 Writes ``OUTDIR/overground`` (static, functional hip and knee trials, two walks over three
 force plates) and ``OUTDIR/treadmill`` (static and a 60 s dual-belt treadmill walk), normal
 gait, seed 2026, all measurement effects on. OUTDIR defaults to the repository's
@@ -27,7 +31,47 @@ def make(outdir: Path) -> list[Path]:
     return folders
 
 
+#: curves key of normal_ranges -> (report channel kind, base name)
+CHANNELS = {"hip_moment": ("moment", "HipFlex"), "knee_moment": ("moment", "KneeFlex"),
+            "ankle_moment": ("moment", "AnkleFlex"), "hip_power": ("power", "HipFlex"),
+            "knee_power": ("power", "KneeFlex"), "ankle_power": ("power", "AnkleFlex"),
+            "fz": ("grf", "Vertical"), "fx": ("grf", "AnteriorPosterior")}
+
+
+def check(session: Path) -> None:
+    """Print, for a reported session, the valid kinetic cycles outside the normal ranges per feature,
+    and each feature's median and range."""
+    import numpy as np
+
+    from gaittool.report.content import side_curves
+    from gaittool.results.store import read_results
+    from gaittool.simulate.normal_ranges import FEATURES
+
+    results = [read_results(p) for p in sorted((session / "gaittool").glob("*.mox"))]
+    values = {name: [] for name in FEATURES}
+    n_cycles = n_outside = 0
+    for side in "LR":
+        curves = {key: side_curves(results, kind, base, side).cycles for key, (kind, base) in CHANNELS.items()}
+        for i in range(len(curves["fz"])):
+            one = {key: c[i] for key, c in curves.items()}
+            row = {name: float(fn(one)) for name, (fn, lo, hi) in FEATURES.items()}
+            for name, v in row.items():
+                values[name].append(v)
+            n_cycles += 1
+            n_outside += any(not lo <= row[name] <= hi for name, (_, lo, hi) in FEATURES.items())
+    print(f"{session}: {n_cycles} valid kinetic cycles, {n_outside} with a feature outside its range")
+    for name, (_, lo, hi) in FEATURES.items():
+        v = np.array(values[name])
+        out = int(np.sum(~((v >= lo) & (v <= hi))))
+        print(f"  {name} [{lo:g}, {hi:g}]: median {np.nanmedian(v):.2f}, {np.nanmin(v):.2f} to {np.nanmax(v):.2f}, "
+              f"{out} outside")
+
+
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["--check"]:
+        for s in sys.argv[2:]:
+            check(Path(s))
+        sys.exit(0)
     root = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parents[1] / "sample_data"
     for f in make(root):
         print(f)
