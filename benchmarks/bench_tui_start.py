@@ -40,13 +40,13 @@ def _sample_path() -> tuple[Path, str]:
         for session in sorted(p for p in sample.iterdir() if p.is_dir()):
             if any((session / "gaittool").glob("*.mox")):
                 return session, "sample"
-    from gaittool.results.store import make_trial_results, write_results
+    from gaittool.results.store import write_results
     from tests.tui.synthetic import make_trial
 
     folder = Path(tempfile.mkdtemp(prefix="bench_tui_")) / "S01"
     for i in range(2):
         tr = make_trial(f"walk0{i + 1}", seed=i, n_cycles=8)
-        write_results(folder / "gaittool", make_trial_results(tr.name, tr.header, tr.channels, tr.sidecar))
+        write_results(folder / "gaittool", tr)
     return folder, "synthetic (no sample session with results found)"
 
 

@@ -16,9 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from gaittool.data import Cycle, TrialResults
+from gaittool.data import TrialResults
 from gaittool.errors import GaitError, InputError
-from gaittool.io.trial import Event
 
 
 @dataclass(frozen=True)
@@ -91,13 +90,10 @@ def load(path: str | Path) -> TrialData:
     rate = float(next(iter(timed.values())).rate)
     n = max(len(ch.data) for ch in timed.values())
     series = {k: np.asarray(ch.data, float) for k, ch in timed.items() if len(ch.data) == n}
-    side = results.sidecar
-    events = tuple(Event(e["label"], e["side"], float(e["time"]), e.get("method", "file"))
-                   for e in side.get("events", []))
-    cycles = tuple(Cycle(**{k: c[k] for k in Cycle.__dataclass_fields__ if k in c}) for c in side.get("cycles", []))
-    params = {name: {s: tuple(v) for s, v in by_side.items()} for name, by_side in side.get("parameters", {}).items()}
+    params = {name: {s: tuple(v) for s, v in by_side.items()}
+              for name, by_side in results.sidecar.get("parameters", {}).items()}
     return TrialData(results.name, rate, np.arange(n) / rate, series, {k: timed[k].unit for k in series},
-                     events, cycles, params, results)
+                     results.events, results.cycles, params, results)
 
 
 def run(session: str | Path, *, report: bool = True, force: bool = False, template: str = "clinical",

@@ -264,14 +264,17 @@ class TrialResults:
     channels : dict[str, Channel]
         By label, in writing order.
     sidecar : dict
-        JSON-ready: ``events`` (list of {label, side, time, method}), ``cycles`` (list of Cycle
-        fields), ``parameters`` ({name: {side: [mean, sd, n]}}), ``quality`` (marker residuals,
+        JSON-ready: ``parameters`` ({name: {side: [mean, sd, n]}}), ``quality`` (marker residuals,
         gaps, bridged frames, pelvis residuals, reserves, disagreements, notes), ``subject``
-        (mass, height, sex).
+        (mass, height, sex), ``per_cycle``, ``stability``.
     path : str
         Path of the .mox file it was read from or written to ("" in memory).
     provenance : Provenance
         Version, input hashes, model file and options the results were made with.
+    events : tuple of :class:`gaittool.io.trial.Event`
+        Foot strikes and foot offs with the method that found them, in time order.
+    cycles : tuple of Cycle
+        Every gait cycle with its validity and exclusion reason, in time order per side.
     """
 
     name: str
@@ -280,6 +283,8 @@ class TrialResults:
     sidecar: dict
     path: str = ""
     provenance: Provenance = field(default_factory=Provenance)
+    events: tuple = ()
+    cycles: tuple[Cycle, ...] = ()
 
 
 # ------------------------------------------------------------------------------------ stage cache

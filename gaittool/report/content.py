@@ -63,8 +63,8 @@ class SideCurves:
         return np.nanstd(self.cycles, axis=0, ddof=1) if len(self.cycles) > 1 else np.zeros(self.cycles.shape[1])
 
 
-def _sidecar_cycles(tr, side: str) -> list[dict]:
-    return [c for c in tr.sidecar.get("cycles", ()) if c.get("side") == side]
+def _side_cycles(tr, side: str) -> list:
+    return [c for c in tr.cycles if c.side == side]
 
 
 #: Ground reaction base name -> axis of the foot's GRF channel (lab frame: X progression, Y left, Z up).
@@ -109,7 +109,7 @@ def side_curves(results: list, kind: str, base: str, side: str) -> SideCurves | 
             continue
         blocks.append(side_sign(kind, base, side) * np.asarray(ch.cycles, dtype=float))
         unit = ch.unit
-        excluded += sum(not c.get(flag, True) for c in _sidecar_cycles(tr, side))
+        excluded += sum(not getattr(c, flag) for c in _side_cycles(tr, side))
     if not blocks:
         return None
     cyc = np.vstack(blocks)
@@ -129,9 +129,9 @@ def foot_off_percent(results: list, side: str) -> float:
     """Mean foot off, % of the gait cycle, over the side's valid cycles with a detected foot off (NaN if none)."""
     vals = []
     for tr in results:
-        for c in _sidecar_cycles(tr, side):
-            start, end, fo = (float(c.get(k, np.nan)) for k in ("start", "end", "foot_off"))
-            if c.get("valid_kinematics", True) and math.isfinite(fo) and end > start:
+        for c in _side_cycles(tr, side):
+            start, end, fo = c.start, c.end, c.foot_off
+            if c.valid_kinematics and math.isfinite(fo) and end > start:
                 vals.append(100.0 * (fo - start) / (end - start))
     return float(np.mean(vals)) if vals else float("nan")
 
@@ -237,9 +237,8 @@ def events(results: list) -> list[tuple[str, str, str, float, str]]:
     """(trial, side, label, time s, method) of every event, by trial then time."""
     out = []
     for tr in results:
-        for ev in sorted(tr.sidecar.get("events", ()), key=lambda e: float(e.get("time", 0.0))):
-            out.append((tr.name, ev.get("side", ""), ev.get("label", ""), float(ev.get("time", np.nan)),
-                        ev.get("method", "")))
+        for ev in sorted(tr.events, key=lambda e: e.time):
+            out.append((tr.name, ev.side, ev.label, ev.time, ev.method))
     return out
 
 
@@ -247,10 +246,9 @@ def excluded_cycles(results: list) -> list[tuple[str, str, float, float, str]]:
     """(trial, side, start s, end s, reason) of every cycle excluded from kinematics or kinetics."""
     out = []
     for tr in results:
-        for c in tr.sidecar.get("cycles", ()):
-            if not (c.get("valid_kinematics", True) and c.get("valid_kinetics", True)):
-                out.append((tr.name, c.get("side", ""), float(c.get("start", np.nan)), float(c.get("end", np.nan)),
-                            c.get("reason", "") or "not stated"))
+        for c in tr.cycles:
+            if not (c.valid_kinematics and c.valid_kinetics):
+                out.append((tr.name, c.side, c.start, c.end, c.reason or "not stated"))
     return out
 
 
@@ -258,9 +256,8 @@ def cycle_counts(results: list) -> dict[str, tuple[int, int, int]]:
     """Per side: (cycles, valid for kinematics, valid for kinetics)."""
     out = {}
     for side in SIDES:
-        cyc = [c for tr in results for c in _sidecar_cycles(tr, side)]
-        out[side] = (len(cyc), sum(bool(c.get("valid_kinematics", True)) for c in cyc),
-                     sum(bool(c.get("valid_kinetics", True)) for c in cyc))
+        cyc = [c for tr in results for c in _side_cycles(tr, side)]
+        out[side] = (len(cyc), sum(c.valid_kinematics for c in cyc), sum(c.valid_kinetics for c in cyc))
     return out
 
 

@@ -28,14 +28,12 @@ _AXES = ("X", "Y", "Z")
 def channel_cycles(kind: str, side: str, cycles: Sequence) -> list[Cycle]:
     """The gait cycles a channel of ``kind`` and ``side`` is normalised on, in time order.
 
-    ``cycles`` are :class:`Cycle` objects (or dicts with their fields, as in the sidecar):
-    kinetic kinds (:data:`KINETIC_KINDS`) use the side's cycles with ``valid_kinetics``,
+    Kinetic kinds (:data:`KINETIC_KINDS`) use the side's cycles with ``valid_kinetics``,
     the others those with ``valid_kinematics``.
     """
     flag = "valid_kinetics" if kind in KINETIC_KINDS else "valid_kinematics"
     out = []
     for c in cycles:
-        c = c if isinstance(c, Cycle) else Cycle(**{k: c[k] for k in Cycle.__dataclass_fields__ if k in c})
         if c.side == side and getattr(c, flag):
             out.append(c)
     return sorted(out, key=lambda c: c.start)

@@ -78,7 +78,7 @@ def cycle_rows(results: TrialResults, *, subject: str = "", session: str = "",
                kinds: Sequence[str] = DEFAULT_KINDS) -> list[dict]:
     """The feature rows (dicts, columns in order) of one trial's results (module docstring)."""
     side_car = results.sidecar
-    cycles = sorted(side_car.get("cycles", []), key=lambda c: (c["side"], c["start"]))
+    cycles = sorted(results.cycles, key=lambda c: (c.side, c.start))
     per = side_car.get("per_cycle", {})
     stab = {(r["side"], round(float(r["start"]), 6)): r for r in side_car.get("stability", {}).get("per_cycle", [])}
     series = [(lab, ch, np.asarray(ch.data, float), np.arange(len(ch.data)) / ch.rate)   # (label, channel, x, t)
@@ -88,12 +88,10 @@ def cycle_rows(results: TrialResults, *, subject: str = "", session: str = "",
     rows = []
     index = {"L": 0, "R": 0}
     for c in cycles:
-        s = c["side"]
-        t0, t1, fo = float(c["start"]), float(c["end"]), c.get("foot_off")
-        fo = float(fo) if fo is not None else math.nan
+        s, t0, t1, fo = c.side, c.start, c.end, c.foot_off
         row = {"subject": subject, "session": session, "trial": results.name, "side": s, "cycle": index[s],
-               "valid_kinematics": bool(c["valid_kinematics"]), "valid_kinetics": bool(c["valid_kinetics"]),
-               "reason": c.get("reason", ""), "start_s": t0, "end_s": t1, "foot_off_s": fo}
+               "valid_kinematics": c.valid_kinematics, "valid_kinetics": c.valid_kinetics,
+               "reason": c.reason, "start_s": t0, "end_s": t1, "foot_off_s": fo}
         index[s] += 1
         starts = per.get("cycle_start", {}).get(s, [])
         k = next((i for i, v in enumerate(starts) if v is not None and abs(v - t0) < 1e-6), None)
@@ -109,7 +107,7 @@ def cycle_rows(results: TrialResults, *, subject: str = "", session: str = "",
             base = channel_base(label, s)
             if base is None:
                 continue
-            valid = c["valid_kinetics"] if ch.kind in L.KINETIC_KINDS else c["valid_kinematics"]
+            valid = c.valid_kinetics if ch.kind in L.KINETIC_KINDS else c.valid_kinematics
             name = f"{base} [{ch.unit}]"
             for phase in PHASES:
                 a, b = windows[phase]

@@ -28,6 +28,7 @@ from gaittool._version import __version__
 from gaittool.errors import InputError
 from gaittool.io.atomic import atomic_write_files
 from gaittool.io.mox import missing_runs, mox_bytes, read_mox, restore_missing
+from gaittool.io.trial import Event
 from gaittool.dofs import DOF_NAMES
 from gaittool.dynamics.residuals import pelvis_residuals
 from gaittool.results.channels import channel_cycles
@@ -36,8 +37,8 @@ from gaittool.data import Channel, Cycle, Provenance, TrialResults
 SIDECAR_SUFFIX = ".gaittool.json"
 SCHEMA_VERSION = 1
 FORMAT = "gaittool results sidecar"
-_OWN_KEYS = ("format", "schema_version", "header", "mox", "provenance")
-SIDECAR_KEYS = ("events", "cycles", "parameters", "quality", "subject")
+_OWN_KEYS = ("format", "schema_version", "header", "mox", "provenance", "events", "cycles")
+SIDECAR_KEYS = ("parameters", "quality", "subject")
 
 
 # ------------------------------------------------------------------------------------------- paths
@@ -91,10 +92,10 @@ def _sha256(data: bytes) -> str:
 def make_trial_results(name: str, header: Mapping, channels: Mapping[str, Channel], sidecar: Mapping) -> TrialResults:
     """A :class:`TrialResults` with a complete header and sidecar skeleton.
 
-    ``header`` gets ``nr_of_samples`` (longest time series); ``sidecar`` gets empty ``events``,
-    ``cycles``, ``parameters``, ``quality``, ``subject`` where absent. Its ``provenance`` (a
-    :class:`Provenance`, or the sidecar's JSON form as :func:`make_sidecar` gives it) becomes
-    :attr:`TrialResults.provenance`, with this gaittool's version where it names none.
+    ``header`` gets ``nr_of_samples`` (longest time series); ``sidecar`` gets empty ``parameters``,
+    ``quality``, ``subject`` where absent. Its ``provenance``, ``events`` and ``cycles`` (objects, or
+    the sidecar's JSON form as :func:`make_sidecar` gives them) become :attr:`TrialResults.provenance`
+    (with this gaittool's version where it names none), ``.events`` and ``.cycles``.
     Raises ValueError if a channel's key differs from its label.
     """
     for key, ch in channels.items():
@@ -104,12 +105,33 @@ def make_trial_results(name: str, header: Mapping, channels: Mapping[str, Channe
     head["nr_of_samples"] = max((len(c.data) for c in channels.values() if c.rate > 0), default=0)
     side = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in sidecar.items()}
     for key in SIDECAR_KEYS:
-        side.setdefault(key, [] if key in ("events", "cycles") else {})
+        side.setdefault(key, {})
     prov = side.pop("provenance", None)
     prov = prov if isinstance(prov, Provenance) else provenance_from_json(prov)
     if not prov.gaittool_version:
         prov = dataclasses.replace(prov, gaittool_version=__version__)
-    return TrialResults(name=name, header=head, channels=dict(channels), sidecar=side, provenance=prov)
+    return TrialResults(name=name, header=head, channels=dict(channels), sidecar=side, provenance=prov,
+                        events=events_from_json(side.pop("events", ())), cycles=cycles_from_json(side.pop("cycles", ())))
+
+
+def events_from_json(items) -> tuple[Event, ...]:
+    """Events from the sidecar's ``events`` list ({label, side, time, method}; Event objects kept)."""
+    return tuple(e if isinstance(e, Event) else
+                 Event(str(e.get("label", "")), str(e.get("side", "")), _float(e.get("time")), str(e.get("method", "file")))
+                 for e in items or ())
+
+
+def cycles_from_json(items) -> tuple[Cycle, ...]:
+    """Cycles from the sidecar's ``cycles`` list (Cycle fields, null foot off as NaN; Cycle objects kept)."""
+    return tuple(c if isinstance(c, Cycle) else
+                 Cycle(side=str(c.get("side", "")), start=_float(c.get("start")), end=_float(c.get("end")),
+                       foot_off=_float(c.get("foot_off")), valid_kinematics=bool(c.get("valid_kinematics", True)),
+                       valid_kinetics=bool(c.get("valid_kinetics", True)), reason=str(c.get("reason") or ""))
+                 for c in items or ())
+
+
+def _float(v) -> float:
+    return math.nan if v is None else float(v)
 
 
 def provenance_to_json(prov: Provenance) -> dict:
@@ -223,8 +245,7 @@ def write_results(out_dir: str | PathLike, results: TrialResults) -> Path:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     mox_path, side_path = result_paths(out_dir / f"{results.name}.mox")
-    cycles = [c if isinstance(c, Cycle) else Cycle(**{k: c[k] for k in Cycle.__dataclass_fields__ if k in c})
-              for c in results.sidecar.get("cycles") or []]
+    cycles = list(results.cycles)
     times = {label: _cycle_times(ch, cycles) for label, ch in results.channels.items()}
     data = mox_bytes(results.header, results.channels, filename=mox_path.name,
                      cycle_times={k: v for k, v in times.items() if v is not None}, path=mox_path)
@@ -237,7 +258,8 @@ def write_results(out_dir: str | PathLike, results: TrialResults) -> Path:
             if times[label] is not None:
                 entry["cycle_times"] = times[label]
         per_channel[label] = entry
-    sidecar = {"format": FORMAT, "schema_version": SCHEMA_VERSION}
+    sidecar = {"format": FORMAT, "schema_version": SCHEMA_VERSION,
+               "events": jsonable(list(results.events)), "cycles": jsonable(cycles)}
     sidecar.update(jsonable({k: v for k, v in results.sidecar.items() if k not in _OWN_KEYS}))
     prov = results.provenance
     sidecar["provenance"] = provenance_to_json(prov if prov.gaittool_version else
@@ -296,7 +318,8 @@ def read_results(path: str | PathLike) -> TrialResults:
     header_out = side.get("header") or header
     sidecar = {k: v for k, v in side.items() if k not in _OWN_KEYS}
     return TrialResults(name=mox_path.stem, header=header_out, channels=restored, sidecar=sidecar, path=str(mox_path),
-                        provenance=provenance_from_json(side.get("provenance")))
+                        provenance=provenance_from_json(side.get("provenance")),
+                        events=events_from_json(side.get("events")), cycles=cycles_from_json(side.get("cycles")))
 
 
 # -------------------------------------------------------------------------------------- staleness

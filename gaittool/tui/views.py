@@ -107,10 +107,10 @@ NOT_TRACKED = "not tracked: the subject model did not solve this DOF (no markers
 def foot_off_percent(results: TrialResults, side: str) -> float:
     """Mean foot off of the side's kinematically valid cycles, % of the cycle (NaN when unknown)."""
     values = []
-    for c in results.sidecar.get("cycles") or ():
-        if c.get("side") != side or not c.get("valid_kinematics", True):
+    for c in results.cycles:
+        if c.side != side or not c.valid_kinematics:
             continue
-        start, end, off = (_float(c.get(k)) for k in ("start", "end", "foot_off"))
+        start, end, off = c.start, c.end, c.foot_off
         if end > start and math.isfinite(off):
             values.append(100.0 * (off - start) / (end - start))
     return float(np.mean(values)) if values else math.nan
@@ -365,9 +365,8 @@ EVENT_COLUMNS = ("Time (s)", "Side", "Event", "Method")
 def event_rows(results: TrialResults) -> list[tuple[float, str, str, str]]:
     """(time s, side, label, method) of every event, in time order."""
     rows = []
-    for e in results.sidecar.get("events") or ():
-        rows.append((_float(e.get("time")), str(e.get("side", "")), str(e.get("label", "")),
-                     str(e.get("method", "")) or "-"))
+    for e in results.events:
+        rows.append((float(e.time), e.side, e.label, e.method or "-"))
     return sorted(rows, key=lambda r: (r[0] if math.isfinite(r[0]) else math.inf, r[1]))
 
 
@@ -377,24 +376,22 @@ CYCLE_COLUMNS = ("Side", "Start", "End", "Off %", "Kin", "Kinet", "Reason")
 def cycle_rows(results: TrialResults) -> list[tuple[str, ...]]:
     """One row per gait cycle: side, start s, end s, foot off %, kinematics/kinetics valid, reason."""
     rows = []
-    for c in results.sidecar.get("cycles") or ():
-        start, end, off = (_float(c.get(k)) for k in ("start", "end", "foot_off"))
+    for c in results.cycles:
+        start, end, off = c.start, c.end, c.foot_off
         pct = 100.0 * (off - start) / (end - start) if end > start and math.isfinite(off) else math.nan
-        rows.append((str(c.get("side", "")), f"{start:.2f}", f"{end:.2f}", _fmt(pct),
-                     "yes" if c.get("valid_kinematics", True) else "NO",
-                     "yes" if c.get("valid_kinetics", True) else "NO", str(c.get("reason", "")) or "-"))
+        rows.append((c.side, f"{start:.2f}", f"{end:.2f}", _fmt(pct), "yes" if c.valid_kinematics else "NO",
+                     "yes" if c.valid_kinetics else "NO", c.reason or "-"))
     return rows
 
 
 def excluded_cycles(results: TrialResults) -> list[str]:
     """``"L 1.23-2.34 s: reason"`` for every cycle excluded from kinematics or kinetics."""
     out = []
-    for c in results.sidecar.get("cycles") or ():
-        if c.get("valid_kinematics", True) and c.get("valid_kinetics", True):
+    for c in results.cycles:
+        if c.valid_kinematics and c.valid_kinetics:
             continue
-        what = "kinematics+kinetics" if not c.get("valid_kinematics", True) else "kinetics"
-        out.append(f"{c.get('side', '')} {_float(c.get('start')):.2f}-{_float(c.get('end')):.2f} s "
-                   f"({what}): {c.get('reason', '') or 'no reason given'}")
+        what = "kinematics+kinetics" if not c.valid_kinematics else "kinetics"
+        out.append(f"{c.side} {c.start:.2f}-{c.end:.2f} s ({what}): {c.reason or 'no reason given'}")
     return out
 
 
@@ -626,9 +623,9 @@ def summary_lines(results: TrialResults) -> list[str]:
     """A few lines about the trial: subject, cycles per side, channels, provenance."""
     sc = results.sidecar
     subject = sc.get("subject") or {}
-    cycles = sc.get("cycles") or []
-    n = {s: sum(1 for c in cycles if c.get("side") == s) for s in ("L", "R")}
-    ok = {s: sum(1 for c in cycles if c.get("side") == s and c.get("valid_kinematics", True)) for s in ("L", "R")}
+    cycles = results.cycles
+    n = {s: sum(1 for c in cycles if c.side == s) for s in ("L", "R")}
+    ok = {s: sum(1 for c in cycles if c.side == s and c.valid_kinematics) for s in ("L", "R")}
     lines = [f"{results.name}: {len(results.channels)} channels, cycles L {ok['L']}/{n['L']} R {ok['R']}/{n['R']}"]
     parts = [f"{k} {_quality_value(v)}" for k, v in subject.items() if k in ("mass", "height", "sex")]
     if parts:

@@ -187,8 +187,8 @@ def test_atomic_and_errors(tmp_path):
 def test_missing_channels_say_no_data(tmp_path):
     trial = make_trial()
     keep = {k: v for k, v in trial.channels.items() if "KneeFlex" not in k}
-    from gaittool.data import TrialResults
-    t = TrialResults(trial.name, trial.header, keep, trial.sidecar)
+    from dataclasses import replace
+    t = replace(trial, channels=keep)
     text = _pages(write_report([t], template="summary", out_pdf=tmp_path / "r.pdf"))[1]
     assert "no angle data" in text
     assert "Hip flexion (n L 5, R 5)" in text

@@ -137,11 +137,15 @@ def test_muscles_speeds_parameters_residuals(stages, channels):
     assert channels["Residual Marker.RMS"].unit == "mm"
 
 
-def test_channel_cycles_accepts_sidecar_dicts(stages):
+def test_channel_cycles_choose_by_kind_and_validity(stages):
+    """Kinetic kinds take the side's cycles with valid kinetics, the others those with valid
+    kinematics; the sidecar's JSON cycles, read by the store, give the same."""
+    from gaittool.results.store import cycles_from_json, jsonable
+
     gait = stages[4]
-    dicts = [c.__dict__ for c in gait.cycles]
-    assert [c.start for c in channel_cycles("moment", "R", dicts)] == [0.10]
-    assert [c.start for c in channel_cycles("angle", "R", dicts)] == [0.10, 1.10]
+    for cycles in (gait.cycles, cycles_from_json([jsonable(c) for c in gait.cycles])):
+        assert [c.start for c in channel_cycles("moment", "R", cycles)] == [0.10]
+        assert [c.start for c in channel_cycles("angle", "R", cycles)] == [0.10, 1.10]
 
 
 def test_kinematics_only():

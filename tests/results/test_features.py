@@ -45,8 +45,9 @@ def test_broken_session_is_reported_and_the_rest_goes_on(table, root):
 
 def test_one_row_per_cycle_with_its_times(table, root):
     rows, _ = table
-    side = load(root / "s1" / "gaittool" / "walk01.mox").results.sidecar
-    assert len(rows) == len(side["cycles"])
+    cycles = load(root / "s1" / "gaittool" / "walk01.mox").cycles
+    assert len(rows) == len(cycles) and [(r["side"], r["start_s"]) for r in rows] == \
+        sorted((c.side, c.start) for c in cycles)
     for r in rows:
         assert r["stride_time [s]"] == pytest.approx(r["end_s"] - r["start_s"]) or not r["valid_kinematics"]
         assert list(r)[:len(ID_COLUMNS)] == list(ID_COLUMNS)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -88,6 +89,12 @@ def test_sidecar_content(tmp_path, results):
     prov = side["provenance"]
     assert prov["gaittool_version"] == __version__ and prov["inputs"] == INPUTS and prov["options"] == OPTIONS
     assert prov["model_file"] == {"path": "session/S01.model.json", "sha256": "c" * 64}
+    typed = read_results(tmp_path / "walk01")                    # events and cycles, typed, as written
+    assert typed.events == results.events and len(typed.cycles) == len(results.cycles)
+    for got, want in zip(typed.cycles, results.cycles):
+        assert (got.side, got.start, got.end, got.valid_kinematics, got.valid_kinetics, got.reason) == \
+            (want.side, want.start, want.end, want.valid_kinematics, want.valid_kinetics, want.reason)
+        assert got.foot_off == want.foot_off or (math.isnan(got.foot_off) and math.isnan(want.foot_off))
     back = read_results(tmp_path / "walk01").provenance          # the typed form, read back as written
     assert back == results.provenance and back.model_file == "session/S01.model.json"
     assert back.inputs == INPUTS and back.created == prov["created"] and "provenance" not in read_results(
@@ -196,7 +203,7 @@ def test_make_trial_results_checks_labels():
     with pytest.raises(ValueError, match="differs from its label"):
         make_trial_results("t", {}, {"wrong": ch}, {})
     tr = make_trial_results("t", {}, {ch.label: ch}, {})
-    assert tr.header["nr_of_samples"] == 3 and tr.sidecar["events"] == [] and \
+    assert tr.header["nr_of_samples"] == 3 and tr.events == () and tr.sidecar["quality"] == {} and \
         tr.provenance.gaittool_version == __version__
 
 

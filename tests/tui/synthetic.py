@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from gaittool._version import __version__
-from gaittool.data import Channel, Provenance, TrialResults
+from gaittool.data import Channel, Cycle, Provenance, TrialResults
+from gaittool.io.trial import Event
 from gaittool.io.channel_labels import angle_label, moment_label, parameter_label, power_label
 
 PCT = np.linspace(0.0, 100.0, 101)
@@ -79,8 +80,6 @@ def make_trial(name: str = "walk01", *, seed: int = 0, n_cycles: int = 5, stride
                            "foot_off": float(start + 0.62 * stride_s), "valid_kinematics": valid_kin,
                            "valid_kinetics": valid_kinet, "reason": reason})
     sidecar = {
-        "events": events,
-        "cycles": cycles,
         "parameters": {
             "walking_speed": {"": [1.25, 0.03, 2 * n_cycles]},
             "cadence": {"": [109.1, 2.0, 2 * n_cycles]},
@@ -111,7 +110,8 @@ def make_trial(name: str = "walk01", *, seed: int = 0, n_cycles: int = 5, stride
     header = {"patient": {"name": "Synthetic", "id": "S01"}, "trial": {"name": name},
               "walking_velocity": 1.25, "nr_of_samples": T}
     return TrialResults(name=name, header=header, channels=channels, sidecar=sidecar, path=path,
-                        provenance=Provenance(gaittool_version=__version__, inputs={f"{name}.c3d": "sha256:0"}))
+                        provenance=Provenance(gaittool_version=__version__, inputs={f"{name}.c3d": "sha256:0"}),
+                        events=tuple(Event(**e) for e in events), cycles=tuple(Cycle(**c) for c in cycles))
 
 
 def make_normative():

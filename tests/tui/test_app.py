@@ -154,10 +154,10 @@ def test_tables_show_parameters_events_and_quality(trials, normative):
             assert params["Cadence (steps/min)"][5] == ""          # 109.1 is inside 102-118
             await pilot.press("3")
             events = table_rows(app, "#events-table")
-            fixture = sorted(trials[0].sidecar["events"], key=lambda e: e["time"])
+            fixture = sorted(trials[0].events, key=lambda e: e.time)
             assert len(events) == len(fixture) == 20
-            assert [r[3] for r in events] == [e["method"] for e in fixture]
-            assert events[0] == [f"{fixture[0]['time']:.3f}", "L", "Foot Strike", "force plate"]
+            assert [r[3] for r in events] == [e.method for e in fixture]
+            assert events[0] == [f"{fixture[0].time:.3f}", "L", "Foot Strike", "force plate"]
             await pilot.press("4")
             shown = [(k.replace("\n", " "), v.replace("\n", " ")) for k, v in table_rows(app, "#quality-table")]
             quality = dict(shown)

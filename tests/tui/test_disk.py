@@ -18,7 +18,7 @@ from textual.widgets import DataTable, Label, ProgressBar, Tree
 
 from gaittool.errors import InputError, SolveError
 from gaittool.io.atomic import atomic_write_bytes
-from gaittool.results.store import make_trial_results, read_results, write_results
+from gaittool.results.store import read_results, write_results
 from gaittool.tui.app import GaitBrowser
 from gaittool.tui.sessions import discover, provenance_stale, read_trial
 from gaittool.tui.widgets import CurvePlot
@@ -39,8 +39,7 @@ def write_session(root: Path, name: str, seeds=(1, 2), *, inputs: bool = True) -
         old = time.time() - 100
         if inputs:
             os.utime(session / f"{trial.name}.c3d", (old, old))
-        write_results(session / "gaittool", make_trial_results(trial.name, trial.header, trial.channels,
-                                                               {**trial.sidecar, "provenance": trial.provenance}))
+        write_results(session / "gaittool", trial)
     return session
 
 
@@ -124,7 +123,7 @@ def test_broken_and_mismatched_results_show_error_rows(tmp_path):
     (results_dir / "broken.mox").write_text("<viewer_data><channel>truncated", encoding="utf-8")
     # a pair that does not belong together: walk02's .mox rewritten with another trial's data
     other = make_trial("walk02", seed=9)
-    write_results(tmp_path / "elsewhere", make_trial_results(other.name, other.header, other.channels, other.sidecar))
+    write_results(tmp_path / "elsewhere", other)
     (results_dir / "walk02.mox").write_bytes((tmp_path / "elsewhere" / "walk02.mox").read_bytes())
     tree = discover(session)
     assert [t.name for t in tree.trials] == ["broken", "walk01", "walk02"]
