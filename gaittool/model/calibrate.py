@@ -250,36 +250,45 @@ def _hip_centres(pw: float, pd: float, functional: FunctionalCentres | None, met
     return harrington_hip(pw, pd)
 
 
+def _joint_centre(m: dict, s: str, joint: str, lateral: str, medial: str, chord: str, proximal: np.ndarray,
+                  left_h: np.ndarray, subject: dict, pig: bool, use_medial: bool, radius: float, src,
+                  methods: dict) -> np.ndarray:
+    """Side ``s``'s knee or ankle centre in the static pose (manual §4.1-4.2; method in ``methods``).
+
+    Plug-in Gait's chord construction from the ``chord`` marker (LTHI, LSHA) and the ``proximal``
+    centre; else the midpoint of the ``lateral`` and ``medial`` markers; else half the joint's
+    width plus the marker radius medial of the lateral marker."""
+    inward = left_h if s == "R" else -left_h
+    lat, med = m[f"{s}{lateral}"], m.get(f"{s}{medial}")
+    key = f"{'right' if s == 'R' else 'left'}_{joint}_width"
+    if pig:
+        offset = _half_width(subject, s, joint, lat, med, radius, src) + radius
+        methods[f"{s}{joint}"] = f"Plug-in Gait chord ({chord})"
+        return chord_centre(m[f"{s}{chord}"], proximal, lat, offset, inward)
+    if use_medial and med is not None:
+        methods[f"{s}{joint}"] = "medial marker"
+        return 0.5 * (lat + med)
+    if not subject.get(key):
+        raise InputError(src, f"has no medial {joint} marker {s}{medial} and the subject has no {joint} width",
+                         f"add {key} (m) to session.toml [subject]")
+    methods[f"{s}{joint}"] = f"{joint} width"
+    return lat + (0.5 * float(subject[key]) + radius) * inward
+
+
 def _knee_centre(m: dict, s: str, subject: dict, hjc: np.ndarray, left_h: np.ndarray,
                  functional: FunctionalCentres | None, pig: bool, use_medial: bool, radius: float, src,
                  methods: dict, warn: list) -> tuple[np.ndarray, np.ndarray]:
-    """Side ``s``'s knee centre and the femur's Y axis in the static pose (manual §4.1; method in ``methods``).
-
-    Plug-in Gait chord (LTHI), the medial-marker midpoint, or half the knee width plus the marker
-    radius medial of LEK; projected onto the functional knee axis where there is one, whose
-    direction is then the femur's Y axis (else LEK -> KJC)."""
-    medial = left_h if s == "R" else -left_h
+    """Side ``s``'s knee centre (:func:`_joint_centre`) and the femur's Y axis: projected onto the
+    functional knee axis where there is one, whose direction is then the Y axis (else LEK -> KJC);
+    a warning when the given knee width and the medial-marker distance differ by over 2 cm."""
+    kjc = _joint_centre(m, s, "knee", "LEK", "MEK", "LTHI", hjc, left_h, subject, pig, use_medial, radius, src,
+                        methods)
     lek, mek = m[f"{s}LEK"], m.get(f"{s}MEK")
-    side = "right" if s == "R" else "left"
-    if pig:
-        offset = _half_width(subject, s, "knee", lek, mek, radius, src) + radius
-        kjc = chord_centre(m[f"{s}LTHI"], hjc, lek, offset, medial)
-        methods[f"{s}knee"] = "Plug-in Gait chord (LTHI)"
-    elif use_medial and mek is not None:
-        kjc = 0.5 * (lek + mek)
-        methods[f"{s}knee"] = "medial marker"
-    else:
-        width = subject.get(f"{side}_knee_width")
-        if not width:
-            raise InputError(src, f"has no medial knee marker {s}MEK and the subject has no knee width",
-                             f"add {side}_knee_width (m) to session.toml [subject]")
-        kjc = lek + (0.5 * float(width) + radius) * medial
-        methods[f"{s}knee"] = "knee width"
-    if use_medial and mek is not None and subject.get(f"{side}_knee_width"):
+    width = subject.get(f"{'right' if s == 'R' else 'left'}_knee_width")
+    if use_medial and mek is not None and width:
         measured = float(np.linalg.norm(lek - mek)) - 2 * radius
-        given = float(subject[f"{side}_knee_width"])
-        if abs(measured - given) > 0.02:
-            warn.append(f"{s} knee width {given * 1000:.0f} mm differs from the medial-marker distance "
+        if abs(measured - float(width)) > 0.02:
+            warn.append(f"{s} knee width {float(width) * 1000:.0f} mm differs from the medial-marker distance "
                         f"{measured * 1000:.0f} mm")
     if functional is not None and s in functional.knee_axis:
         point, direction = functional.knee_axis[s]
@@ -291,26 +300,16 @@ def _knee_centre(m: dict, s: str, subject: dict, hjc: np.ndarray, left_h: np.nda
 
 def _ankle_centre(m: dict, s: str, subject: dict, kjc: np.ndarray, left_h: np.ndarray, pig: bool,
                   use_medial: bool, radius: float, src, methods: dict) -> tuple[np.ndarray, np.ndarray]:
-    """Side ``s``'s ankle centre and the shank's Y axis in the static pose (manual §4.2; method in
-    ``methods``): Plug-in Gait chord (LSHA), the malleoli midpoint, or half the ankle width plus the
-    marker radius medial of LM."""
-    medial = left_h if s == "R" else -left_h
+    """Side ``s``'s ankle centre (:func:`_joint_centre`) and the shank's Y axis: AJC -> LM with the
+    chord, LM -> MM with the malleoli, else the horizontal medial direction."""
+    ajc = _joint_centre(m, s, "ankle", "LM", "MM", "LSHA", kjc, left_h, subject, pig, use_medial, radius, src,
+                        methods)
     lm, mm = m[f"{s}LM"], m.get(f"{s}MM")
-    side = "right" if s == "R" else "left"
     if pig:
-        offset = _half_width(subject, s, "ankle", lm, mm, radius, src) + radius
-        ajc = chord_centre(m[f"{s}LSHA"], kjc, lm, offset, medial)
-        methods[f"{s}ankle"] = "Plug-in Gait chord (LSHA)"
         return ajc, (ajc - lm) if s == "R" else (lm - ajc)
     if use_medial and mm is not None:
-        methods[f"{s}ankle"] = "medial marker"
-        return 0.5 * (lm + mm), (mm - lm) if s == "R" else (lm - mm)
-    width = subject.get(f"{side}_ankle_width")
-    if not width:
-        raise InputError(src, f"has no medial ankle marker {s}MM and the subject has no ankle width",
-                         f"add {side}_ankle_width (m) to session.toml [subject]")
-    methods[f"{s}ankle"] = "ankle width"
-    return lm + (0.5 * float(width) + radius) * medial, left_h.copy()
+        return ajc, (mm - lm) if s == "R" else (lm - mm)
+    return ajc, left_h.copy()
 
 
 @dataclass(frozen=True)
