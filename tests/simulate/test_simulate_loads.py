@@ -9,7 +9,7 @@ from gaittool.model.skeleton import neutral_pose
 from gaittool.simulate.gait import make_pattern
 from gaittool.simulate.loads import whole_body_wrench
 from gaittool.simulate.motion import build_stride
-from gaittool.simulate.spectral import spectral_derivative
+from gaittool.simulate.spectral import lowpass, smooth_fit, spectral_derivative
 from gaittool.simulate.subject import make_subject
 
 SUBJECT = make_subject()
@@ -28,6 +28,30 @@ def test_spectral_derivative_of_a_sine():
     x = np.sin(w * t)
     np.testing.assert_allclose(spectral_derivative(x, period=T), w * np.cos(w * t), atol=1e-9)
     np.testing.assert_allclose(spectral_derivative(x, period=T, order=2), -w**2 * x, atol=1e-7)
+
+
+def test_smooth_fit_is_the_lowpass_without_penalty_and_recovers_a_curve_seen_on_part_of_the_period():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(400, 2))
+    np.testing.assert_allclose(smooth_fit(x, np.ones(400), harmonics=6, corner=1e6), lowpass(x, 6), atol=1e-9)
+    # a degree-2 trigonometric polynomial known only over 60 % of the period is recovered everywhere
+    ph = np.arange(400) / 400
+    y = 0.3 + np.cos(2 * np.pi * ph) - 0.5 * np.sin(4 * np.pi * ph)
+    w = (ph < 0.6).astype(float)
+    np.testing.assert_allclose(smooth_fit(np.where(w > 0, y, 0.0), w, harmonics=2, corner=1e4), y, atol=1e-6)
+
+
+def test_sagittal_moments_have_little_6_to_12_hz_ripple(stride):
+    """Share of the 6-12 Hz band in the amplitude spectrum of the true hip, knee and ankle flexion
+    moments (harmonics >= 1) at most 0.25: 0.13 / 0.20 / 0.11 now, 0.39 / 0.49 / 0.28 with the
+    stance-leg corrections cut at 6 harmonics and the 100 ms heel rise (visible ripple)."""
+    from gaittool.dofs import DOF
+
+    f = np.arange(stride.N // 2 + 1) / stride.T
+    band = (f >= 6) & (f <= 12)
+    for name in ("RHipFlex", "RKneeFlex", "RAnkleFlex"):
+        X = np.abs(np.fft.rfft(stride.tau[:, DOF[name]]))
+        assert np.sqrt((X[band] ** 2).sum() / (X[1:] ** 2).sum()) <= 0.25, name
 
 
 def test_standing_still_weighs_the_body_with_the_cop_under_the_centre_of_mass():
