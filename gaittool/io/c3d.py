@@ -268,7 +268,10 @@ def _read_events(params, first_time: float) -> tuple[Event, ...]:
     if not labels:
         return ()
     contexts = _strings(params, "EVENT", "CONTEXTS")
-    times = np.asarray(_pvalue(params, "EVENT", "TIMES", np.zeros((2, 0))), dtype=float).reshape(2, -1)
+    times = [np.asarray(_pvalue(params, "EVENT", "TIMES", np.zeros((2, 0))), dtype=float).reshape(2, -1)]
+    while (more := _pvalue(params, "EVENT", f"TIMES{len(times) + 1}")) is not None:  # > 255 events (write_c3d)
+        times.append(np.asarray(more, dtype=float).reshape(2, -1))
+    times = np.concatenate(times, axis=1)
     used = _pvalue(params, "EVENT", "USED")
     n = min(len(labels), times.shape[1], int(np.ravel(used)[0]) if used is not None else len(labels))
     events: list[Event] = []
@@ -462,6 +465,20 @@ def read_c3d_model_outputs(path: str | Path) -> dict[str, np.ndarray]:
 
 
 # ------------------------------------------------------------------------------------------- write
+MAX_FRAMES = 65535
+"""Most marker frames a written C3D may hold: the header's frame words are 16-bit and ezc3d reads no
+more back (C3D.org, "The C3D frame count"; ezc3d 1.7 saturates at 0xFFFF). 10.9 minutes at 100 Hz."""
+MAX_ARRAY = 255
+"""Largest dimension of a C3D parameter array (its dimensions are stored in one byte each; C3D.org,
+"POINT:LABELS2"): longer event lists go on in EVENT:LABELS2, TIMES2, ..., 255 events each."""
+_PROCESSING = {"Bodymass": ("mass", 1.0), "Height": ("height", 1000.0),
+               "LeftKneeWidth": ("left_knee_width", 1000.0), "RightKneeWidth": ("right_knee_width", 1000.0),
+               "LeftAnkleWidth": ("left_ankle_width", 1000.0), "RightAnkleWidth": ("right_ankle_width", 1000.0),
+               "LLegLength": ("left_leg_length", 1000.0), "RLegLength": ("right_leg_length", 1000.0),
+               "MarkerDiameter": ("marker_diameter", 1000.0)}
+"""PROCESSING parameter written (Vicon names) -> (subject key, scale from SI to mm or kg)."""
+
+
 def _set_param(c, group: str, name: str, value) -> None:
     """Set a C3D parameter with an explicit type (ezc3d's add_parameter turns ints into floats)."""
     if isinstance(value, str):
@@ -484,6 +501,135 @@ def _type2_from_lab(plate: ForcePlate) -> np.ndarray:
     return np.concatenate([force @ A, moment @ A], axis=1)
 
 
+def _point_arrays(trial: Trial) -> tuple[list[str], np.ndarray]:
+    """POINT:LABELS and the (4, M, T) points in mm with residual −1 and (0, 0, 0) where a marker is NaN."""
+    labels = list(trial.markers)
+    xyz = np.stack([trial.markers[k] for k in labels], axis=1) * 1000.0  # (T, M, 3) mm
+    bad = ~np.isfinite(xyz).all(axis=2)
+    pts = np.empty((4, len(labels), trial.n_frames))
+    pts[:3] = np.transpose(np.where(bad[..., None], 0.0, xyz), (2, 1, 0))
+    pts[3] = np.where(bad, -1.0, 0.0).T
+    return labels, pts
+
+
+def _plate_channels(path: Path, i: int, p: ForcePlate) -> tuple:
+    """One plate as written: (type, channels (Ta, k) with moments in N·mm, units, origin, cal matrix)."""
+    if p.type == 0:
+        ch = _type2_from_lab(p) * np.array([1, 1, 1, 1000.0, 1000.0, 1000.0])
+        return 2, ch, ("N", "N", "N", "Nmm", "Nmm", "Nmm"), np.zeros(3), None
+    if p.type not in SUPPORTED_PLATE_TYPES:
+        raise InputError(path, f"would get force plate {i + 1} of type {p.type}", "use plate type 0, 2, 3 or 4")
+    ch = np.asarray(p.channels, dtype=float).copy()
+    cal = p.cal_matrix
+    units = tuple(p.units) if len(p.units) == ch.shape[1] else ("V",) * ch.shape[1]
+    if p.type == 2:
+        ch[:, 3:6] *= 1000.0
+        units = units[:3] + ("Nmm",) * 3
+    if p.type == 4:
+        cal = (np.eye(6) if cal is None else np.asarray(cal, dtype=float)).copy()
+        cal[3:6] *= 1000.0
+        units = units[:3] + ("Nmm",) * 3
+    return p.type, ch, units, np.asarray(p.origin, dtype=float), cal
+
+
+def _analog_table(path: Path, trial: Trial) -> tuple:
+    """(rate, (1, channels, samples) values, labels, units, plate rows) of the ANALOG group:
+    ``trial.analogs``, each plate's channels, then the belt speeds repeated to the analog rate."""
+    chans = [np.asarray(x, dtype=float) for x in trial.analogs.values()]
+    labels, units = list(trial.analogs), ["V"] * len(trial.analogs)
+    rates = {float(p.analog_rate) for p in trial.force_plates}
+    if trial.analogs:
+        rates.add(float(trial.analog_rate))
+    if len(rates) > 1:
+        raise InputError(path, f"would mix analog rates {sorted(rates)} Hz",
+                         "resample the plates and analogs to one rate")
+    rate_a = rates.pop() if rates else (float(trial.rate) if trial.belt_speeds else 0.0)
+    ratio = rate_a / trial.rate
+    written = bool(chans or trial.force_plates or trial.belt_speeds)
+    if written and (abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1):
+        raise InputError(path, f"would get an analog rate of {rate_a} Hz, not an integer multiple of "
+                               f"the marker rate {trial.rate} Hz", "resample the analog data")
+    plate_rows = []
+    for i, p in enumerate(trial.force_plates):
+        typ, ch, ch_units, origin, cal = _plate_channels(path, i, p)
+        first = len(chans) + 1
+        chans.extend(ch.T)
+        labels.extend(f"{p.name or f'FP{i + 1}'}.ch{j + 1}" for j in range(ch.shape[1]))
+        units.extend(ch_units)
+        plate_rows.append((typ, p.corners, origin, list(range(first, first + ch.shape[1])), cal, p.zero))
+    for key, label in (("left", "Belt.Speed.Left"), ("right", "Belt.Speed.Right"), ("belt", "Belt.Speed")):
+        if key in trial.belt_speeds:
+            chans.append(np.repeat(np.asarray(trial.belt_speeds[key], dtype=float), int(round(ratio))))
+            labels.append(label)
+            units.append("m/s")
+    if not chans:
+        return rate_a, np.zeros((1, 0, 0)), labels, units, plate_rows
+    n_a = trial.n_frames * int(round(ratio))
+    lengths = {len(x) for x in chans}
+    if lengths != {n_a}:
+        raise InputError(path, f"would get analog channels of {sorted(lengths)} samples, not {n_a} "
+                               f"({trial.n_frames} frames x {int(round(ratio))})",
+                         "trim the analog data to the marker frames")
+    return rate_a, np.nan_to_num(np.stack(chans))[None], labels, units, plate_rows
+
+
+def _set_plates(c, plate_rows: list, polys: list) -> None:
+    """The FORCE_PLATFORM group: corners and origins in mm, channels 1-based, CAL_MATRIX, FPCOPPOLY (mm)."""
+    n = len(plate_rows)
+    corners, origin = np.zeros((3, 4, n)), np.zeros((3, n))
+    channel = np.zeros((max(len(r[3]) for r in plate_rows), n), dtype=np.int64)
+    cal = np.zeros((6, 6, n))
+    for i, (_, cor, ori, idx, cm, _) in enumerate(plate_rows):
+        corners[:, :, i] = np.asarray(cor, dtype=float).T * 1000.0
+        origin[:, i] = np.asarray(ori, dtype=float) * 1000.0
+        channel[: len(idx), i] = idx
+        if cm is not None:
+            cal[:, :, i] = np.asarray(cm, dtype=float)[:6, :6]
+    _set_param(c, "FORCE_PLATFORM", "USED", np.array([n], dtype=np.int64))
+    _set_param(c, "FORCE_PLATFORM", "TYPE", np.array([r[0] for r in plate_rows], dtype=np.int64))
+    _set_param(c, "FORCE_PLATFORM", "CORNERS", corners)
+    _set_param(c, "FORCE_PLATFORM", "ORIGIN", origin)
+    _set_param(c, "FORCE_PLATFORM", "CHANNEL", channel)
+    _set_param(c, "FORCE_PLATFORM", "CAL_MATRIX", cal)
+    _set_param(c, "FORCE_PLATFORM", "ZERO", np.array(plate_rows[0][5], dtype=np.int64))
+    if any(q is not None for q in polys):
+        to_mm = np.array([1e-3 ** (p + q - 1) for p, q in _COP_POLY_PQ])
+        table = np.zeros((12, n))
+        for i, q in enumerate(polys):
+            if q is not None:
+                table[:, i] = np.asarray(q, dtype=float) * to_mm
+        _set_param(c, "FORCE_PLATFORM", "FPCOPPOLY", table)
+
+
+def _set_events(c, events) -> None:
+    """The EVENT group, sorted by time; beyond 255 events LABELS2, CONTEXTS2, TIMES2, DESCRIPTIONS2, ...
+    carry the next 255 each (the numbered continuation of C3D.org's POINT:LABELS2)."""
+    ev = sorted(events, key=lambda e: e.time)
+    _set_param(c, "EVENT", "USED", np.array([len(ev)], dtype=np.int64))
+    for k, start in enumerate(range(0, len(ev), MAX_ARRAY)):
+        part, suffix = ev[start: start + MAX_ARRAY], "" if k == 0 else str(k + 1)
+        times = np.zeros((2, len(part)))
+        times[1] = [e.time for e in part]
+        _set_param(c, "EVENT", "LABELS" + suffix, [e.label for e in part])
+        _set_param(c, "EVENT", "CONTEXTS" + suffix, [{"L": "Left", "R": "Right"}.get(e.side, "General") for e in part])
+        _set_param(c, "EVENT", "TIMES" + suffix, times)
+        _set_param(c, "EVENT", "DESCRIPTIONS" + suffix, [e.method for e in part])
+
+
+def _set_subject(c, s: dict) -> None:
+    """PROCESSING (Vicon names, mm and kg; LegLength the mean of both legs) and SUBJECTS:NAMES."""
+    for pname, (key, scale) in _PROCESSING.items():
+        v = s.get(key)
+        if isinstance(v, (int, float)) and np.isfinite(v):
+            _set_param(c, "PROCESSING", pname, np.array([float(v) * scale]))
+    ll, lr = s.get("left_leg_length"), s.get("right_leg_length")
+    if isinstance(ll, (int, float)) and isinstance(lr, (int, float)):
+        _set_param(c, "PROCESSING", "LegLength", np.array([0.5 * (ll + lr) * 1000.0]))
+    if s.get("name"):
+        _set_param(c, "SUBJECTS", "NAMES", [str(s["name"])])
+        _set_param(c, "SUBJECTS", "USED", np.array([1], dtype=np.int64))
+
+
 def write_c3d(path: str | Path, trial: Trial, *, mark_canonical: bool = True) -> None:
     """Write a Trial to a C3D file (atomically), in its canonical frame, readable by :func:`read_c3d`.
 
@@ -492,8 +638,9 @@ def write_c3d(path: str | Path, trial: Trial, *, mark_canonical: bool = True) ->
     as ``Belt.Speed.Left/Right`` (m/s, repeated to the analog rate). Type-2 moment
     channels are written in N·mm, a type-4 matrix with its moment rows in N·mm;
     type-0 plates (lab-frame force, COP, free moment) become type-2 plates with
-    ORIGIN 0 at their surface centre. EVENT, PROCESSING (Vicon names, mm and kg) and
-    SUBJECTS:NAMES carry events and subject parameters.
+    ORIGIN 0 at their surface centre. EVENT (255 events per parameter, see
+    :data:`MAX_ARRAY`), PROCESSING (Vicon names, mm and kg) and SUBJECTS:NAMES carry
+    events and subject parameters.
 
     Parameters
     ----------
@@ -508,149 +655,38 @@ def write_c3d(path: str | Path, trial: Trial, *, mark_canonical: bool = True) ->
     Raises
     ------
     InputError
-        When the analog channels have different lengths, or a rate that is not an
-        integer multiple of the marker rate.
+        When the trial has no markers or more than :data:`MAX_FRAMES` frames, the analog
+        channels have different lengths, or a rate that is not an integer multiple of the marker rate.
     """
     import ezc3d
 
     path = Path(path)
-    T = trial.n_frames
-    labels = list(trial.markers)
-    if not labels:
+    if not trial.markers:
         raise InputError(path, "would get a trial without markers", "give the trial at least one marker")
-    xyz = np.stack([trial.markers[k] for k in labels], axis=1) * 1000.0  # (T, M, 3) mm
-    bad = ~np.isfinite(xyz).all(axis=2)
-    pts = np.ones((4, len(labels), T))
-    pts[:3] = np.transpose(np.where(bad[..., None], 0.0, xyz), (2, 1, 0))
-    res = np.where(bad, -1.0, 0.0).T[None]  # (1, M, T)
-    pts[3] = res[0]
-
-    # analog channels
-    chans: list[np.ndarray] = []
-    a_labels: list[str] = []
-    a_units: list[str] = []
-    for name, x in trial.analogs.items():
-        chans.append(np.asarray(x, dtype=float))
-        a_labels.append(name)
-        a_units.append("V")
-    rates = {float(p.analog_rate) for p in trial.force_plates}
-    if trial.analogs:
-        rates.add(float(trial.analog_rate))
-    if len(rates) > 1:
-        raise InputError(path, f"would mix analog rates {sorted(rates)} Hz", "resample the plates and analogs to one rate")
-    rate_a = rates.pop() if rates else (float(trial.rate) if trial.belt_speeds else 0.0)
-    plate_rows = []
-    for i, p in enumerate(trial.force_plates):
-        if p.type == 0:
-            ch = _type2_from_lab(p)
-            typ, units, origin, cal = 2, ("N", "N", "N", "Nmm", "Nmm", "Nmm"), np.zeros(3), None
-            ch = ch * np.array([1, 1, 1, 1000.0, 1000.0, 1000.0])
-        elif p.type in SUPPORTED_PLATE_TYPES:
-            ch = np.asarray(p.channels, dtype=float).copy()
-            typ, origin, cal = p.type, np.asarray(p.origin, dtype=float), p.cal_matrix
-            units = tuple(p.units) if len(p.units) == ch.shape[1] else ("V",) * ch.shape[1]
-            if typ == 2:
-                ch[:, 3:6] *= 1000.0
-                units = units[:3] + ("Nmm",) * 3
-            if typ == 4:
-                cal = (np.eye(6) if cal is None else np.asarray(cal, dtype=float)).copy()
-                cal[3:6] *= 1000.0
-                units = units[:3] + ("Nmm",) * 3
-        else:
-            raise InputError(path, f"would get force plate {i + 1} of type {p.type}", "use plate type 0, 2, 3 or 4")
-        first = len(chans) + 1
-        for j in range(ch.shape[1]):
-            chans.append(ch[:, j])
-            a_labels.append(f"{p.name or f'FP{i + 1}'}.ch{j + 1}")
-            a_units.append(units[j])
-        plate_rows.append((typ, p.corners, origin, list(range(first, first + ch.shape[1])), cal, p.zero))
-    for key, label in (("left", "Belt.Speed.Left"), ("right", "Belt.Speed.Right"), ("belt", "Belt.Speed")):
-        if key in trial.belt_speeds:
-            ratio = int(round(rate_a / trial.rate))
-            chans.append(np.repeat(np.asarray(trial.belt_speeds[key], dtype=float), ratio))
-            a_labels.append(label)
-            a_units.append("m/s")
-    if chans:
-        ratio = rate_a / trial.rate
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise InputError(path, f"would get an analog rate of {rate_a} Hz, not an integer multiple of "
-                                   f"the marker rate {trial.rate} Hz", "resample the analog data")
-        n_a = T * int(round(ratio))
-        lengths = {len(x) for x in chans}
-        if lengths != {n_a}:
-            raise InputError(path, f"would get analog channels of {sorted(lengths)} samples, not {n_a} "
-                                   f"({T} frames x {int(round(ratio))})", "trim the analog data to the marker frames")
-        analogs = np.nan_to_num(np.stack(chans))[None]
-    else:
-        analogs = np.zeros((1, 0, 0))
-
+    if trial.n_frames > MAX_FRAMES:
+        raise InputError(path, f"would get {trial.n_frames} frames, more than the {MAX_FRAMES} a C3D file can "
+                               "count", "split the trial into parts of at most 65535 frames")
+    labels, pts = _point_arrays(trial)
+    rate_a, analogs, a_labels, a_units, plate_rows = _analog_table(path, trial)
     c = ezc3d.c3d()
     c["parameters"]["POINT"]["RATE"]["value"] = np.array([float(trial.rate)])
     c["parameters"]["POINT"]["LABELS"]["value"] = labels
     c["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
     c["data"]["points"] = pts
-    c["data"]["meta_points"]["residuals"] = res
-    c["data"]["meta_points"]["camera_masks"] = np.zeros((7, len(labels), T), dtype=bool)
+    c["data"]["meta_points"]["residuals"] = pts[3][None]
+    c["data"]["meta_points"]["camera_masks"] = np.zeros((7, len(labels), trial.n_frames), dtype=bool)
     _set_param(c, "POINT", "X_SCREEN", "+X")
     _set_param(c, "POINT", "Y_SCREEN", "+Z")
-    if chans:
+    if a_labels:
         c["parameters"]["ANALOG"]["RATE"]["value"] = np.array([rate_a])
         c["parameters"]["ANALOG"]["LABELS"]["value"] = a_labels
         c["data"]["analogs"] = analogs
         _set_param(c, "ANALOG", "UNITS", a_units)
     if plate_rows:
-        n = len(plate_rows)
-        kmax = max(len(r[3]) for r in plate_rows)
-        corners = np.zeros((3, 4, n))
-        origin = np.zeros((3, n))
-        channel = np.zeros((kmax, n), dtype=np.int64)
-        cal = np.zeros((6, 6, n))
-        for i, (typ, cor, ori, idx, cm, _) in enumerate(plate_rows):
-            corners[:, :, i] = np.asarray(cor, dtype=float).T * 1000.0
-            origin[:, i] = np.asarray(ori, dtype=float) * 1000.0
-            channel[: len(idx), i] = idx
-            if cm is not None:
-                cal[:, :, i] = np.asarray(cm, dtype=float)[:6, :6]
-        _set_param(c, "FORCE_PLATFORM", "USED", np.array([n], dtype=np.int64))
-        _set_param(c, "FORCE_PLATFORM", "TYPE", np.array([r[0] for r in plate_rows], dtype=np.int64))
-        _set_param(c, "FORCE_PLATFORM", "CORNERS", corners)
-        _set_param(c, "FORCE_PLATFORM", "ORIGIN", origin)
-        _set_param(c, "FORCE_PLATFORM", "CHANNEL", channel)
-        _set_param(c, "FORCE_PLATFORM", "CAL_MATRIX", cal)
-        _set_param(c, "FORCE_PLATFORM", "ZERO", np.array(plate_rows[0][5], dtype=np.int64))
-        polys = [p.cop_poly for p in trial.force_plates]
-        if any(q is not None for q in polys):
-            to_mm = np.array([1e-3 ** (p + q - 1) for p, q in _COP_POLY_PQ])
-            table = np.zeros((12, n))
-            for i, q in enumerate(polys):
-                if q is not None:
-                    table[:, i] = np.asarray(q, dtype=float) * to_mm
-            _set_param(c, "FORCE_PLATFORM", "FPCOPPOLY", table)
+        _set_plates(c, plate_rows, [p.cop_poly for p in trial.force_plates])
     if trial.events:
-        ev = sorted(trial.events, key=lambda e: e.time)
-        _set_param(c, "EVENT", "USED", np.array([len(ev)], dtype=np.int64))
-        _set_param(c, "EVENT", "LABELS", [e.label for e in ev])
-        _set_param(c, "EVENT", "CONTEXTS", [{"L": "Left", "R": "Right"}.get(e.side, "General") for e in ev])
-        times = np.zeros((2, len(ev)))
-        times[1] = [e.time for e in ev]
-        _set_param(c, "EVENT", "TIMES", times)
-        _set_param(c, "EVENT", "DESCRIPTIONS", [e.method for e in ev])
-    s = trial.subject
-    proc = {"Bodymass": ("mass", 1.0), "Height": ("height", 1000.0),
-            "LeftKneeWidth": ("left_knee_width", 1000.0), "RightKneeWidth": ("right_knee_width", 1000.0),
-            "LeftAnkleWidth": ("left_ankle_width", 1000.0), "RightAnkleWidth": ("right_ankle_width", 1000.0),
-            "LLegLength": ("left_leg_length", 1000.0), "RLegLength": ("right_leg_length", 1000.0),
-            "MarkerDiameter": ("marker_diameter", 1000.0)}
-    for pname, (key, scale) in proc.items():
-        v = s.get(key)
-        if isinstance(v, (int, float)) and np.isfinite(v):
-            _set_param(c, "PROCESSING", pname, np.array([float(v) * scale]))
-    ll, lr = s.get("left_leg_length"), s.get("right_leg_length")
-    if isinstance(ll, (int, float)) and isinstance(lr, (int, float)):
-        _set_param(c, "PROCESSING", "LegLength", np.array([0.5 * (ll + lr) * 1000.0]))
-    if s.get("name"):
-        _set_param(c, "SUBJECTS", "NAMES", [str(s["name"])])
-        _set_param(c, "SUBJECTS", "USED", np.array([1], dtype=np.int64))
+        _set_events(c, trial.events)
+    _set_subject(c, trial.subject)
     if mark_canonical:
         _set_param(c, _CANONICAL_TAG[0], _CANONICAL_TAG[1], _CANONICAL_TAG[2])
     with atomic_path(path, suffix=".c3d") as tmp:

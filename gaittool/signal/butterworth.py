@@ -211,7 +211,6 @@ def _pass(u: np.ndarray, t: np.ndarray, w: float, f: float, hold: str = "linear"
     step, s_{k+1} = Phi s_k + sum_j c_j J_j with J_0 = (I - Phi) e1 and
     J_j = j A^-1 J_{j-1} + h^j e1 (integration by parts, A^-1 B = -e1).
     """
-    from scipy.signal import lfilter  # deferred: session.toml checks import MAX_CUTOFF_HZ without scipy
 
     n, c = u.shape
     h = np.diff(t)

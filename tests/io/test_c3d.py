@@ -202,3 +202,28 @@ def test_written_y_up_file_is_detected_and_user_map_applies(tmp_path):
     # overrides win over detection: declare the file Z-up, forward +X
     t2 = read_c3d(tmp_path / "y.c3d", vertical="z", forward="x")
     np.testing.assert_allclose(t2.rotation, np.eye(3))
+
+
+def test_more_than_255_events_round_trip_in_continuation_parameters(tmp_path):
+    # a C3D parameter array holds at most 255 entries (one byte per dimension): 600 events need
+    # EVENT:LABELS, LABELS2, LABELS3 (and TIMES2 ...), which ezc3d reads back and read_c3d joins
+    import ezc3d
+
+    n = 600
+    times = np.arange(n) * 0.05 + 0.01
+    events = tuple(Event("Foot Strike" if i % 2 else "Foot Off", "LR"[i % 3 == 0], float(t)) for i, t in enumerate(times))
+    tr = Trial(markers={"A": np.ones((3100, 3))}, rate=100.0, events=events)
+    f = tmp_path / "long.c3d"
+    write_c3d(f, tr)
+    params = ezc3d.c3d(str(f))["parameters"]["EVENT"]
+    assert [len(params[k]["value"]) for k in ("LABELS", "LABELS2", "LABELS3")] == [255, 255, 90]
+    back = read_c3d(f)
+    assert [(e.label, e.side) for e in back.events] == [(e.label, e.side) for e in events]
+    np.testing.assert_allclose([e.time for e in back.events], times, atol=1e-5)  # float32 seconds
+
+
+def test_more_frames_than_a_c3d_counts_is_refused(tmp_path):
+    tr = Trial(markers={"A": np.zeros((65536, 3))}, rate=100.0)
+    with pytest.raises(InputError, match="65536 frames, more than the 65535"):
+        write_c3d(tmp_path / "huge.c3d", tr)
+    assert not (tmp_path / "huge.c3d").exists()
