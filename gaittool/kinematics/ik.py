@@ -19,7 +19,7 @@ from typing import Callable
 import numpy as np
 
 from gaittool.model.fk import forward_kinematics, marker_positions, segment_twists
-from gaittool.dofs import DOF, N_DOF, PELVIS_DOFS, SEGMENT, TRUNK_DOFS, side_dofs
+from gaittool.dofs import DOF, N_DOF, PELVIS_DOFS, SEGMENT, SEGMENT_PARENT, TRUNK_DOFS, side_dofs
 from gaittool.model.markerset import HBM
 from gaittool.model.rotations import cross, euler_yxz, euler_zxy
 from gaittool.model.skeleton import Model
@@ -226,7 +226,8 @@ def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: 
     f = marker_positions(model, P)
     r = (xm - f) * sw
     cost = np.einsum("tmi,tmi->t", r, r) + _prior_cost(model, q, prior_dofs, prior_k)
-    H, g = _normal_equations(model, P, f, r, sw, q, active, prior_dofs, prior_k)
+    lay = _layout(model, P.axes, active)
+    H, g = _normal_equations(model, P, f, r, sw, q, active, prior_dofs, prior_k, layout=lay)
     eye = np.eye(len(active))
     todo = np.arange(T)
     for _ in range(max_iter):
@@ -274,7 +275,8 @@ def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: 
             for part, need_h in ((k[~reuse], True), (k[reuse], False)):
                 if part.size:
                     Hp, g[todo[part]] = _normal_equations(model, Pn.take(part), fn[part], rn[part], sw[todo[part]],
-                                                          qn[part], active, prior_dofs, prior_k, hessian=need_h)
+                                                          qn[part], active, prior_dofs, prior_k, hessian=need_h,
+                                                          layout=lay)
                     if need_h:
                         H[todo[part]] = Hp
         todo = todo[~done]
@@ -291,53 +293,120 @@ def solve_order(model: Model) -> np.ndarray:
     return order[model.dof_active[order]]
 
 
-def _normal_equations(model, P, f, r, sw, q, active, prior_dofs, prior_k, hessian=True):
+@dataclass(frozen=True)
+class _Layout:
+    """Where each DOF operation of forward kinematics sits, for :func:`_normal_equations`.
+
+    ``axes`` (K,) the operations (indices into ``Poses.axes``) of the active DOFs; ``seg`` (K,) their
+    segments; ``coef`` (K,) and ``slide`` (K,) how they move (rotation coefficient; translation);
+    ``subtree`` (S, M) 1 where marker m lies in the subtree of segment u. H over the DOFs of
+    :func:`solve_order` (flattened, A * A) is gathered from the (K * K) operation products
+    M_kl = xi_k . G_seg(l) xi_l: entry (a, b) sums M_kl over the operations k of a and l of b (the
+    trunk's DOFs act on two segments), taking M_kl where k's segment is an ancestor of (or is) l's,
+    M_lk where l's is k's ancestor, and 0 on different branches: ``source`` the first product of
+    each entry, ``zero`` the entries on different branches, ``more`` (entries, products) added;
+    ``incidence`` (K, A) 1 where operation k belongs to DOF a."""
+
+    axes: np.ndarray
+    seg: np.ndarray
+    coef: np.ndarray
+    slide: np.ndarray
+    subtree: np.ndarray
+    source: np.ndarray
+    zero: np.ndarray
+    more: tuple
+    incidence: np.ndarray
+
+
+def _layout(model: Model, axes: list, active: np.ndarray) -> _Layout:
+    pos = np.full(N_DOF, -1)
+    pos[active] = np.arange(active.size)
+    col = pos[[ax[1] for ax in axes]]
+    k = np.flatnonzero(col >= 0)
+    seg = np.array([axes[i][0] for i in k])
+    S, K, A = len(SEGMENT_PARENT), k.size, active.size
+    ancestor = np.eye(S, dtype=bool)                      # ancestor[u, s]: u is s or one of its ancestors
+    for s in range(S):
+        p = SEGMENT_PARENT[s]
+        while p >= 0:
+            ancestor[p, s] = True
+            p = SEGMENT_PARENT[p]
+    ops = [np.flatnonzero(col[k] == c) for c in range(A)]
+    products = []                                         # per entry (a, b): flat indices of its products
+    for ka in ops:
+        for kb in ops:
+            products.append([i * K + j if ancestor[seg[i], seg[j]] else j * K + i
+                             for i in ka for j in kb if ancestor[seg[i], seg[j]] or ancestor[seg[j], seg[i]]])
+    more = []
+    for n in range(1, max(len(p) for p in products)):
+        dest = np.array([e for e, p in enumerate(products) if len(p) > n], dtype=int)
+        more.append((dest, np.array([products[e][n] for e in dest], dtype=int)))
+    return _Layout(axes=k, seg=seg, coef=np.array([0.0 if axes[i][3] == "t" else axes[i][2] for i in k]),
+                   slide=np.array([axes[i][3] == "t" for i in k]),
+                   subtree=ancestor[:, model.marker_segment].astype(float),
+                   source=np.array([p[0] if p else 0 for p in products]),
+                   zero=np.array([e for e, p in enumerate(products) if not p], dtype=int), more=tuple(more),
+                   incidence=(col[k][:, None] == np.arange(A)).astype(float))
+
+
+def _normal_equations(model, P, f, r, sw, q, active, prior_dofs, prior_k, hessian=True, layout=None):
     """Gauss-Newton H = J^T W J + prior (T, A, A) and g = J^T W (x - f) + prior (T, A).
 
-    r (T, M, 3) are the weighted residuals sqrt(w) (x - f). Per segment s with twists Xi
-    (:func:`segment_twists`, about the pelvis origin) and markers x_i (relative to it),
-    J_i = X_i Xi^T with X_i = [I, -[x_i]x], so H_s = Xi G_s Xi^T and g_s = Xi b_s with
-    G_s = sum w_i X_i^T X_i = [[m0 I, -[m1]x], [[m1]x, tr(m2) I - m2]] from the weighted moments
-    m0 = sum w_i, m1 = sum w_i x_i, m2 = sum w_i x_i x_i^T, and b_s = sum (w_i e_i, w_i x_i x e_i)
-    with e_i = x_i,measured - x_i. Blocks are added in a frame-last layout (contiguous runs of cols).
-    With ``hessian`` False only g is computed (H is None).
+    r (T, M, 3) are the weighted residuals sqrt(w) (x - f). Each DOF operation k (a rotation by
+    coef q about the world axis a through o, or a translation along a) moves the markers x_i
+    (relative to the pelvis origin) of its segment's subtree by the twist (v_k, w_k): w = coef a,
+    v = (o - origin) x w (translation: v = a, w = 0), J_ik = v_k + w_k x x_i. So g_k = xi_k . b_u
+    and H_kl = xi_k . G_u xi_l, with u the segment of l when k's segment is an ancestor of l's (the
+    deeper of the two; 0 when neither is an ancestor), from the subtree sums over u's markers
+    (composite bodies, as in Featherstone's CRBA, 2008 ch. 6): b_u = (sum e_i, sum x_i x e_i) with
+    e_i = w_i (x_i,measured - x_i), and G_u xi = (m0 v + w x m1, m1 x v + tr(m2) w - m2 w) with
+    m0 = sum w_i, m1 = sum w_i x_i, m2 = sum w_i x_i x_i^T. The operations of one DOF are summed.
+    Arrays are frame-last inside. With ``hessian`` False only g is computed (H is None).
     """
-    T, A = f.shape[0], len(active)
-    origin = P.o[:, 0]
-    Ht = np.zeros((A, A, T)) if hessian else None
-    gt = np.zeros((A, T))
-    w = sw[..., 0] ** 2
-    for idx, cols, Xi in segment_twists(model, P, active, origin):
-        x = f[:, idx] - origin[:, None]                              # (T, n, 3)
-        e = r[:, idx] * sw[:, idx]                                   # w_i (x_measured - x_i)
-        b = np.concatenate([e.sum(axis=1), cross(x, e).sum(axis=1)], axis=1)
-        gs = (Xi @ b[..., None])[..., 0].T
-        runs = np.split(np.arange(cols.size), np.flatnonzero(np.diff(cols) != 1) + 1)
-        for ra in runs:
-            gt[cols[ra[0]]:cols[ra[-1]] + 1] += gs[ra[0]:ra[-1] + 1]
-        if not hessian:
-            continue
-        wx = x * w[:, idx, None]
-        m1 = wx.sum(axis=1)
-        m2 = np.swapaxes(wx, 1, 2) @ x
-        G = np.zeros((T, 6, 6))
-        G[:, [0, 1, 2], [0, 1, 2]] = w[:, idx].sum(axis=1)[:, None]
-        G[:, 3:, 3:] = np.trace(m2, axis1=1, axis2=2)[:, None, None] * np.eye(3) - m2
-        cx = _skew(m1)
-        G[:, :3, 3:] = -cx
-        G[:, 3:, :3] = cx
-        Hs = np.moveaxis(Xi @ G @ np.swapaxes(Xi, 1, 2), 0, -1)     # (c, c, T)
-        for ra in runs:
-            a = slice(cols[ra[0]], cols[ra[-1]] + 1)
-            for rb in runs:
-                Ht[a, cols[rb[0]]:cols[rb[-1]] + 1] += Hs[ra[0]:ra[-1] + 1, rb[0]:rb[-1] + 1]
-    g = gt.T.copy()
-    H = np.ascontiguousarray(np.moveaxis(Ht, -1, 0)) if hessian else None
+    lay = layout if layout is not None else _layout(model, P.axes, active)
+    T, M = f.shape[:2]
+    origin = P.o[:, 0].T                                         # (3, T)
+    W = P.axis_w[:, lay.axes].transpose(2, 1, 0)                 # (3, K, T)
+    w_ = W * lay.coef[:, None]
+    v = _cross0(P.axis_o[:, lay.axes].transpose(2, 1, 0) - origin[:, None], w_)
+    v[:, lay.slide] = W[:, lay.slide]
+    x = f.transpose(2, 1, 0) - origin[:, None]                   # (3, M, T)
+    e = (r * sw).transpose(2, 1, 0)                              # w_i (x_measured - x_i)
+    data = np.empty((16 if hessian else 6, M, T))
+    data[0:3] = e
+    data[3:6] = _cross0(x, e)
+    if hessian:
+        wm = (sw[..., 0] ** 2).T                                 # (M, T)
+        data[6] = wm
+        data[7:10] = x * wm
+        data[10:13] = data[7:10] * x                             # m2 diagonal
+        data[13:16] = data[[7, 7, 8]] * x[[1, 2, 2]]             # m2 xy, xz, yz
+    sums = (lay.subtree @ data)[:, lay.seg]                      # (c, K, T): subtree sums at each operation's segment
+    g = (np.einsum("ikt,ikt->tk", v, sums[0:3]) + np.einsum("ikt,ikt->tk", w_, sums[3:6])) @ lay.incidence
+    H = None
+    if hessian:
+        m0, m1, d, o = sums[6], sums[7:10], sums[10:13], sums[13:16]
+        m2w = np.stack([d[0] * w_[0] + o[0] * w_[1] + o[1] * w_[2],
+                        o[0] * w_[0] + d[1] * w_[1] + o[2] * w_[2],
+                        o[1] * w_[0] + o[2] * w_[1] + d[2] * w_[2]])
+        F = np.concatenate([m0 * v + _cross0(w_, m1), _cross0(m1, v) + d.sum(axis=0) * w_ - m2w])
+        xi = np.concatenate([v, w_]).transpose(2, 1, 0)          # (T, K, 6)
+        Mk = (xi @ F.transpose(2, 0, 1)).reshape(T, -1)          # (T, K * K): xi_k . G_seg(l) xi_l
+        H = Mk[:, lay.source]
+        H[:, lay.zero] = 0.0
+        for dest, src in lay.more:
+            H[:, dest] += Mk[:, src]
+        H = H.reshape(T, active.size, active.size)
     if prior_dofs.size:
         if hessian:
             H[:, prior_dofs, prior_dofs] += prior_k
         g[:, prior_dofs] += prior_k * (model.q_static[active[prior_dofs]] - q[:, active[prior_dofs]])
     return H, g
+
+
+def _cross0(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the first axis (3, ...) of frame-last arrays."""
+    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
