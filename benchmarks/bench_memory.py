@@ -5,11 +5,9 @@ Simulates each session with gaittool.simulate (treadmill_duration=60 x minutes),
 size from resource.getrusage(RUSAGE_CHILDREN).ru_maxrss (KiB on Linux), measured in a small
 wrapper process whose only child is the report: the whole process, interpreter and libraries
 included. Target (issue 19): a 10-minute trial under 500 MB.
-Run: ``python benchmarks/bench_memory.py [minutes ...]`` (default 1 10). The simulator's treadmill C3D
-does not read back in ezc3d today for any trial longer than 60 s that we tried (90 s, 2, 3, 5 and 10
-minutes, with 1000 Hz or 100 Hz analogs: "iostream error"), so such runs print FAILED until the C3D
-writer handles long trials; trials over 65.5 s are simulated with 100 Hz analogs to stay within the
-16-bit analog frame count.
+Run: ``python benchmarks/bench_memory.py [minutes ...]`` (default 1 10). Markers at 100 Hz and plates
+at 1000 Hz, as the simulator writes them: a C3D holds at most 65535 marker frames (10.9 minutes at
+100 Hz; ``io.c3d.MAX_FRAMES``). Simulating 10 minutes takes about 20 minutes of CPU and 6 GB.
 """
 from __future__ import annotations
 
@@ -34,18 +32,11 @@ def peak_rss(minutes: float) -> dict:
     """Simulate a treadmill session of ``minutes`` and measure the report's peak RSS (MB)."""
     from gaittool.simulate.session import SessionSpec, simulate_session
 
-    import gaittool.simulate.session as sim
-
-    analog_rate = sim.ANALOG_RATE if minutes * 60.0 * sim.ANALOG_RATE < 65536 else sim.MARKER_RATE
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "long_treadmill"
         t0 = time.perf_counter()
-        default, sim.ANALOG_RATE = sim.ANALOG_RATE, analog_rate
-        try:
-            simulate_session(folder, SessionSpec(seed=3, treadmill=True, functional=False, n_walks=1,
-                                                 treadmill_duration=60.0 * minutes))
-        finally:
-            sim.ANALOG_RATE = default
+        simulate_session(folder, SessionSpec(seed=3, treadmill=True, functional=False, n_walks=1,
+                                             treadmill_duration=60.0 * minutes))
         made = time.perf_counter() - t0
         env = dict(os.environ, PYTHONPATH=str(REPO), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
         t0 = time.perf_counter()
@@ -59,10 +50,9 @@ def peak_rss(minutes: float) -> dict:
               f"{run.stderr.strip().splitlines()[-1] if run.stderr.strip() else ''}")
         return {"minutes": minutes, "failed": True}
     mb = kib * 1024 / 1e6
-    print(f"report of a {minutes:g}-minute treadmill trial ({frames} frames, analogs {analog_rate:.0f} Hz, "
-          f"simulated in {made:.0f} s): "
+    print(f"report of a {minutes:g}-minute treadmill trial ({frames} frames, simulated in {made:.0f} s): "
           f"{dt:.1f} s, peak RSS {mb:.0f} MB (target < {TARGET_MB:.0f} MB for 10 minutes)")
-    return {"minutes": minutes, "seconds": dt, "peak_rss_mb": mb, "analog_rate": analog_rate}
+    return {"minutes": minutes, "seconds": dt, "peak_rss_mb": mb}
 
 
 def main(minutes=(1.0, 10.0)) -> list:
