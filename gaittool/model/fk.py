@@ -67,29 +67,36 @@ def forward_kinematics(model: Model, q: np.ndarray) -> Poses:
             os_ = np.zeros((T, 3))
         else:
             Rs = R[:, parent].copy()
-            os_ = o[:, parent] + Rs @ model.joint_offset[s]
+            os_ = o[:, parent] + _apply(Rs, model.joint_offset[s])
         if SEGMENT_NAMES[s].endswith("Foot"):
             ankle[:, 0 if SEGMENT_NAMES[s][0] == "R" else 1] = os_
         for op in model.ops[s]:
             kind = op[0]
             if kind == "R":
-                Rs = Rs @ op[1]
+                Rs = _apply(Rs, op[1])
             elif kind == "t":
-                os_ = os_ + Rs @ op[1]
+                os_ = os_ + _apply(Rs, op[1])
             elif kind == "tq":
                 a = len(axes)
-                W[:, a], O[:, a] = Rs @ op[1], os_
+                W[:, a], O[:, a] = _apply(Rs, op[1]), os_
                 axes.append((s, op[2], 1.0, "t", W[:, a], O[:, a]))
                 os_ = os_ + W[:, a] * q[:, op[2], None]
             else:  # "q": rotation by coef * q[dof] about axis of the current frame
                 axis, dof, coef = op[1], op[2], op[3]
                 a = len(axes)
-                W[:, a], O[:, a] = Rs @ axis, os_
+                W[:, a], O[:, a] = _apply(Rs, axis), os_
                 axes.append((s, dof, coef, "r", W[:, a], O[:, a]))
                 Rs = _rotate(Rs, axis, coef * q[:, dof])
         R[:, s] = Rs
         o[:, s] = os_
     return Poses(R, o, axes, ankle, W, O)
+
+
+def _apply(Rs: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """Rs @ m for (T, 3, 3) Rs and a fixed (3,) vector or (3, k) matrix, as one BLAS product over the
+    stacked rows (numpy's broadcast matmul loops over the frames, 5-10x slower)."""
+    out = np.ascontiguousarray(Rs).reshape(-1, 3) @ m
+    return out.reshape(Rs.shape[:-1] + np.shape(m)[1:])
 
 
 def _rotate(Rs: np.ndarray, axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
@@ -116,7 +123,7 @@ def marker_positions(model: Model, q_or_poses) -> np.ndarray:
     out = np.empty((P.o.shape[0], len(seg), 3))
     for s in np.unique(seg):
         idx = np.flatnonzero(seg == s)
-        out[:, idx] = P.o[:, s, None, :] + np.swapaxes(P.R[:, s] @ model.marker_local[idx].T, 1, 2)
+        out[:, idx] = P.o[:, s, None, :] + np.swapaxes(_apply(P.R[:, s], model.marker_local[idx].T), 1, 2)
     return out
 
 
