@@ -3,10 +3,11 @@ one core's peak that each reaches (docs/performance.md).
 
 Peak: the best of three 2000 x 2000 float64 matrix products in one thread (2 n^3 flops each).
 Work: flops counted from the kernels' shapes (a multiply-add is 2 flops; cos, sin, sqrt as 1):
-- IK, per LM evaluation: forward kinematics and marker positions, the twists, the segment blocks
-  H_s = Xi G_s Xi^T and g_s = Xi b_s (45 n + 20 + 84 c + 13 c^2 for n markers and c DOFs), and per
-  LM step the LU solve of the 21 x 21 system (2/3 A^3 + 2 A^2) and its predicted decrease; times the
-  measured steps and evaluations per frame.
+- IK, per LM evaluation: forward kinematics and marker positions, the K operations' twists, the
+  normal equations by composite segments (per marker 25 for its moments and b terms, the subtree sums
+  as one S x M x 16 product, per operation 77 for G xi and g, the K x K x 6 products, the DOF
+  incidence K x A), and per LM step the LU solve of the 21 x 21 system (2/3 A^3 + 2 A^2) and its
+  predicted decrease; times the measured steps and evaluations per frame.
 - ID: the recursive Newton-Euler passes over the 25 joint axes and 9 segments.
 - SO: per leg-frame and semismooth-Newton iteration, B_S V^-1 B_S^T (2 x 6 x 6 x 43), the 6 x 6 solve
   and B^T lam; times the measured iterations; plus the certificate and the moment arms D(q).
@@ -43,20 +44,20 @@ def peak_flops(n: int = 2000) -> float:
 
 def ik_flops(model, steps: float, evaluations: float) -> float:
     """IK flops per frame for ``steps`` LM solves and ``evaluations`` FK + normal-equation evaluations."""
-    from gaittool.model.fk import forward_kinematics, segment_twists
-    from gaittool.kinematics.ik import solve_order
+    from gaittool.model.fk import forward_kinematics
+    from gaittool.kinematics.ik import _layout, solve_order
 
     active = solve_order(model)
     P = forward_kinematics(model, model.q_static[None])
-    blocks = segment_twists(model, P, active, P.o[:, 0])
-    A = active.size
+    lay = _layout(model, P.axes, active)
+    A, K, M, S = active.size, lay.axes.size, model.n_markers, lay.subtree.shape[0]
     fk = 0.0
     for ops in model.ops:
         for op in ops:
             fk += {"R": 45, "t": 18, "tq": 21, "q": 33}[op[0]]
     fk += 18 * model.n_markers                                  # marker positions
-    twists = 15 * len(P.axes)
-    normal = sum(45 * len(idx) + 20 + 84 * cols.size + 13 * cols.size ** 2 for idx, cols, _ in blocks)
+    twists = 15 * K
+    normal = 25 * M + 2 * S * M * 16 + 77 * K + 2 * K * A + 12 * K * K + A * A
     cost = 9 * model.n_markers + 4 * A * A                       # residuals, predicted decrease
     solve = 2 / 3 * A ** 3 + 2 * A ** 2 + 3 * A                  # LU of H + lam diag(H), two triangular solves
     return evaluations * (fk + twists + normal + cost) + steps * solve

@@ -3,7 +3,8 @@ ID, muscles, events), results, PDF report, from an empty output folder; one core
 
 Run: ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/bench_pipeline.py``.
 Targets: issue 10, under 15 s for a 60 s, 100 Hz trial, report included; issue 19, <= 5 s on one core,
->= 100x OpenSim per frame (CPU time of this process per stage; the total also wall clock).
+>= 100x OpenSim per frame (CPU time of this process per stage; the total also wall clock). Then the
+report alone from the solved results (issue 19: <= 1 s), best of two in this process.
 """
 from __future__ import annotations
 
@@ -51,6 +52,22 @@ def main():
         for k, v in stages.items():
             if k not in ("start", "end") and v > 0.05:
                 print(f"  {k:<12} {v:6.2f} s CPU")
+        report_from_results(folder)
+
+
+def report_from_results(folder: Path) -> float:
+    """CPU time of the PDF report from the session's solved results (best of two)."""
+    from gaittool.report.collect import collect_results
+    from gaittool.report.pdf import write_report
+
+    results = collect_results(folder)
+    best = float("inf")
+    for _ in range(2):
+        c0 = time.process_time()
+        write_report(results, out_pdf=folder / "again.pdf")
+        best = min(best, time.process_time() - c0)
+    print(f"report from the solved results: {best:.2f} s CPU (target <= 1 s)")
+    return best
 
 
 if __name__ == "__main__":
