@@ -12,7 +12,7 @@ from pathlib import Path
 
 import matplotlib
 from pypdf import PdfReader, PdfWriter
-from pypdf.generic import DictionaryObject, NameObject
+from pypdf.generic import ArrayObject, DecodedStreamObject, DictionaryObject, NameObject
 from reportlab.lib import colors
 from reportlab.lib.pagesizes import A4
 from reportlab.lib.styles import ParagraphStyle
@@ -616,28 +616,50 @@ class _Builder:
 
 
 def _assemble(text: PdfReader, figures: dict) -> PdfWriter:
-    """The report pages: a page with plots is its A4 matplotlib page (``figures[page number]``), with the
-    text page merged in (pypdf ``merge_page``, which parses only the small text stream; the figure is
-    transparent, so the text goes first and extraction reads it first); a page without plots is the
-    text page as it is."""
+    """The report pages: a page with plots is its A4 matplotlib page (``figures[page number]``) with the
+    text page's content stream put before its own (in q/Q) and the text page's resources added (the
+    matplotlib pages draw no text, so their names, /A1, /H1, /M0 ..., never meet reportlab's fonts): no
+    content stream is parsed or re-encoded (pypdf's ``merge_page`` did both, a third of the report's
+    time). The figure is transparent; the text goes first, so extraction reads it first. A page
+    without plots is the text page as it is."""
     order = sorted(figures)
     art = PdfReader(io.BytesIO(plots.pages_pdf([figures[k] for k in order]))) if order else None
     index = {page_no: i for i, page_no in enumerate(order)}
     writer = PdfWriter()
+    save, restore = (writer._add_object(_stream(data)) for data in (b"q\n", b"\nQ\n"))
     for page_no, page in enumerate(text.pages, start=1):
-        if page_no in index:
-            merged = writer.add_page(art.pages[index[page_no]])
-            # matplotlib's pages share one resource dictionary: a copy per page keeps the text pages' fonts
-            # apart, so merge_page need not rename them (which parses the text content a second time)
-            shared = merged["/Resources"].get_object()
-            merged[NameObject("/Resources")] = DictionaryObject(
-                {k: DictionaryObject(v.get_object()) if isinstance(v.get_object(), DictionaryObject) else v
-                 for k, v in shared.items()})
-            merged.merge_page(page, over=False)  # text first in the content: extraction reads it first
-            merged.compress_content_streams()
-        else:
+        if page_no not in index:
             writer.add_page(page)
+            continue
+        merged = writer.add_page(art.pages[index[page_no]])
+        resources = DictionaryObject()
+        for key, value in merged["/Resources"].get_object().items():   # shared by matplotlib's pages: a copy
+            value = value.get_object()
+            resources[key] = DictionaryObject(value) if isinstance(value, DictionaryObject) else value
+        for key, value in page["/Resources"].get_object().items():
+            value = value.get_object()
+            if isinstance(value, DictionaryObject):
+                target = resources.setdefault(key, DictionaryObject())
+                for name, obj in value.items():
+                    target[name] = obj.clone(writer)
+            elif key not in resources:
+                resources[key] = value.clone(writer)
+        merged[NameObject("/Resources")] = resources
+        merged[NameObject("/Contents")] = ArrayObject([save, *_streams(page, writer), restore, *_streams(merged)])
     return writer
+
+
+def _streams(page, writer: PdfWriter | None = None) -> list:
+    """References to a page's content streams (copied into ``writer`` when given)."""
+    ref = page.raw_get("/Contents")
+    refs = list(ref.get_object()) if isinstance(ref.get_object(), ArrayObject) else [ref]
+    return [r.clone(writer) for r in refs] if writer is not None else refs
+
+
+def _stream(data: bytes) -> DecodedStreamObject:
+    stream = DecodedStreamObject()
+    stream.set_data(data)
+    return stream
 
 
 def write_report(results: list, *, session: dict | None = None, template: str | Path | Template = "clinical",
