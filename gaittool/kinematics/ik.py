@@ -228,22 +228,23 @@ def _lm(model: Model, x: np.ndarray, w: np.ndarray, q: np.ndarray, *, max_iter: 
     cost = np.einsum("tmi,tmi->t", r, r) + _prior_cost(model, q, prior_dofs, prior_k)
     lay = _layout(model, P.axes, active)
     H, g = _normal_equations(model, P, f, r, sw, q, active, prior_dofs, prior_k, layout=lay)
-    eye = np.eye(len(active))
+    diag = np.arange(len(active))
     todo = np.arange(T)
     for _ in range(max_iter):
         if todo.size == 0:
             break
-        Ht, gt = H[todo], g[todo]
-        diag = np.einsum("taa->ta", Ht)
-        dq = np.linalg.solve(Ht + lam[todo, None, None] * (diag[:, :, None] * eye) + 1e-12 * eye,
-                             gt[..., None])[..., 0]
+        Ht, gt = H[todo], g[todo]                     # copies: damped in place
+        damping = lam[todo, None] * Ht[:, diag, diag] + 1e-12
+        Ht[:, diag, diag] += damping
+        dq = np.linalg.solve(Ht, gt[..., None])[..., 0]
         iters[todo] += 1
         # at the noise floor: the Gauss-Newton step is below 1e-4 rad and its predicted decrease
         # g.dq - dq.H.dq / 2 is below 1e-3 of the cost (further steps shrink only linearly, by
         # ~0.15 each, and move q by less than 0.001 deg), or below 1e-6 rad (zero-residual data
-        # converge quadratically): take the step without evaluating it and stop
+        # converge quadratically): take the step without evaluating it and stop. With
+        # (H + D) dq = g for the damping D, g.dq - dq.H.dq / 2 = (g.dq + dq.D.dq) / 2.
         step = np.linalg.norm(dq, axis=1)
-        pred = np.einsum("ta,ta->t", dq, gt - 0.5 * np.einsum("tab,tb->ta", Ht, dq))
+        pred = 0.5 * (np.einsum("ta,ta->t", dq, gt) + np.einsum("ta,ta,ta->t", dq, damping, dq))
         final = (step < 1e-6) | ((step < 1e-4) & (pred < 1e-3 * cost[todo]))
         if final.any():
             fin = todo[final]
