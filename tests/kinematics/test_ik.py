@@ -114,3 +114,35 @@ def test_subtalar_prior_solution_minimises_the_regularised_cost():
 def test_calibration_records_the_subtalar_choice(model):
     assert model.calibration["methods"]["Rsubtalar"].startswith("free")
     assert _rearfoot_model().calibration["methods"]["Lsubtalar"].startswith("regularised")
+
+
+@pytest.mark.parametrize("abdomen_marker", [False, True])
+def test_normal_equations_equal_the_dense_jacobian_products(model, abdomen_marker):
+    # composite-segment J^T W J and J^T W (x - f) against the dense analytic Jacobian (itself checked
+    # against finite differences in tests/model/test_fk.py), with missing markers and the trunk's DOFs
+    # acting on two segments; also with a marker moved onto the Abdomen, between those two segments
+    from dataclasses import replace
+
+    from gaittool.dofs import SEGMENT
+    from gaittool.kinematics.ik import _normal_equations, solve_order
+    from gaittool.model.fk import forward_kinematics, marker_jacobian
+
+    m = model
+    if abdomen_marker:
+        seg = m.marker_segment.copy()
+        seg[m.marker_index("XIPH")] = SEGMENT["Abdomen"]
+        m = replace(model, marker_segment=seg)
+    rng = np.random.default_rng(3)
+    q = _motion(m, T=40, seed=4)
+    x = marker_positions(m, q) + rng.normal(scale=0.01, size=(40, m.n_markers, 3))
+    w = np.where(rng.random((40, m.n_markers)) < 0.15, 0.0, rng.uniform(0.5, 2.0, (40, m.n_markers)))
+    sw = np.sqrt(w)[..., None]
+    P = forward_kinematics(m, q)
+    f = marker_positions(m, P)
+    active = solve_order(m)
+    H, g = _normal_equations(m, P, f, (x - f) * sw, sw, q, active, np.array([], int), 0.0)
+    J = marker_jacobian(m, P, f)[..., active]                     # (T, M, 3, A)
+    H_ref = np.einsum("tm,tmia,tmib->tab", w, J, J)
+    g_ref = np.einsum("tm,tmia,tmi->ta", w, J, x - f)
+    np.testing.assert_allclose(H, H_ref, rtol=1e-10, atol=1e-12 * np.abs(H_ref).max())
+    np.testing.assert_allclose(g, g_ref, rtol=1e-10, atol=1e-12 * np.abs(g_ref).max())
