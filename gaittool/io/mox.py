@@ -251,23 +251,29 @@ def channel_decimals(label: str) -> int:
     return spec.decimals if spec is not None else L.DEFAULT_DECIMALS
 
 
-def mox_bytes(header: Mapping, channels: Mapping[str, Channel], *, filename: str,
-              cycle_times: Mapping | None = None, path: str | PathLike | None = None) -> bytes:
-    """The UTF-8 bytes of a schema-valid MoXie viewer file (see :func:`write_mox`)."""
+def mox_parts(header: Mapping, channels: Mapping[str, Channel], *, filename: str,
+              cycle_times: Mapping | None = None, path: str | PathLike | None = None):
+    """The text of a schema-valid MoXie viewer file (see :func:`write_mox`) in parts, one per channel,
+    so that a long trial's file (~240 MB for 10 minutes) need not be held whole."""
     if not channels:
         raise InputError(path, "has no channels to write", "run solve first so there are results")
-    out = ['<?xml version="1.0" encoding="UTF-8"?>\n',
+    yield ('<?xml version="1.0" encoding="UTF-8"?>\n'
            f'<{ROOT} xmlns="{NAMESPACE}" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
-           f'xsi:schemaLocation="{NAMESPACE} {NAMESPACE}/moxie_viewer.xsd">\n',
-           _header_xml(header, channels, filename, path), "\t<viewer_data>\n"]
+           f'xsi:schemaLocation="{NAMESPACE} {NAMESPACE}/moxie_viewer.xsd">\n'
+           + _header_xml(header, channels, filename, path) + "\t<viewer_data>\n")
     for label, ch in channels.items():
         if label != ch.label:
             raise ValueError(f"channel key {label!r} differs from its label {ch.label!r}")
         times = cycle_times.get(label) if cycle_times else None
         stored = ((header.get("cycles") or {}).get(label) or {}).get("vitc")
-        out.append(_channel_xml(ch, channel_decimals(label), times, _vitc_start(header), stored))
-    out.append(f"\t</viewer_data>\n</{ROOT}>\n")
-    return "".join(out).encode("utf-8")
+        yield _channel_xml(ch, channel_decimals(label), times, _vitc_start(header), stored)
+    yield f"\t</viewer_data>\n</{ROOT}>\n"
+
+
+def mox_bytes(header: Mapping, channels: Mapping[str, Channel], *, filename: str,
+              cycle_times: Mapping | None = None, path: str | PathLike | None = None) -> bytes:
+    """The UTF-8 bytes of a schema-valid MoXie viewer file (see :func:`write_mox`)."""
+    return "".join(mox_parts(header, channels, filename=filename, cycle_times=cycle_times, path=path)).encode("utf-8")
 
 
 def write_mox(path: str | PathLike, header: Mapping, channels: Mapping[str, Channel], *,

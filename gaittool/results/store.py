@@ -28,7 +28,7 @@ import numpy as np
 
 from gaittool._version import __version__
 from gaittool.errors import InputError
-from gaittool.io.mox import missing_runs, mox_bytes, read_mox, restore_missing
+from gaittool.io.mox import missing_runs, mox_parts, read_mox, restore_missing
 from gaittool.dofs import DOF_NAMES
 from gaittool.results.channels import channel_cycles
 from gaittool.data import Channel, Cycle, TrialResults
@@ -186,14 +186,20 @@ def _nanstat(fn, x) -> float | None:
 
 # ----------------------------------------------------------------------------------------- writing
 
-def _temp_copy(target: Path, data: bytes) -> Path:
+def _temp_copy(target: Path, data: bytes, digest=None) -> Path:
+    """``data`` (bytes, or an iterable of str parts written as UTF-8 and fed to ``digest``) in a temporary
+    file next to ``target``, synced."""
     from gaittool.io.atomic import file_mode
 
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.chmod(tmp, file_mode())
     try:
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+            for part in [data] if isinstance(data, bytes) else data:
+                chunk = part if isinstance(part, bytes) else part.encode("utf-8")
+                fh.write(chunk)
+                if digest is not None:
+                    digest.update(chunk)
             fh.flush()
             os.fsync(fh.fileno())
     except BaseException:
@@ -254,27 +260,28 @@ def write_results(out_dir: str | PathLike, results: TrialResults) -> Path:
     cycles = [c if isinstance(c, Cycle) else Cycle(**{k: c[k] for k in Cycle.__dataclass_fields__ if k in c})
               for c in results.sidecar.get("cycles") or []]
     times = {label: _cycle_times(ch, cycles) for label, ch in results.channels.items()}
-    data = mox_bytes(results.header, results.channels, filename=mox_path.name,
-                     cycle_times={k: v for k, v in times.items() if v is not None}, path=mox_path)
-    per_channel = {}
-    for label, ch in results.channels.items():
-        entry = {"rate": float(ch.rate), "kind": ch.kind, "missing": missing_runs(ch.data)}
-        if ch.cycles is not None:
-            entry["missing_cycles"] = missing_runs(ch.cycles)
-            entry["n_cycles"] = int(len(ch.cycles))
-            if times[label] is not None:
-                entry["cycle_times"] = times[label]
-        per_channel[label] = entry
-    sidecar = {"format": FORMAT, "schema_version": SCHEMA_VERSION}
-    sidecar.update(jsonable(results.sidecar))
-    sidecar.setdefault("provenance", {})
-    if isinstance(sidecar["provenance"], dict):
-        sidecar["provenance"].setdefault("gaittool_version", __version__)
-    sidecar["header"] = jsonable(results.header)
-    sidecar["mox"] = {"file": mox_path.name, "sha256": _sha256(data), "channels": per_channel}
-    text = json.dumps(sidecar, indent=1, allow_nan=False, ensure_ascii=False).encode("utf-8")
-    tmp_mox = _temp_copy(mox_path, data)
+    parts = mox_parts(results.header, results.channels, filename=mox_path.name,
+                      cycle_times={k: v for k, v in times.items() if v is not None}, path=mox_path)
+    digest = hashlib.sha256()
+    tmp_mox = _temp_copy(mox_path, parts, digest)   # streamed: a 10-minute trial's .mox is ~240 MB
     try:
+        per_channel = {}
+        for label, ch in results.channels.items():
+            entry = {"rate": float(ch.rate), "kind": ch.kind, "missing": missing_runs(ch.data)}
+            if ch.cycles is not None:
+                entry["missing_cycles"] = missing_runs(ch.cycles)
+                entry["n_cycles"] = int(len(ch.cycles))
+                if times[label] is not None:
+                    entry["cycle_times"] = times[label]
+            per_channel[label] = entry
+        sidecar = {"format": FORMAT, "schema_version": SCHEMA_VERSION}
+        sidecar.update(jsonable(results.sidecar))
+        sidecar.setdefault("provenance", {})
+        if isinstance(sidecar["provenance"], dict):
+            sidecar["provenance"].setdefault("gaittool_version", __version__)
+        sidecar["header"] = jsonable(results.header)
+        sidecar["mox"] = {"file": mox_path.name, "sha256": digest.hexdigest(), "channels": per_channel}
+        text = json.dumps(sidecar, indent=1, allow_nan=False, ensure_ascii=False).encode("utf-8")
         tmp_side = _temp_copy(side_path, text)
     except BaseException:
         tmp_mox.unlink(missing_ok=True)
