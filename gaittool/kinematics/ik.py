@@ -4,8 +4,9 @@ Each frame minimises F(q) = sum_i w_i ||r_i - f_i(q)||^2 (manual eq. 6; Lu & O'C
 van den Bogert & Su 2008) over the active DOFs, all frames at once: per frame the step is
 (J^T W J + lam diag(J^T W J) + eps I) dq = J^T W r (Marquardt 1963; Press et al. 1992 §15.5),
 with per-frame damping lam and a per-frame convergence mask. A missing marker (NaN) has
-weight 0 in that frame. J^T W J and J^T W r are assembled per segment from the DOFs' twists
-and the segment's 6 x 6 marker moment matrix (:func:`_normal_equations`), never forming J.
+weight 0 in that frame. J^T W J and J^T W r are assembled from the DOF operations' twists and
+the weighted marker moments summed over each segment's subtree (composite segments,
+:func:`_normal_equations`), never forming J.
 Every SEED-th frame starts from its segment poses (weighted Kabsch fits of each segment's
 markers plus its proximal joint centre), the frames between from their solved neighbours, so
 no frame starts far from its optimum; iterations stop at the noise floor (:func:`_lm`); long
@@ -18,10 +19,10 @@ from typing import Callable
 
 import numpy as np
 
-from gaittool.model.fk import forward_kinematics, marker_positions, segment_twists
+from gaittool.model.fk import forward_kinematics, marker_positions
 from gaittool.dofs import DOF, N_DOF, PELVIS_DOFS, SEGMENT, SEGMENT_PARENT, TRUNK_DOFS, side_dofs
 from gaittool.model.markerset import HBM
-from gaittool.model.rotations import cross, euler_yxz, euler_zxy
+from gaittool.model.rotations import euler_yxz, euler_zxy
 from gaittool.model.skeleton import Model
 from gaittool.runs import true_runs
 
@@ -408,14 +409,6 @@ def _normal_equations(model, P, f, r, sw, q, active, prior_dofs, prior_k, hessia
 def _cross0(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b over the first axis (3, ...) of frame-last arrays."""
     return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    """[v]x (T, 3, 3): [v]x u = v x u."""
-    S = np.zeros(v.shape[:-1] + (3, 3))
-    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
-    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
-    return S
 
 
 #: Stiffness of the subtalar angle's pull towards the static pose, as the lever (m/rad) of one
