@@ -225,7 +225,8 @@ def _cache_path(session: Session, trial_path: Path) -> Path:
 
 def _save_cache(path: Path, key: str, kin: Kinematics, dyn: Dynamics | None, mus: MuscleResult | None) -> None:
     with atomic_path(path, suffix=".npz") as tmp:
-        np.savez_compressed(tmp, key=np.array(key), **stage_arrays(kin, dyn, mus))
+        # not compressed: float noise compresses by 30 % at 30x the time (0.9 s of 60 s)
+        np.savez(tmp, key=np.array(key), **stage_arrays(kin, dyn, mus))
 
 
 def _load_cache(path: Path, key: str, trial: Trial):

@@ -110,16 +110,20 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
             raise
 
 
-def atomic_write_files(files: list[tuple[Path, bytes]]) -> None:
+def atomic_write_files(files: list[tuple]) -> None:
     """Write several files as one: each to a temporary sibling (fsync), then all renamed into place.
 
+    Each entry is ``(target, data)`` or ``(target, data, digest)``: ``data`` is bytes, an iterable of
+    str (UTF-8) or bytes parts written as they come (a large file never sits whole in memory), or a
+    callable returning either, called once the files before it are written (so that a sidecar can
+    carry the hash of the file before it); ``digest`` (a ``hashlib`` object) is fed every byte written.
     If any write or rename fails, every previous file is put back and the new ones removed, so a
     failure never leaves some files new and some old (the .mox and its sidecar belong together).
     """
     temps: list[tuple[Path, Path]] = []
     try:
-        for target, data in files:
-            temps.append((_temp_copy(Path(target), data), Path(target)))
+        for target, data, *digest in files:
+            temps.append((_temp_copy(Path(target), data() if callable(data) else data, *digest), Path(target)))
     except BaseException:
         for tmp, _ in temps:
             tmp.unlink(missing_ok=True)
@@ -134,12 +138,16 @@ def atomic_write_files(files: list[tuple[Path, bytes]]) -> None:
                 os.close(fd)
 
 
-def _temp_copy(target: Path, data: bytes) -> Path:
+def _temp_copy(target: Path, data, digest=None) -> Path:
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.chmod(tmp, file_mode())
     try:
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+            for part in [data] if isinstance(data, (bytes, bytearray)) else data:
+                chunk = part.encode("utf-8") if isinstance(part, str) else part
+                fh.write(chunk)
+                if digest is not None:
+                    digest.update(chunk)
             fh.flush()
             os.fsync(fh.fileno())
     except BaseException:

@@ -27,7 +27,7 @@ import numpy as np
 from gaittool._version import __version__
 from gaittool.errors import InputError
 from gaittool.io.atomic import atomic_write_files
-from gaittool.io.mox import missing_runs, mox_bytes, read_mox, restore_missing
+from gaittool.io.mox import missing_runs, mox_parts, read_mox, restore_missing
 from gaittool.io.trial import Event
 from gaittool.dofs import DOF_NAMES
 from gaittool.dynamics.residuals import pelvis_residuals
@@ -247,27 +247,32 @@ def write_results(out_dir: str | PathLike, results: TrialResults) -> Path:
     mox_path, side_path = result_paths(out_dir / f"{results.name}.mox")
     cycles = list(results.cycles)
     times = {label: _cycle_times(ch, cycles) for label, ch in results.channels.items()}
-    data = mox_bytes(results.header, results.channels, filename=mox_path.name,
-                     cycle_times={k: v for k, v in times.items() if v is not None}, path=mox_path)
-    per_channel = {}
-    for label, ch in results.channels.items():
-        entry = {"rate": float(ch.rate), "kind": ch.kind, "missing": missing_runs(ch.data)}
-        if ch.cycles is not None:
-            entry["missing_cycles"] = missing_runs(ch.cycles)
-            entry["n_cycles"] = int(len(ch.cycles))
-            if times[label] is not None:
-                entry["cycle_times"] = times[label]
-        per_channel[label] = entry
-    sidecar = {"format": FORMAT, "schema_version": SCHEMA_VERSION,
-               "events": jsonable(list(results.events)), "cycles": jsonable(cycles)}
-    sidecar.update(jsonable({k: v for k, v in results.sidecar.items() if k not in _OWN_KEYS}))
-    prov = results.provenance
-    sidecar["provenance"] = provenance_to_json(prov if prov.gaittool_version else
-                                               dataclasses.replace(prov, gaittool_version=__version__))
-    sidecar["header"] = jsonable(results.header)
-    sidecar["mox"] = {"file": mox_path.name, "sha256": _sha256(data), "channels": per_channel}
-    text = json.dumps(sidecar, indent=1, allow_nan=False, ensure_ascii=False).encode("utf-8")
-    atomic_write_files([(mox_path, data), (side_path, text)])
+    digest = hashlib.sha256()
+    parts = mox_parts(results.header, results.channels, filename=mox_path.name,
+                      cycle_times={k: v for k, v in times.items() if v is not None}, path=mox_path)
+
+    def sidecar_text() -> bytes:   # after the .mox is written: it carries the .mox's SHA-256
+        per_channel = {}
+        for label, ch in results.channels.items():
+            entry = {"rate": float(ch.rate), "kind": ch.kind, "missing": missing_runs(ch.data)}
+            if ch.cycles is not None:
+                entry["missing_cycles"] = missing_runs(ch.cycles)
+                entry["n_cycles"] = int(len(ch.cycles))
+                if times[label] is not None:
+                    entry["cycle_times"] = times[label]
+            per_channel[label] = entry
+        sidecar = {"format": FORMAT, "schema_version": SCHEMA_VERSION,
+                   "events": jsonable(list(results.events)), "cycles": jsonable(cycles)}
+        sidecar.update(jsonable({k: v for k, v in results.sidecar.items() if k not in _OWN_KEYS}))
+        prov = results.provenance
+        sidecar["provenance"] = provenance_to_json(prov if prov.gaittool_version else
+                                                   dataclasses.replace(prov, gaittool_version=__version__))
+        sidecar["header"] = jsonable(results.header)
+        sidecar["mox"] = {"file": mox_path.name, "sha256": digest.hexdigest(), "channels": per_channel}
+        return json.dumps(sidecar, indent=1, allow_nan=False, ensure_ascii=False).encode("utf-8")
+
+    # the .mox is streamed (a 10-minute trial's is ~240 MB) and hashed as it is written
+    atomic_write_files([(mox_path, parts, digest), (side_path, sidecar_text)])
     return mox_path
 
 
