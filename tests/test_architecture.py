@@ -113,9 +113,6 @@ def test_the_rules_catch_a_breach():
 
 
 MAX_FUNCTION_LINES = 120
-#: Being split on another branch (issue 20 §5: write_c3d, with the C3D writer's speed work); a name
-#: goes from here when its split is merged.
-BEING_SPLIT = {"gaittool.io.c3d.write_c3d"}
 
 
 def long_functions(limit: int = MAX_FUNCTION_LINES) -> dict[str, int]:
@@ -131,5 +128,5 @@ def long_functions(limit: int = MAX_FUNCTION_LINES) -> dict[str, int]:
 
 
 def test_no_function_runs_over_120_lines():
-    assert {k: v for k, v in long_functions().items() if k not in BEING_SPLIT} == {}
+    assert long_functions() == {}
 
