@@ -28,7 +28,7 @@ from gaittool._version import __version__
 from gaittool.errors import InputError
 from gaittool.io.atomic import atomic_write_files
 from gaittool.io.mox import missing_runs, mox_parts, read_mox, restore_missing
-from gaittool.io.trial import Event
+from gaittool.io.trial import Event, file_hash
 from gaittool.dofs import DOF_NAMES
 from gaittool.dynamics.residuals import pelvis_residuals
 from gaittool.results.channels import channel_cycles
@@ -81,10 +81,6 @@ def jsonable(obj):
     if obj is None or isinstance(obj, str):
         return obj
     return str(obj)
-
-
-def _sha256(data: bytes) -> str:
-    return hashlib.sha256(data).hexdigest()
 
 
 # ----------------------------------------------------------------------------------------- helpers
@@ -304,7 +300,7 @@ def read_results(path: str | PathLike) -> TrialResults:
         return TrialResults(name=mox_path.stem, header=header, channels=channels, sidecar={}, path=str(mox_path))
     side = _load_sidecar(side_path)
     mox_info = side.get("mox") or {}
-    if mox_info.get("sha256") and mox_info["sha256"] != _sha256(mox_path.read_bytes()):
+    if mox_info.get("sha256") and mox_info["sha256"] != file_hash(mox_path):
         raise InputError(mox_path, f"is not the file its sidecar {side_path.name} was written with",
                          "re-run gaittool solve for this trial to write a consistent pair")
     info = mox_info.get("channels") or {}
@@ -372,7 +368,7 @@ def is_stale(results_path: str | PathLike, *, inputs: Mapping[str, str], options
     except InputError as exc:
         return str(exc)
     recorded = (side.get("mox") or {}).get("sha256")
-    if recorded != _sha256(mox_path.read_bytes()):
+    if recorded != file_hash(mox_path):
         return f"{mox_path.name} is not the file its sidecar was written with"
     prov = provenance_from_json(side.get("provenance"))
     if prov.gaittool_version != __version__:
