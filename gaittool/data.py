@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -251,6 +251,65 @@ class Provenance:
 
 
 @dataclass(frozen=True)
+class Quality:
+    """How far a trial's results can be trusted (the sidecar's ``quality``; ``results/store.py`` writes
+    and reads it). Each section is None when the results do not record it; the fields are in the
+    order the report and the TUI print them.
+
+    Attributes
+    ----------
+    marker_residuals_mm : dict or None
+        Marker -> ``{"mean", "max"}`` residual (mm, None where never seen) and ``missing_frames``.
+    frame_rms_mm, ik_iterations : dict or None
+        ``{"mean", "max"}`` of the per-frame RMS marker residual (mm) and of the IK iterations.
+    bridged_frames, missing_frames : dict or None
+        DOF -> frames bridged over a short marker gap / left missing (long gap).
+    outliers : tuple or None
+        ``(marker, first frame, last frame)`` runs down-weighted by the IK.
+    filter : dict or None
+        ``{"cutoff_hz", "mode"}`` of the kinematic low-pass.
+    pelvis_residuals_measured_frames, pelvis_residuals : dict or None
+        Pelvis residual force and moment (``force_rms_N``, ``force_max_N``, ``force_rms_percent_bw``,
+        ``moment_rms_Nm``, ``moment_max_Nm``) over the frames with every load measured (with
+        ``frames``), and over all frames (``dynamics/residuals.py``).
+    kinetics_valid_frames : dict or None
+        Side -> frames whose foot loads are known.
+    reserves_Nm : dict or None
+        Side -> DOF -> ``{"rms", "max_abs"}`` reserve moment (N·m) of the muscle solution.
+    muscle_solver_paths : dict or None
+        Solver path -> share of the frames it solved (``active_set_certified``, ``piqp``).
+    event_disagreements : tuple or None
+        ``(side, label, time, (method, method), frames)`` of events whose methods differ.
+    calibration_warnings, notes : tuple of str or None
+        The calibration's warnings and the gait analysis's notes, in words.
+    other : dict
+        Sections this version does not know (another tool's, a newer gaittool's), kept as they are.
+    """
+
+    marker_residuals_mm: dict | None = None
+    frame_rms_mm: dict | None = None
+    bridged_frames: dict | None = None
+    missing_frames: dict | None = None
+    outliers: tuple | None = None
+    ik_iterations: dict | None = None
+    filter: dict | None = None
+    pelvis_residuals_measured_frames: dict | None = None
+    pelvis_residuals: dict | None = None
+    kinetics_valid_frames: dict | None = None
+    reserves_Nm: dict | None = None
+    muscle_solver_paths: dict | None = None
+    event_disagreements: tuple | None = None
+    calibration_warnings: tuple | None = None
+    notes: tuple | None = None
+    other: dict = field(default_factory=dict)
+
+    def sections(self) -> list[tuple[str, object]]:
+        """(name, value) of every recorded section, in print order, the unknown ones last."""
+        known = [(f.name, getattr(self, f.name)) for f in fields(self) if f.name != "other"]
+        return [(k, v) for k, v in known if v is not None] + list(self.other.items())
+
+
+@dataclass(frozen=True)
 class TrialResults:
     """Everything a results file (``TRIAL.mox`` + ``TRIAL.gaittool.json``) holds for one trial.
 
@@ -264,9 +323,8 @@ class TrialResults:
     channels : dict[str, Channel]
         By label, in writing order.
     sidecar : dict
-        JSON-ready: ``parameters`` ({name: {side: [mean, sd, n]}}), ``quality`` (marker residuals,
-        gaps, bridged frames, pelvis residuals, reserves, disagreements, notes), ``subject``
-        (mass, height, sex), ``per_cycle``, ``stability``.
+        JSON-ready: ``parameters`` ({name: {side: [mean, sd, n]}}), ``subject`` (mass, height, sex),
+        ``per_cycle``, ``stability``.
     path : str
         Path of the .mox file it was read from or written to ("" in memory).
     provenance : Provenance
@@ -275,6 +333,8 @@ class TrialResults:
         Foot strikes and foot offs with the method that found them, in time order.
     cycles : tuple of Cycle
         Every gait cycle with its validity and exclusion reason, in time order per side.
+    quality : Quality
+        Residuals, gaps, reserves, solver paths, disagreements and notes.
     """
 
     name: str
@@ -285,6 +345,7 @@ class TrialResults:
     provenance: Provenance = field(default_factory=Provenance)
     events: tuple = ()
     cycles: tuple[Cycle, ...] = ()
+    quality: Quality = field(default_factory=Quality)
 
 
 # ------------------------------------------------------------------------------------ stage cache

@@ -370,15 +370,13 @@ def _trial_results(session, model, model_file, model_hash, trial, name, inputs, 
     sidecar = make_sidecar(subject=subject, inputs=inputs, options=_result_options(model, options),
                            model_file=str(model_file), model_sha256=model_hash, gait=gait, kinematics=kin,
                            dynamics=dyn, muscles=mus)
-    sidecar["quality"]["calibration_warnings"] = list(model.calibration.get("warnings", []))
+    measured = None if dyn is None else pelvis_residuals(dyn.tau, dyn.mass, measured_frames(kin.time, gait.cycles))
+    sidecar["quality"] = replace(sidecar["quality"], calibration_warnings=tuple(model.calibration.get("warnings", [])),
+                                 pelvis_residuals_measured_frames=measured,
+                                 muscle_solver_paths=None if mus is None else dict(mus.solver_paths))
     sidecar["per_cycle"] = jsonable(gait.per_cycle)
     sidecar["stability"] = {"leg_length_m": balance.leg_length, "omega0_per_s": balance.omega0,
                             "belt_frame": bool(trial.belt_speeds), "per_cycle": balance.per_cycle}
-    if dyn is not None:
-        sidecar["quality"]["pelvis_residuals_measured_frames"] = pelvis_residuals(
-            dyn.tau, dyn.mass, measured_frames(kin.time, gait.cycles))
-    if mus is not None:
-        sidecar["quality"]["muscle_solver_paths"] = dict(mus.solver_paths)
     speed = gait.parameters.get("walking_speed", {}).get("", [None])[0]
     header = {"patient": {k: session.subject.get(k) for k in ("name", "id", "birth_date") if session.subject.get(k)},
               "trial": {"name": name, "file": Path(trial.source).name, "session": session.folder.name},

@@ -49,7 +49,7 @@ def test_second_solve_reuses_the_stage_cache(session):
     assert fresh.channels.keys() == reused.channels.keys()
     for label, ch in fresh.channels.items():
         np.testing.assert_array_equal(ch.data, reused.channels[label].data, err_msg=label)
-    assert fresh.sidecar["quality"] == reused.sidecar["quality"]
+    assert fresh.quality == reused.quality
 
 
 def test_failed_solve_keeps_the_good_results(session, tmp_path, capsys):

@@ -291,7 +291,7 @@ def flagged_markers(results: list) -> list[tuple[str, float, float]]:
     """(marker, largest max mm, largest mean mm) of every marker over the limits, in any trial, by name."""
     worst: dict[str, list[float]] = {}
     for tr in results:
-        for m, r in ((tr.sidecar.get("quality") or {}).get("marker_residuals_mm") or {}).items():
+        for m, r in (tr.quality.marker_residuals_mm or {}).items():
             if not isinstance(r, dict):
                 continue
             vals = [float(r[k]) if r.get(k) is not None else float("nan") for k in ("max", "mean")]
@@ -395,12 +395,6 @@ _QUALITY = {
 
 _SOLVER_PATHS = {"active_set_certified": "active set, KKT-certified", "piqp": "PIQP"}
 
-#: Printed order of the quality items: residuals over the measured frames (the headline) before the
-#: all-frames figure; items not named here follow in the sidecar's order.
-_QUALITY_ORDER = ["marker_residuals_mm", "frame_rms_mm", "bridged_frames", "missing_frames", "outliers",
-                  "ik_iterations", "filter", "pelvis_residuals_measured_frames", "pelvis_residuals",
-                  "kinetics_valid_frames", "reserves_Nm", "muscle_solver_paths", "event_disagreements",
-                  "calibration_warnings", "notes"]
 
 
 def quality_rows(results: list) -> list[tuple[str, str, str, bool]]:
@@ -414,9 +408,7 @@ def quality_rows(results: list) -> list[tuple[str, str, str, bool]]:
     """
     rows = []
     for tr in results:
-        quality = tr.sidecar.get("quality") or {}
-        order = [k for k in _QUALITY_ORDER if k in quality] + [k for k in quality if k not in _QUALITY_ORDER]
-        for key, val in ((k, quality[k]) for k in order):
+        for key, val in tr.quality.sections():
             if key in _QUALITY and isinstance(val, (dict, list, tuple)):
                 found = _QUALITY[key](val)
             elif isinstance(val, dict):
@@ -442,10 +434,10 @@ def _short(v) -> str:
 
 
 def marker_residuals(results: list) -> dict[str, float]:
-    """Mean residual per marker, mm, averaged over trials (sidecar ``quality.marker_residuals_mm``)."""
+    """Mean residual per marker, mm, averaged over trials (``Quality.marker_residuals_mm``)."""
     sums: dict[str, list[float]] = {}
     for tr in results:
-        per_marker = (tr.sidecar.get("quality") or {}).get("marker_residuals_mm") or {}
+        per_marker = tr.quality.marker_residuals_mm or {}
         for marker, r in per_marker.items():
             if isinstance(r, dict) and r.get("mean") is not None and math.isfinite(float(r["mean"])):
                 sums.setdefault(marker, []).append(float(r["mean"]))

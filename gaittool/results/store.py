@@ -32,13 +32,13 @@ from gaittool.io.trial import Event, file_hash
 from gaittool.dofs import DOF_NAMES
 from gaittool.dynamics.residuals import pelvis_residuals
 from gaittool.results.channels import channel_cycles
-from gaittool.data import Channel, Cycle, Provenance, TrialResults
+from gaittool.data import Channel, Cycle, Provenance, Quality, TrialResults
 
 SIDECAR_SUFFIX = ".gaittool.json"
 SCHEMA_VERSION = 1
 FORMAT = "gaittool results sidecar"
-_OWN_KEYS = ("format", "schema_version", "header", "mox", "provenance", "events", "cycles")
-SIDECAR_KEYS = ("parameters", "quality", "subject")
+_OWN_KEYS = ("format", "schema_version", "header", "mox", "provenance", "events", "cycles", "quality")
+SIDECAR_KEYS = ("parameters", "subject")
 
 
 # ------------------------------------------------------------------------------------------- paths
@@ -88,10 +88,10 @@ def jsonable(obj):
 def make_trial_results(name: str, header: Mapping, channels: Mapping[str, Channel], sidecar: Mapping) -> TrialResults:
     """A :class:`TrialResults` with a complete header and sidecar skeleton.
 
-    ``header`` gets ``nr_of_samples`` (longest time series); ``sidecar`` gets empty ``parameters``,
-    ``quality``, ``subject`` where absent. Its ``provenance``, ``events`` and ``cycles`` (objects, or
-    the sidecar's JSON form as :func:`make_sidecar` gives them) become :attr:`TrialResults.provenance`
-    (with this gaittool's version where it names none), ``.events`` and ``.cycles``.
+    ``header`` gets ``nr_of_samples`` (longest time series); ``sidecar`` gets empty ``parameters``
+    and ``subject`` where absent. Its ``provenance``, ``events``, ``cycles`` and ``quality`` (objects,
+    or the sidecar's JSON form) become :attr:`TrialResults.provenance` (with this gaittool's version
+    where it names none), ``.events``, ``.cycles`` and ``.quality``.
     Raises ValueError if a channel's key differs from its label.
     """
     for key, ch in channels.items():
@@ -106,8 +106,10 @@ def make_trial_results(name: str, header: Mapping, channels: Mapping[str, Channe
     prov = prov if isinstance(prov, Provenance) else provenance_from_json(prov)
     if not prov.gaittool_version:
         prov = dataclasses.replace(prov, gaittool_version=__version__)
+    quality = side.pop("quality", None)
     return TrialResults(name=name, header=head, channels=dict(channels), sidecar=side, provenance=prov,
-                        events=events_from_json(side.pop("events", ())), cycles=cycles_from_json(side.pop("cycles", ())))
+                        events=events_from_json(side.pop("events", ())), cycles=cycles_from_json(side.pop("cycles", ())),
+                        quality=quality if isinstance(quality, Quality) else quality_from_json(quality))
 
 
 def events_from_json(items) -> tuple[Event, ...]:
@@ -128,6 +130,23 @@ def cycles_from_json(items) -> tuple[Cycle, ...]:
 
 def _float(v) -> float:
     return math.nan if v is None else float(v)
+
+
+_QUALITY_TUPLES = ("outliers", "event_disagreements", "calibration_warnings", "notes")
+
+
+def quality_to_json(quality: Quality) -> dict:
+    """The sidecar's ``quality`` object: each recorded section under its field name, the unknown ones last."""
+    return jsonable(dict(quality.sections()))
+
+
+def quality_from_json(data) -> Quality:
+    """A :class:`Quality` from the sidecar's ``quality`` object; sections it does not know go to ``other``."""
+    data = data if isinstance(data, Mapping) else {}
+    known = {f.name for f in dataclasses.fields(Quality)} - {"other"}
+    parts = {k: (tuple(v) if k in _QUALITY_TUPLES and isinstance(v, (list, tuple)) else v)
+             for k, v in data.items() if k in known}
+    return Quality(**parts, other={k: v for k, v in data.items() if k not in known})
 
 
 def provenance_to_json(prov: Provenance) -> dict:
@@ -165,8 +184,8 @@ def make_sidecar(*, subject: Mapping, inputs: Mapping[str, str], options: Mappin
 
     Returns
     -------
-    dict with ``events``, ``cycles``, ``parameters``, ``quality``, ``subject`` (JSON-ready) and
-    ``provenance`` (a :class:`Provenance`, for :func:`make_trial_results`).
+    dict with ``events``, ``cycles``, ``parameters``, ``subject`` (JSON-ready), ``quality`` (a
+    :class:`Quality`) and ``provenance`` (a :class:`Provenance`), for :func:`make_trial_results`.
     Quality: marker residuals (mm), bridged / missing frames per DOF, outliers, IK iterations,
     pelvis residuals (N, N·m, % body weight), reserve moments (N·m), event disagreements and notes.
     """
@@ -207,8 +226,8 @@ def make_sidecar(*, subject: Mapping, inputs: Mapping[str, str], options: Mappin
     provenance = Provenance(gaittool_version=__version__, inputs=dict(inputs), options=jsonable(options),
                             model_file=model_file, model_sha256=model_sha256 if model_file else None,
                             created=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
-    return {**jsonable({"events": events, "cycles": cycles, "parameters": parameters, "quality": quality,
-                        "subject": dict(subject)}), "provenance": provenance}
+    return {**jsonable({"events": events, "cycles": cycles, "parameters": parameters, "subject": dict(subject)}),
+            "quality": quality_from_json(jsonable(quality)), "provenance": provenance}
 
 
 def _rms(x) -> float | None:
@@ -263,6 +282,7 @@ def write_results(out_dir: str | PathLike, results: TrialResults) -> Path:
         prov = results.provenance
         sidecar["provenance"] = provenance_to_json(prov if prov.gaittool_version else
                                                    dataclasses.replace(prov, gaittool_version=__version__))
+        sidecar["quality"] = quality_to_json(results.quality)
         sidecar["header"] = jsonable(results.header)
         sidecar["mox"] = {"file": mox_path.name, "sha256": digest.hexdigest(), "channels": per_channel}
         return json.dumps(sidecar, indent=1, allow_nan=False, ensure_ascii=False).encode("utf-8")
@@ -320,7 +340,8 @@ def read_results(path: str | PathLike) -> TrialResults:
     sidecar = {k: v for k, v in side.items() if k not in _OWN_KEYS}
     return TrialResults(name=mox_path.stem, header=header_out, channels=restored, sidecar=sidecar, path=str(mox_path),
                         provenance=provenance_from_json(side.get("provenance")),
-                        events=events_from_json(side.get("events")), cycles=cycles_from_json(side.get("cycles")))
+                        events=events_from_json(side.get("events")), cycles=cycles_from_json(side.get("cycles")),
+                        quality=quality_from_json(side.get("quality")))
 
 
 # -------------------------------------------------------------------------------------- staleness

@@ -544,7 +544,7 @@ def quality_rows(results: TrialResults) -> list[tuple[str, str]]:
     markers absent from the trial are named as such, not as gaps.
     """
     rows: list[tuple[str, str]] = []
-    quality = dict(results.sidecar.get("quality") or {})
+    quality = dict(results.quality.sections())
     samples = _float((results.header or {}).get("nr_of_samples"))
     n_frames = int(samples) if math.isfinite(samples) else 0
 

@@ -5,6 +5,7 @@ import numpy as np
 
 from gaittool.data import Channel, Cycle, Provenance, TrialResults
 from gaittool.io.trial import Event
+from gaittool.results.store import quality_from_json
 from gaittool.gait.normative import MIRRORED_ON_LEFT
 from gaittool.report.content import channel_label
 from gaittool.report.template import GAIT2392_MUSCLES
@@ -117,12 +118,12 @@ def make_trial(name="Walk01", *, n_cycles=5, seed=0, n_invalid_kinetics=1, offse
         "notes": ["step width from the heel markers"],
     }
     sidecar = {
-        "parameters": params, "quality": quality,
+        "parameters": params,
         "subject": {"mass": 71.5, "height": 1.78, "sex": "M"},
     }
     header = {"patient": patient or {"name": "Jane Testperson", "id": "P-00417", "birth_date": "1984-03-02"},
               "trial": {"name": name}, "walking_velocity": 1.2345, "nr_of_samples": 500}
-    return TrialResults(name=name, header=header, channels=channels, sidecar=sidecar,
+    return TrialResults(name=name, header=header, channels=channels, sidecar=sidecar, quality=quality_from_json(quality),
                         provenance=Provenance(gaittool_version="0.1.0", options={
                             "hjc_method": "Harrington 2007", "medial_markers": True, "filter": "6 Hz zero-lag"}),
                         events=tuple(Event(**e) for e in events), cycles=tuple(Cycle(**c) for c in cycles))

@@ -1,6 +1,7 @@
 """TRIAL.mox + TRIAL.gaittool.json: round trip, sidecar content, atomic pair, staleness."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -10,6 +11,7 @@ import numpy as np
 import pytest
 
 from gaittool._version import __version__
+from gaittool.data import Quality
 from gaittool.errors import InputError
 from gaittool.io.mox import read_mox
 from gaittool.results.channels import build_channels
@@ -203,7 +205,7 @@ def test_make_trial_results_checks_labels():
     with pytest.raises(ValueError, match="differs from its label"):
         make_trial_results("t", {}, {"wrong": ch}, {})
     tr = make_trial_results("t", {}, {ch.label: ch}, {})
-    assert tr.header["nr_of_samples"] == 3 and tr.events == () and tr.sidecar["quality"] == {} and \
+    assert tr.header["nr_of_samples"] == 3 and tr.events == () and tr.quality == Quality() and \
         tr.provenance.gaittool_version == __version__
 
 
@@ -213,3 +215,16 @@ def test_non_integer_rate_is_kept_in_the_sidecar(tmp_path):
     write_results(tmp_path, make_trial_results("odd", {}, {ch.label: ch}, {}))
     assert "<sampling_frequency>120</sampling_frequency>" in (tmp_path / "odd.mox").read_text()
     assert read_results(tmp_path / "odd").channels[ch.label].rate == 119.88
+
+
+def test_quality_is_typed_and_round_trips_with_sections_it_does_not_know(tmp_path, results):
+    """The store alone turns Quality into the sidecar's JSON and back; another tool's section is kept in ``other``."""
+    q = dataclasses.replace(results.quality, muscle_solver_paths={"active_set_certified": 0.75, "piqp": 0.25},
+                            other={"toe_clearance_min_mm": 12.0})
+    write_results(tmp_path, dataclasses.replace(results, quality=q))
+    side = json.loads((tmp_path / "walk01.gaittool.json").read_text())
+    assert list(side["quality"])[-2:] == ["notes", "toe_clearance_min_mm"]        # print order, unknown last
+    back = read_results(tmp_path / "walk01").quality
+    assert back == q and back.notes == ("left cycle 2 excluded",) and "quality" not in read_results(tmp_path / "walk01").sidecar
+    assert back.reserves_Nm["R"]["RKneeFlex"]["rms"] == pytest.approx(0.25)
+    assert dict(back.sections())["toe_clearance_min_mm"] == 12.0

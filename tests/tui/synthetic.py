@@ -13,6 +13,7 @@ import numpy as np
 from gaittool._version import __version__
 from gaittool.data import Channel, Cycle, Provenance, TrialResults
 from gaittool.io.trial import Event
+from gaittool.results.store import quality_from_json
 from gaittool.io.channel_labels import angle_label, moment_label, parameter_label, power_label
 
 PCT = np.linspace(0.0, 100.0, 101)
@@ -109,7 +110,8 @@ def make_trial(name: str = "walk01", *, seed: int = 0, n_cycles: int = 5, stride
     }
     header = {"patient": {"name": "Synthetic", "id": "S01"}, "trial": {"name": name},
               "walking_velocity": 1.25, "nr_of_samples": T}
-    return TrialResults(name=name, header=header, channels=channels, sidecar=sidecar, path=path,
+    quality = quality_from_json(sidecar.pop("quality"))
+    return TrialResults(name=name, header=header, channels=channels, sidecar=sidecar, path=path, quality=quality,
                         provenance=Provenance(gaittool_version=__version__, inputs={f"{name}.c3d": "sha256:0"}),
                         events=tuple(Event(**e) for e in events), cycles=tuple(Cycle(**c) for c in cycles))
 

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from gaittool.data import Channel, Provenance, TrialResults
+from gaittool.data import Channel, Provenance, Quality, TrialResults
+from gaittool.results.store import quality_from_json
 from gaittool.tui.channels import default_group, filter_groups, group_channels, strip_side, untracked_dofs
 from gaittool.tui.views import (STACKED_COLUMNS, build_curve, cycle_rows, event_rows, format_stat, parameter_rows,
                                 parameter_table, quality_label, quality_rows)
@@ -201,7 +202,7 @@ def test_event_strip_of_a_long_trial_shows_the_first_events():
 
 def test_quality_names_are_words_and_medial_markers_are_not_gaps():
     tr = make_trial()
-    quality = dict(tr.sidecar["quality"])
+    quality = dict(tr.quality.sections())
     quality["marker_residuals_mm"] = dict(quality["marker_residuals_mm"],
                                           LMEK={"mean": None, "max": None, "missing_frames": 660},
                                           RMM={"mean": None, "max": None, "missing_frames": 660},
@@ -211,7 +212,7 @@ def test_quality_names_are_words_and_medial_markers_are_not_gaps():
                                                    "moment_max_Nm": 13.2}
     quality["kinetics_valid_frames"] = {"R": 280, "L": 270}
     quality["toe_clearance_min_mm"] = 12.0
-    rows = quality_rows(TrialResults("t", {"nr_of_samples": 660}, {}, dict(tr.sidecar, quality=quality)))
+    rows = quality_rows(TrialResults("t", {"nr_of_samples": 660}, {}, tr.sidecar, quality=quality_from_json(quality)))
     q = dict(rows)
     assert q["marker gaps"] == "RLTHI absent (all 660 frames), LLM 21 frames, RHEE 3 frames"
     assert q["calibration-only markers"].startswith("LMEK, RMM: used in the static trial only")
@@ -225,6 +226,6 @@ def test_quality_names_are_words_and_medial_markers_are_not_gaps():
 
 def test_event_disagreements_are_one_readable_line():
     tr = make_trial()
-    sidecar = dict(tr.sidecar, quality={"event_disagreements": [["L", "Foot Strike", 19.995, ["plate", "velocity"], 3.21]]})
-    rows = dict(quality_rows(TrialResults("t", {}, {}, sidecar)))
+    quality = Quality(event_disagreements=(("L", "Foot Strike", 19.995, ("plate", "velocity"), 3.21),))
+    rows = dict(quality_rows(TrialResults("t", {}, {}, tr.sidecar, quality=quality)))
     assert rows["event disagreements"] == "1: L Foot Strike 20.00 s (plate vs velocity, 3.21 frames)"
