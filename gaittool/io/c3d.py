@@ -39,6 +39,7 @@ import numpy as np
 
 from gaittool.errors import InputError
 from gaittool.io.atomic import atomic_path
+from gaittool.io.c3d_data import decodable, parameters_only, read_data
 from gaittool.io.c3d_header import read_c3d_layout
 from gaittool.io.frame import canonical_frame, rotate
 from gaittool.io.labels import apply_label_map, strip_prefix
@@ -78,16 +79,12 @@ _SUBJECT_PARAMS = {
 
 
 # ----------------------------------------------------------------------------------------- helpers
-def _load(path: str | Path):
-    """Open a C3D with ezc3d, turning every ezc3d failure into one InputError."""
+def _ezc3d(p: Path):
+    """``ezc3d.c3d(p)``, with every ezc3d failure as one InputError naming the file."""
     import ezc3d
 
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(p, "does not exist", "check the file name and folder")
-    read_c3d_layout(p)  # bounded check of the counts against the file size before ezc3d allocates
     try:
-        c = ezc3d.c3d(str(p), extract_forceplat_data=False)
+        return ezc3d.c3d(str(p), extract_forceplat_data=False)
     except (RuntimeError, ValueError, IndexError, OverflowError, MemoryError, TypeError, OSError) as exc:
         msg = str(exc).strip().splitlines()[0][:120] if str(exc).strip() else type(exc).__name__
         if "bad_alloc" in msg or isinstance(exc, MemoryError):
@@ -95,7 +92,35 @@ def _load(path: str | Path):
                              "re-export the trial from the capture software") from None
         raise InputError(p, f"is truncated or corrupt and ezc3d cannot read it ({msg})",
                          "re-export the trial from the capture software") from None
-    return c
+
+
+def _load(path: str | Path) -> dict:
+    """A C3D's ``{"parameters", "header"}`` (ezc3d's), ``"points"`` (N, T, 3) in file units with NaN
+    where the residual is negative, and ``"analogs"`` (C, Ta) scaled.
+
+    Intel files: ezc3d parses the header and parameters of a data-free copy and the data
+    section is decoded with NumPy (:mod:`gaittool.io.c3d_data`, a fraction of ezc3d's memory
+    and time); other processors, unsigned analog data and files whose copy ezc3d cannot
+    read (corrupt ones, which then get ezc3d's error on the file itself) go through ezc3d whole.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(p, "does not exist", "check the file name and folder")
+    layout = read_c3d_layout(p)  # bounded check of the counts against the file size before ezc3d allocates
+    c = None
+    if layout.processor == 84 and layout.n_frames:
+        try:
+            c = parameters_only(p, layout, _ezc3d)
+        except InputError:
+            c = None  # ezc3d reads the copy differently from the layout (a corrupt file): let it read the file
+    if c is not None and decodable(layout, c["parameters"]):
+        points, analogs = read_data(p, layout, c["parameters"])
+        return {"parameters": c["parameters"], "header": c["header"], "points": points, "analogs": analogs}
+    c = _ezc3d(p)
+    pts = np.asarray(c["data"]["points"], dtype=float)  # (4, N, T)
+    analogs = np.asarray(c["data"]["analogs"], dtype=float)
+    return {"parameters": c["parameters"], "header": c["header"], "points": np.transpose(pts[:3], (1, 2, 0)),
+            "analogs": analogs[0] if analogs.ndim == 3 else np.zeros((0, 0))}
 
 
 def _parsed(path: Path, group: str, fn, *args):
@@ -336,11 +361,11 @@ def _read_subject(params) -> dict:
 
 # -------------------------------------------------------------------------------------------- read
 def _point_table(c, source):
-    """Labels (prefix-stripped, unique), (N, T, 3) points in m in the file frame, and the model-output names."""
+    """Labels (prefix-stripped, unique), (N, T, 3) points in file units and frame, and the model-output names."""
     params = c["parameters"]
     raw = _strings(params, "POINT", "LABELS")
-    pts = np.asarray(c["data"]["points"], dtype=float)  # (4, N, T)
-    n = pts.shape[1]
+    pts = c["points"]  # (N, T, 3)
+    n = pts.shape[0]
     if len(raw) < n:
         raw = raw + [f"unlabeled_{i}" for i in range(len(raw), n)]
     labels = _unique([strip_prefix(s) for s in raw[:n]])
@@ -387,9 +412,8 @@ def read_c3d(
         raise InputError(path, f"has a point rate of {rate} Hz", "re-export the trial with its POINT:RATE")
     ls = _length_scale(params, path)
     labels, pts, model = _point_table(c, path)
-    xyz = np.transpose(pts[:3], (1, 2, 0)) * ls  # (N, T, 3)
-    zero = np.all(pts[:3] == 0.0, axis=0)  # (N, T)
-    xyz[zero] = np.nan
+    xyz = pts * ls  # (N, T, 3)
+    xyz[np.all(pts == 0.0, axis=2)] = np.nan
     raw_markers = {lab: xyz[i] for i, lab in enumerate(labels)
                    if lab not in model and not lab.startswith("*")}
     check_unique_labels([strip_prefix(s) for s in _strings(params, "POINT", "LABELS")[: len(labels)]
@@ -403,8 +427,7 @@ def read_c3d(
     markers, original = apply_label_map(raw_markers, label_map)
 
     # analogs and plates (file frame)
-    analogs = np.asarray(c["data"]["analogs"], dtype=float)
-    analogs = analogs[0] if analogs.ndim == 3 else np.zeros((0, 0))
+    analogs = c["analogs"]
     rate_a = float(header["analogs"]["frame_rate"]) if analogs.shape[0] else 0.0
     if analogs.shape[0] and analogs.shape[1] and not rate_a > 0:
         raise InputError(path, f"has {analogs.shape[0]} analog channels but ANALOG:RATE {rate_a:g} Hz",
@@ -417,7 +440,7 @@ def read_c3d(
     names = _unique([a_labels[i] for i in free])
     other: dict[str, np.ndarray] = {}
     belts: dict[str, np.ndarray] = {}
-    T = pts.shape[2]
+    T = pts.shape[1]
     ratio = max(int(round(rate_a / rate)), 1) if rate_a else 1
     for i, name in zip(free, names):
         key = name.upper().replace(" ", "")
@@ -461,7 +484,7 @@ def read_c3d_model_outputs(path: str | Path) -> dict[str, np.ndarray]:
     """
     c = _load(path)
     labels, pts, model = _point_table(c, path)
-    return {lab: np.asarray(pts[:3, i].T, dtype=float) for i, lab in enumerate(labels) if lab in model}
+    return {lab: pts[i].copy() for i, lab in enumerate(labels) if lab in model}
 
 
 # ------------------------------------------------------------------------------------------- write

@@ -51,6 +51,10 @@ class C3DLayout:
     point_rate: float
     analog_rate: float
     analog_used: int
+    processor: int = 84
+    """84 Intel, 85 DEC, 86 MIPS (byte 4 of the parameter section)."""
+    point_scale: float = -1.0
+    """POINT:SCALE (the header's where the parameter is absent): < 0 float data, else the integer scale."""
 
     def data_bytes(self) -> int:
         """Bytes the data section needs: frames x (4 values per point + analog values) x word size."""
@@ -113,8 +117,13 @@ def read_c3d_layout(path: str | Path) -> C3DLayout:
     point_rate = _float(head[20:24], order, processor)
     n_frames = last - first + 1 if last >= first else 0
     frames = _first(params, "POINT", "FRAMES")
-    if frames is not None and n_frames == 0xFFFF - first + 1:
-        n_frames = max(n_frames, int(frames))  # > 65535 frames: the header word is saturated
+    if last == 0xFFFF:  # > 65535 frames: the header word is saturated (C3D.org, "The C3D frame count")
+        end_field = params.get(("TRIAL", "ACTUAL_END_FIELD"))
+        if end_field is not None and end_field.values is not None and len(end_field.values) >= 2:
+            words = end_field.values[:2].astype(np.int64) & 0xFFFF  # two unsigned 16-bit words, low first
+            n_frames = max(n_frames, int(words[0] + 65536 * words[1]) - first + 1)
+        if frames is not None:
+            n_frames = max(n_frames, int(frames))
     scale = _first(params, "POINT", "SCALE", scale)
     used = _first(params, "POINT", "USED")
     if used is not None and int(used) != n_points:
@@ -150,7 +159,8 @@ def read_c3d_layout(path: str | Path) -> C3DLayout:
                                 f"ANALOG:RATE {analog_rate:g} Hz")
     layout = C3DLayout(n_points=n_points, analog_per_frame=analog_per_frame, n_frames=n_frames,
                        data_start=data_start, is_float=scale < 0, point_rate=point_rate,
-                       analog_rate=analog_rate, analog_used=analog_used)
+                       analog_rate=analog_rate, analog_used=analog_used, processor=processor,
+                       point_scale=float(scale))
     if n_frames and data_start * _BLOCK <= end:
         raise _refuse(path, f"its data start block {data_start} lies inside its parameter section")
     need = (data_start - 1) * _BLOCK + layout.data_bytes()

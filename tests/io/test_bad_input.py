@@ -354,8 +354,9 @@ def test_non_characters_in_a_subject_name_give_well_formed_mox(tmp_path):
 
 # ------------------------------------------------------------------------------------ 8. messages
 def test_c3d_analog_rate_zero_is_named(tmp_path):
+    # the data section still holds the 18 channels (ezc3d dropped them at rate 0; the NumPy reader keeps them)
     f = _patched(tmp_path, "arate.c3d", "ANALOG", "RATE", struct.pack("<f", 0.0))
-    with pytest.raises(InputError, match=r"arate\.c3d: has 3 force plates but no analog data \(ANALOG:RATE 0 Hz\)"):
+    with pytest.raises(InputError, match=r"arate\.c3d: has 18 analog channels but ANALOG:RATE 0 Hz; set ANALOG:RATE"):
         read_c3d(f)
 
 
