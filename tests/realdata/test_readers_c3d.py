@@ -10,10 +10,22 @@ import pytest
 from gaittool.errors import GaitWarning, InputError
 from gaittool.io.plates import plate_loads
 from gaittool.io.c3d import read_c3d, read_c3d_model_outputs
-from tests.conftest import shared_file
+from tests.conftest import SHARED_DATA, shared_file
+from tests.io.test_c3d_data import assert_same_as_ezc3d
 
 Y_UP = np.array([0.0, 1.0, 0.0])
 Z_UP = np.array([0.0, 0.0, 1.0])
+
+
+REAL_C3D = sorted(str(p.relative_to(SHARED_DATA)) for p in SHARED_DATA.rglob("*.c3d")) if SHARED_DATA.is_dir() else []
+
+
+@pytest.mark.parametrize("name", REAL_C3D or ["(none)"])
+def test_every_real_c3d_reads_as_ezc3d_reads_it(name):
+    # the NumPy data reader (io/c3d_data.py) against ezc3d on every real C3D: points, analogs, header, parameters
+    if not REAL_C3D:
+        pytest.skip(f"real data folder {SHARED_DATA} is absent")
+    assert_same_as_ezc3d(SHARED_DATA / name)
 
 
 def _peaks(trial):
