@@ -33,6 +33,8 @@ from gaittool.io.c3d_header import C3DLayout
 
 _BLOCK = 512
 _INTEL = 84
+_FORMAT = {1: "B", 2: "H", 4: "f"}
+"""struct format of a numeric C3D parameter type (byte, int16, float)."""
 
 
 def decodable(layout: C3DLayout, params) -> bool:
@@ -47,9 +49,10 @@ def parameters_only(path: Path, layout: C3DLayout, load):
     """ezc3d's reading (``load(file)``) of the header and parameters of an Intel C3D, without its data.
 
     ``load`` gets a temporary copy of the header and parameter section and one frame
-    of data, with the header's last frame set to its first: ezc3d reads that one
-    frame instead of all of them (it has no option to skip the data). Everything but
-    POINT:FRAMES and the header's last frame is as in the file.
+    of data, with the header's last frame set to its first and POINT:FRAMES to 1:
+    ezc3d reads that one frame instead of all of them (it has no option to skip the
+    data; a POINT:FRAMES of 40000, stored as the int16 -25536, made it crash on the
+    copy). Everything else is as in the file.
     """
     word = 4 if layout.is_float else 2
     frame = word * (4 * layout.n_points + layout.analog_per_frame)
@@ -57,6 +60,8 @@ def parameters_only(path: Path, layout: C3DLayout, load):
         head = bytearray(fh.read((layout.data_start - 1) * _BLOCK + frame))
     first = struct.unpack_from("<H", head, 6)[0]
     struct.pack_into("<H", head, 8, first)
+    for at, typ, count in layout.frame_counts:
+        struct.pack_into(f"<{count}{_FORMAT[typ]}", head, at, *([1] * count))
     with tempfile.TemporaryDirectory(prefix="gaittool-c3d-") as tmp:
         copy = Path(tmp) / "parameters.c3d"
         copy.write_bytes(head)

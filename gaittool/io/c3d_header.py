@@ -55,6 +55,8 @@ class C3DLayout:
     """84 Intel, 85 DEC, 86 MIPS (byte 4 of the parameter section)."""
     point_scale: float = -1.0
     """POINT:SCALE (the header's where the parameter is absent): < 0 float data, else the integer scale."""
+    frame_counts: tuple[tuple[int, int, int], ...] = ()
+    """(byte offset in the file, C3D type, number of values) of POINT:FRAMES, where the file has it."""
 
     def data_bytes(self) -> int:
         """Bytes the data section needs: frames x (4 values per point + analog values) x word size."""
@@ -160,7 +162,10 @@ def read_c3d_layout(path: str | Path) -> C3DLayout:
     layout = C3DLayout(n_points=n_points, analog_per_frame=analog_per_frame, n_frames=n_frames,
                        data_start=data_start, is_float=scale < 0, point_rate=point_rate,
                        analog_rate=analog_rate, analog_used=analog_used, processor=processor,
-                       point_scale=float(scale))
+                       point_scale=float(scale),
+                       frame_counts=tuple((start + q.at, q.type, q.count) for key in
+                                          (("POINT", "FRAMES"),)
+                                          if (q := params.get(key)) is not None and q.type in (1, 2, 4)))
     if n_frames and data_start * _BLOCK <= end:
         raise _refuse(path, f"its data start block {data_start} lies inside its parameter section")
     need = (data_start - 1) * _BLOCK + layout.data_bytes()
@@ -175,6 +180,7 @@ class _Param:
     type: int
     dims: tuple[int, ...]
     values: np.ndarray | None  # numeric values of small parameters (<= 16 values), else None
+    at: int = -1  # byte offset of the data in the parameter section
 
     @property
     def count(self) -> int:
@@ -212,7 +218,7 @@ def _parameters(section: bytes, order: str, processor: int, path: Path) -> dict[
             if typ not in (-1, 1, 2, 4) or not 0 <= ndims <= _MAX_DIMS or (typ == -1 and ndims == 0):
                 raise _refuse(path, f"parameter {name} has data type {typ} and {ndims} dimensions")
             dims = tuple(section[body + 2:body + 2 + ndims])
-            param = _Param(typ, dims, None)
+            param = _Param(typ, dims, None, body + 2 + ndims)
             data = body + 2 + ndims
             end = data + abs(typ) * param.count
             if len(dims) < ndims or end + 1 > nxt or end + 1 + section[end] > nxt:
@@ -224,7 +230,7 @@ def _parameters(section: bytes, order: str, processor: int, path: Path) -> dict[
                     vals = np.array(struct.unpack(f"{order}{param.count}h", raw), dtype=float)
                 else:
                     vals = np.array([_float(raw[4 * k:4 * k + 4], order, processor) for k in range(param.count)])
-                param = _Param(typ, dims, vals)
+                param = _Param(typ, dims, vals, data)
             pending.append((gid, name, param))
         elif gid < 0:
             if body + 1 > nxt or body + 1 + section[body] > nxt:

@@ -126,3 +126,14 @@ def test_intel_file_marked_dec_is_refused_by_name(tmp_path):
     f.write_bytes(bytes(data))
     with pytest.raises(InputError, match=r"dec\.c3d: is truncated or corrupt: .*ANALOG:RATE"):
         _load(f)
+
+
+def test_more_than_32767_frames_read_as_ezc3d_reads_them(tmp_path):
+    # POINT:FRAMES 40000 is stored as the int16 -25536: the one-frame copy must not keep it (ezc3d crashed)
+    T = 40000
+    trial = Trial(markers={"LASIS": np.column_stack([np.arange(T) * 1e-4, np.zeros(T), np.ones(T)])}, rate=100.0)
+    f = tmp_path / "long.c3d"
+    write_c3d(f, trial)
+    assert read_c3d_layout(f).frame_counts  # POINT:FRAMES is there to be patched in the copy
+    assert_same_as_ezc3d(f)
+    np.testing.assert_allclose(_load(f)["points"][0, :, 0], np.arange(T) * 0.1, rtol=1e-6)
