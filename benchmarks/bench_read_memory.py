@@ -3,9 +3,9 @@
 The 1-minute file is ``sample_data/treadmill/treadmill.c3d`` (6000 frames at 100 Hz, 22 markers,
 2 type-2 plates at 1000 Hz, 5.5 MB); the 10-minute file is the same trial repeated 10 times,
 written with gaittool's writer into a temporary folder (60000 frames, 55 MB). Each read runs
-in a fresh subprocess that first imports numpy, ezc3d and gaittool.io.c3d; the figure is
-that process's peak resident set size (``resource.getrusage(RUSAGE_SELF).ru_maxrss``) minus
-its size after the imports, and the read's wall time.
+in a fresh subprocess that first imports numpy, ezc3d and gaittool.io.c3d; the figures are
+that process's peak resident set size (``VmHWM`` of ``/proc/self/status``, the whole process;
+``ru_maxrss`` would carry over the parent's peak through fork and exec) and the read's wall time. The ``imports`` row is the same process without the read.
 
 Rows: ``ezc3d.c3d`` (the whole-file ezc3d reading gaittool used before, data as Python
 objects, then NumPy arrays) and ``read_c3d`` (gaittool's reader: ezc3d for the parameters
@@ -24,19 +24,21 @@ REPO = Path(__file__).resolve().parents[1]
 ONE_MINUTE = REPO / "sample_data" / "treadmill" / "treadmill.c3d"
 
 _CHILD = """
-import resource, sys, time
+import sys, time
 import numpy as np, ezc3d
 from gaittool.io.c3d import read_c3d
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 how, path = sys.argv[1], sys.argv[2]
 t0 = time.perf_counter()
-if how == "ezc3d":
+if how == "imports":
+    n = 0
+elif how == "ezc3d":
     c = ezc3d.c3d(path)
     n = np.asarray(c["data"]["points"]).shape[2]
 else:
     n = read_c3d(path).n_frames
 dt = time.perf_counter() - t0
-print(n, dt, (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - base) / 1024)
+hwm = next(line for line in open("/proc/self/status") if line.startswith("VmHWM:"))
+print(n, dt, int(hwm.split()[1]) / 1024)
 """
 
 
@@ -60,21 +62,21 @@ def ten_minutes(folder: Path) -> Path:
 
 
 def measure(how: str, path: Path) -> tuple[int, float, float]:
-    """(frames, seconds, peak RSS growth in MB) of one read in a fresh process."""
+    """(frames, seconds, peak RSS in MiB) of one read in a fresh process."""
     env = dict(os.environ, PYTHONPATH=str(REPO), OMP_NUM_THREADS="1")
     run = subprocess.run([sys.executable, "-c", _CHILD, how, str(path)], env=env, capture_output=True,
                          text=True, check=True)
     n, dt, mb = run.stdout.split()
-    return int(n), float(dt), float(mb) * 1.048576
+    return int(n), float(dt), float(mb)
 
 
 def main() -> None:
     sys.path.insert(0, str(REPO))
     with tempfile.TemporaryDirectory() as tmp:
         files = [("1 min", ONE_MINUTE), ("10 min", ten_minutes(Path(tmp)))]
-        print(f"{'file':<8}{'MB':>6}{'reader':>11}{'frames':>8}{'s':>8}{'peak RSS +MB':>14}")
+        print(f"{'file':<8}{'MB':>6}{'reader':>11}{'frames':>8}{'s':>8}{'peak RSS MiB':>14}")
         for name, path in files:
-            for how in ("ezc3d", "read_c3d"):
+            for how in ("imports", "ezc3d", "read_c3d"):
                 n, dt, mb = measure(how, path)
                 print(f"{name:<8}{path.stat().st_size / 1e6:>6.1f}{how:>11}{n:>8}{dt:>8.2f}{mb:>14.0f}")
 

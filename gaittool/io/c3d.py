@@ -412,8 +412,9 @@ def read_c3d(
         raise InputError(path, f"has a point rate of {rate} Hz", "re-export the trial with its POINT:RATE")
     ls = _length_scale(params, path)
     labels, pts, model = _point_table(c, path)
-    xyz = pts * ls  # (N, T, 3)
-    xyz[np.all(pts == 0.0, axis=2)] = np.nan
+    xyz = pts  # (N, T, 3), the reader's own array: scaled in place
+    xyz[np.all(xyz == 0.0, axis=2)] = np.nan
+    xyz *= ls
     raw_markers = {lab: xyz[i] for i, lab in enumerate(labels)
                    if lab not in model and not lab.startswith("*")}
     check_unique_labels([strip_prefix(s) for s in _strings(params, "POINT", "LABELS")[: len(labels)]

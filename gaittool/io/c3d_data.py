@@ -3,7 +3,7 @@
 ezc3d 1.7 builds Python objects for every frame, point and analog sample: reading a
 1-minute treadmill trial (5.5 MB) raised the process's peak RSS by 62 MB, so about
 600 MB for 10 minutes (issue 19). Here the data section is mapped from the file
-(``np.memmap``) and decoded in whole-array operations; ezc3d parses only a copy of
+in chunks of frames and decoded in whole-array operations; ezc3d parses only a copy of
 the header and parameter section followed by a single frame (a few kilobytes), so
 the parameters are exactly the ones ezc3d gives.
 
@@ -33,6 +33,8 @@ from gaittool.io.c3d_header import C3DLayout
 
 _BLOCK = 512
 _INTEL = 84
+CHUNK_FRAMES = 4096
+"""Frames read at a time: 3.7 MB for the 1000 Hz treadmill trial (22 points, 14 channels x 10 samples)."""
 _FORMAT = {1: "B", 2: "H", 4: "f"}
 """struct format of a numeric C3D parameter type (byte, int16, float)."""
 
@@ -79,32 +81,41 @@ def read_data(path: Path, layout: C3DLayout, params) -> tuple[np.ndarray, np.nda
 
     ``params`` is ezc3d's parameter dict (ANALOG:SCALE, OFFSET, GEN_SCALE);
     ``layout`` the checked counts of :func:`~gaittool.io.c3d_header.read_c3d_layout`,
-    which guarantee that the data section lies inside the file.
+    which guarantee that the data section lies inside the file. The section is read
+    :data:`CHUNK_FRAMES` frames at a time into one buffer and decoded straight into the
+    float64 outputs, so the reading holds only the outputs and one chunk.
     """
     n, T, apf = layout.n_points, layout.n_frames, layout.analog_per_frame
     channels = layout.analog_used
     per_frame = apf // channels if channels else 0
-    if T == 0:
-        return np.zeros((n, 0, 3)), np.zeros((channels, 0))
+    xyz = np.empty((n, T, 3))
+    analogs = np.empty((channels, T, per_frame))
+    invalid = np.empty((n, T), dtype=bool)
     dtype = np.dtype("<f4") if layout.is_float else np.dtype("<i2")
-    words = np.memmap(path, dtype=dtype, mode="r", offset=(layout.data_start - 1) * _BLOCK,
-                      shape=(T, 4 * n + apf))
-    try:
-        pts = words[:, : 4 * n].reshape(T, n, 4)
-        xyz = np.transpose(pts[:, :, :3], (1, 0, 2)).astype(np.float64)  # (N, T, 3)
-        if not layout.is_float:
-            xyz *= float(np.float32(layout.point_scale))
-        xyz[(pts[:, :, 3] < 0).T] = np.nan
-        if channels:
-            raw = words[:, 4 * n:].reshape(T, per_frame, channels)
-            analogs = np.transpose(raw, (2, 0, 1)).reshape(channels, T * per_frame).astype(np.float64)
-            scale = np.ravel(_value(params, "ANALOG", "SCALE")).astype(np.float64)[:channels]
-            offset = np.abs(np.ravel(_value(params, "ANALOG", "OFFSET")).astype(np.float64)[:channels])
-            gen = float(np.ravel(_value(params, "ANALOG", "GEN_SCALE"))[0])
-            analogs -= offset[:, None]
-            analogs *= (scale * gen)[:, None]
-        else:
-            analogs = np.zeros((0, 0))
-    finally:
-        del words
+    width = 4 * n + apf
+    buffer = np.empty(min(T, CHUNK_FRAMES) * width, dtype=dtype)
+    with open(path, "rb") as fh:
+        fh.seek((layout.data_start - 1) * _BLOCK)
+        for t0 in range(0, T, CHUNK_FRAMES):
+            k = min(CHUNK_FRAMES, T - t0)
+            words = buffer[: k * width]
+            if fh.readinto(memoryview(words).cast("B")) != words.nbytes:
+                raise OSError(f"{path} ended inside its data section")  # the layout check rules this out
+            words = words.reshape(k, width)
+            pts = words[:, : 4 * n].reshape(k, n, 4)
+            xyz[:, t0:t0 + k] = pts[:, :, :3].transpose(1, 0, 2)
+            invalid[:, t0:t0 + k] = (pts[:, :, 3] < 0).T
+            analogs[:, t0:t0 + k] = words[:, 4 * n:].reshape(k, per_frame, channels).transpose(2, 0, 1)
+    if not layout.is_float:
+        xyz *= float(np.float32(layout.point_scale))
+    xyz[invalid] = np.nan
+    analogs = analogs.reshape(channels, T * per_frame)
+    if channels:
+        scale = np.ravel(_value(params, "ANALOG", "SCALE")).astype(np.float64)[:channels]
+        offset = np.abs(np.ravel(_value(params, "ANALOG", "OFFSET")).astype(np.float64)[:channels])
+        gen = float(np.ravel(_value(params, "ANALOG", "GEN_SCALE"))[0])
+        analogs -= offset[:, None]
+        analogs *= (scale * gen)[:, None]
+    else:
+        analogs = np.zeros((0, 0))
     return xyz, analogs
