@@ -1,8 +1,8 @@
 """The data section of a C3D file read with NumPy, and its parameters through ezc3d without the data.
 
-ezc3d 1.7 builds Python objects for every frame, point and analog sample: reading a
-1-minute treadmill trial (5.5 MB) raised the process's peak RSS by 62 MB, so about
-600 MB for 10 minutes (issue 19). Here the data section is mapped from the file
+ezc3d 1.7 builds an object for every frame, point and analog sample: reading a
+1-minute treadmill trial (5.5 MB) raised the process's peak RSS by 62 MB, and a
+10-minute one to 583 MB (issue 19). Here the data section is read from the file
 in chunks of frames and decoded in whole-array operations; ezc3d parses only a copy of
 the header and parameter section followed by a single frame (a few kilobytes), so
 the parameters are exactly the ones ezc3d gives.
@@ -53,8 +53,8 @@ def parameters_only(path: Path, layout: C3DLayout, load):
     ``load`` gets a temporary copy of the header and parameter section and one frame
     of data, with the header's last frame set to its first and POINT:FRAMES to 1:
     ezc3d reads that one frame instead of all of them (it has no option to skip the
-    data; a POINT:FRAMES of 40000, stored as the int16 -25536, made it crash on the
-    copy). Everything else is as in the file.
+    data; a POINT:FRAMES above 32767, stored as a negative int16, made it crash on
+    the copy of a file with 140 analog values a frame). Everything else is as in the file.
     """
     word = 4 if layout.is_float else 2
     frame = word * (4 * layout.n_points + layout.analog_per_frame)

@@ -129,9 +129,12 @@ def test_intel_file_marked_dec_is_refused_by_name(tmp_path):
 
 
 def test_more_than_32767_frames_read_as_ezc3d_reads_them(tmp_path):
-    # POINT:FRAMES 40000 is stored as the int16 -25536: the one-frame copy must not keep it (ezc3d crashed)
-    T = 40000
-    trial = Trial(markers={"LASIS": np.column_stack([np.arange(T) * 1e-4, np.zeros(T), np.ones(T)])}, rate=100.0)
+    # POINT:FRAMES 33000 is stored as the int16 -32536; ezc3d crashed (SIGSEGV) on a one-frame copy that kept
+    # it with 140 analog values a frame: the copy sets it to 1
+    T = 33000
+    rng = np.random.default_rng(5)
+    trial = Trial(markers={"LASIS": np.column_stack([np.arange(T) * 1e-4, np.zeros(T), np.ones(T)])}, rate=100.0,
+                  analogs={f"A{i}": rng.normal(size=10 * T) for i in range(14)}, analog_rate=1000.0)
     f = tmp_path / "long.c3d"
     write_c3d(f, trial)
     assert read_c3d_layout(f).frame_counts  # POINT:FRAMES is there to be patched in the copy
