@@ -1,4 +1,6 @@
-"""C3D files through ezc3d: read into a canonical :class:`~gaittool.io.trial.Trial`, write one back.
+"""C3D files: read into a canonical :class:`~gaittool.io.trial.Trial`, write one back (ezc3d).
+
+Reading takes the parameters from ezc3d and the data section from :mod:`gaittool.io.c3d_data` (NumPy).
 
 Axis convention: axis 0 is the frame (marker frames T or analog samples Ta).
 Everything leaves this module in SI units in gaittool's canonical frame (Z up,
@@ -6,15 +8,15 @@ X forward, Y left; see :mod:`gaittool.io.frame`); ezc3d dicts never leave it.
 
 Quirks handled on reading (each checked against the files in ../shared/data):
 
-* ``POINT:UNITS`` ``mm``/``cm``/``m`` (missing: mm); ezc3d applies ``POINT:SCALE``
+* ``POINT:UNITS`` ``mm``/``cm``/``m`` (missing: mm); ``POINT:SCALE`` applies
   to integer files, float files store the values themselves.
 * ``Subject:`` label prefixes are stripped; labels are mapped onto HBM-Gait names
   (:mod:`gaittool.io.labels`).
-* A point with a negative residual (ezc3d gives NaN) or exactly (0, 0, 0) is missing: NaN.
+* A point with a negative residual or exactly (0, 0, 0) is missing: NaN.
 * Points listed in ``POINT:ANGLES/FORCES/MOMENTS/POWERS/SCALARS/REACTIONS/MODELED_MARKERS``
   are model outputs, not markers: they stay out of ``Trial.markers`` and are
   returned by :func:`read_c3d_model_outputs`. Unlabelled Vicon points (``*12``) are dropped.
-* Analog values: ezc3d returns ``(raw − ANALOG:OFFSET) · ANALOG:SCALE · ANALOG:GEN_SCALE``.
+* Analog values: ``(raw − |ANALOG:OFFSET|) · ANALOG:SCALE · ANALOG:GEN_SCALE``, as ezc3d gives them.
 * ``FORCE_PLATFORM`` types 2, 3 and 4; type 5 (8 Kistler channels, 6 x 8
   ``CAL_MATRIX``, which ezc3d cannot compute) is converted to a type-2 plate,
   ``[F; M_o] = CAL · ch``; an all-zero ``CAL_MATRIX`` is None; plates whose
