@@ -10,11 +10,15 @@ that process's peak resident set size (``VmHWM`` of ``/proc/self/status``, the w
 Rows: ``ezc3d.c3d`` (the whole-file ezc3d reading gaittool used before, data as Python
 objects, then NumPy arrays) and ``read_c3d`` (gaittool's reader: ezc3d for the parameters
 of a one-frame copy, the data section with NumPy).
-Run: ``python benchmarks/bench_read_memory.py``.
+With ``--report`` it also runs ``gaittool report`` on a session of the 10-minute file (next to
+the sample's session.toml and static.c3d) and prints that whole process's peak RSS, measured as
+``bench_memory.py`` does (about a minute, 1.1 GB).
+Run: ``python benchmarks/bench_read_memory.py [--report]``.
 """
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -70,8 +74,28 @@ def measure(how: str, path: Path) -> tuple[int, float, float]:
     return int(n), float(dt), float(mb)
 
 
-def main() -> None:
+def report_peak(ten_minute_file: Path, folder: Path) -> tuple[int, float, float]:
+    """(exit code, seconds, peak RSS in MB) of ``gaittool report`` on a session of the 10-minute file."""
+    import time
+
+    from bench_memory import _WRAPPER
+
+    session = folder / "long_treadmill"
+    session.mkdir()
+    for name in ("session.toml", "static.c3d"):
+        shutil.copy(ONE_MINUTE.parent / name, session / name)
+    shutil.copy(ten_minute_file, session / "treadmill.c3d")
+    env = dict(os.environ, PYTHONPATH=str(REPO), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    t0 = time.perf_counter()
+    run = subprocess.run([sys.executable, "-c", _WRAPPER, sys.executable, "-m", "gaittool", "report", str(session)],
+                         env=env, capture_output=True, text=True)
+    code, kib = (int(v) for v in run.stdout.split())
+    return code, time.perf_counter() - t0, kib * 1024 / 1e6
+
+
+def main(report: bool = False) -> None:
     sys.path.insert(0, str(REPO))
+    sys.path.insert(0, str(REPO / "benchmarks"))
     with tempfile.TemporaryDirectory() as tmp:
         files = [("1 min", ONE_MINUTE), ("10 min", ten_minutes(Path(tmp)))]
         print(f"{'file':<8}{'MB':>6}{'reader':>11}{'frames':>8}{'s':>8}{'peak RSS MiB':>14}")
@@ -79,7 +103,11 @@ def main() -> None:
             for how in ("imports", "ezc3d", "read_c3d"):
                 n, dt, mb = measure(how, path)
                 print(f"{name:<8}{path.stat().st_size / 1e6:>6.1f}{how:>11}{n:>8}{dt:>8.2f}{mb:>14.0f}")
+        if report:
+            code, dt, mb = report_peak(files[1][1], Path(tmp))
+            print(f"gaittool report of the 10-minute session: exit {code}, {dt:.0f} s, peak RSS {mb:.0f} MB "
+                  "(target < 500 MB)")
 
 
 if __name__ == "__main__":
-    main()
+    main(report="--report" in sys.argv[1:])
