@@ -239,41 +239,24 @@ def solve_muscles(model: MusclePolynomials, q: np.ndarray, tau: np.ndarray, *,
     """
     q, tau = _check(q, tau, reserve_weight)
     T = len(q)
-    D_all = moment_arms(model, q)
     fmax = model.max_isometric_force
-    force, act, reserve = {}, {}, {}
-    failed = 0
-    done = 0
-    n_fast = n_piqp = 0
-    for side in ("R", "L"):
-        dofs = list(MUSCLE_DOFS[side])
-        D = D_all[side]
-        tau_s = tau[:, dofs]
-        ok = np.isfinite(D).all(axis=(1, 2)) & np.isfinite(tau_s).all(axis=1)
-        F = np.full((T, model.n_muscles), np.nan)
-        R = np.full((T, N_RESERVE), np.nan)
-        frames = np.flatnonzero(ok)
-        if fast_path and frames.size:
-            a, certified = active_set_solve(D[frames] * fmax, tau_s[frames], model.volume_weight, reserve_weight,
-                                            iterations=FAST_ITERATIONS)
-            fast = frames[certified]
-            F[fast] = a[certified] * fmax
-            R[fast] = tau_s[fast] - np.einsum("tkm,tm->tk", D[fast], F[fast])
-            frames = frames[~certified]
-            n_fast += fast.size
-            done += fast.size
-            if progress is not None:
-                progress(done, 2 * T)
-        leg = _LegSolver(model.volume_weight, fmax, reserve_weight)
-        for t in frames:
-            F[t], R[t], solved = leg.solve(D[t], tau_s[t])
-            failed += not solved
-            done += 1
-            if progress is not None and done % _PROGRESS_EVERY == 0:
-                progress(done, 2 * T)
-        n_piqp += frames.size
-        done += int((~ok).sum())
-        force[side], act[side], reserve[side] = F, F / fmax, R
+    force = {s: np.full((T, model.n_muscles), np.nan) for s in ("R", "L")}
+    reserve = {s: np.full((T, N_RESERVE), np.nan) for s in ("R", "L")}
+    legs = {s: _LegSolver(model.volume_weight, fmax, reserve_weight) for s in ("R", "L")}
+    counts = {"failed": 0, "done": 0, "fast": 0, "piqp": 0}
+
+    def report() -> None:
+        if progress is not None:
+            progress(counts["done"], 2 * T)
+
+    for first in range(0, T, BLOCK_FRAMES):   # blocks of frames: memory bounded on long trials
+        block = slice(first, min(first + BLOCK_FRAMES, T))
+        D_all = moment_arms(model, q[block])
+        for side in ("R", "L"):
+            _solve_block(D_all[side], tau[block, list(MUSCLE_DOFS[side])], force[side][block],
+                         reserve[side][block], legs[side], model, reserve_weight, fast_path, counts, report)
+    act = {s: force[s] / fmax for s in force}
+    failed, n_fast, n_piqp = counts["failed"], counts["fast"], counts["piqp"]
     if progress is not None:
         progress(2 * T, 2 * T)
     if failed:
@@ -283,3 +266,35 @@ def solve_muscles(model: MusclePolynomials, q: np.ndarray, tau: np.ndarray, *,
     return MuscleResult(names=model.names, force=force, activation=act, reserve=reserve,
                         muscle_dofs={s: tuple(MUSCLE_DOFS[s]) for s in ("R", "L")},
                         solver_paths={"active_set_certified": n_fast / solved, "piqp": n_piqp / solved})
+
+
+#: Frames whose moment arms and batched solve are held at once (about 60 MB of temporaries).
+BLOCK_FRAMES = 4096
+
+
+def _solve_block(D: np.ndarray, tau_s: np.ndarray, F: np.ndarray, R: np.ndarray, leg: _LegSolver, model,
+                 reserve_weight: float, fast_path: bool, counts: dict, report: Callable[[], None]) -> None:
+    """One leg over one block of frames, into the views F (t, 43) and R (t, 6): the batched
+    active-set path, then PIQP for the frames it does not certify (the leg's solver carries on
+    from the previous block)."""
+    fmax = model.max_isometric_force
+    ok = np.isfinite(D).all(axis=(1, 2)) & np.isfinite(tau_s).all(axis=1)
+    frames = np.flatnonzero(ok)
+    if fast_path and frames.size:
+        a, certified = active_set_solve(D[frames] * fmax, tau_s[frames], model.volume_weight, reserve_weight,
+                                        iterations=FAST_ITERATIONS)
+        fast = frames[certified]
+        F[fast] = a[certified] * fmax
+        R[fast] = tau_s[fast] - np.einsum("tkm,tm->tk", D[fast], F[fast])
+        frames = frames[~certified]
+        counts["fast"] += fast.size
+        counts["done"] += fast.size
+        report()
+    for t in frames:
+        F[t], R[t], solved = leg.solve(D[t], tau_s[t])
+        counts["failed"] += not solved
+        counts["done"] += 1
+        if counts["done"] % _PROGRESS_EVERY == 0:
+            report()
+    counts["piqp"] += frames.size
+    counts["done"] += int((~ok).sum())

@@ -133,6 +133,25 @@ def test_progress_is_reported(model):
     assert calls[-1] == (600, 600) and all(t == 600 for _, t in calls) and len(calls) >= 3
 
 
+def test_blocks_of_frames_give_the_same_solution(model, monkeypatch):
+    """Frames are independent QPs: solving in blocks of 64 frames (memory bound on long trials) gives the
+    one-block result exactly, on the batched path and on PIQP alone (each leg's solver carries on across
+    blocks)."""
+    import gaittool.muscles.optimize as opt
+
+    q, tau = _noisy_walk(200)
+    for fast_path in (True, False):
+        monkeypatch.setattr(opt, "BLOCK_FRAMES", 4096)
+        whole = solve_muscles(model, q, tau, fast_path=fast_path)
+        monkeypatch.setattr(opt, "BLOCK_FRAMES", 64)
+        blocks = solve_muscles(model, q, tau, fast_path=fast_path)
+        for side in "RL":
+            np.testing.assert_array_equal(blocks.force[side], whole.force[side])
+            np.testing.assert_array_equal(blocks.reserve[side], whole.reserve[side])
+        assert blocks.solver_paths == whole.solver_paths
+        assert whole.solver_paths["piqp"] == (0.0 if fast_path else 1.0)
+
+
 def _noisy_walk(n_frames=400, seed=0):
     """A simulated walk whose moments carry 2 % noise (not exactly reachable by the muscles)."""
     q, tau, _ = simulated_walk(n_frames=n_frames, cycles=n_frames / 100.0)
