@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaittool.model.fk import forward_kinematics
+from gaittool.model.fk import forward_kinematics, segment_com
 from gaittool.dofs import N_DOF, SEGMENT
 from gaittool.model.skeleton import Model
 from gaittool.simulate.spectral import spectral_derivative
@@ -44,7 +44,7 @@ def whole_body_wrench(model: Model, q: np.ndarray, *, period: float, speed: floa
     N = q.shape[0]
     t = np.arange(N) * period / N
     P = forward_kinematics(model, q)
-    c = P.o + np.einsum("nsij,sj->nsi", P.R, model.com)
+    c = segment_com(model, P)
     trend = np.zeros((N, 1, 3))
     trend[:, 0, 0] = speed * t
     a = spectral_derivative(c - trend, period=period, order=2)
@@ -106,7 +106,7 @@ def split_loads(wrench: dict, share: np.ndarray, cop_design: np.ndarray, fore_af
 def centre_of_mass(model: Model, q: np.ndarray) -> np.ndarray:
     """Whole-body centre of mass (N, 3), m, of poses q (N, 21): sum_i m_i c_i / sum_i m_i."""
     P = forward_kinematics(model, q)
-    c = P.o + np.einsum("nsij,sj->nsi", P.R, model.com)
+    c = segment_com(model, P)
     return np.einsum("s,nsi->ni", model.mass, c) / model.mass.sum()
 
 
@@ -126,8 +126,8 @@ def true_joint_forces(model: Model, q: np.ndarray, wrench: dict, loads: dict, *,
         qp[:, k] += h
         qm[:, k] -= h
         Pp, Pm = forward_kinematics(model, qp), forward_kinematics(model, qm)
-        cp = Pp.o + np.einsum("nsij,sj->nsi", Pp.R, model.com)
-        cm = Pm.o + np.einsum("nsij,sj->nsi", Pm.R, model.com)
+        cp = segment_com(model, Pp)
+        cm = segment_com(model, Pm)
         Jv = (cp - cm) / (2 * h)
         dR = (Pp.R - Pm.R) / (2 * h) @ np.swapaxes(P.R, -1, -2)
         Jw = np.stack([dR[..., 2, 1] - dR[..., 1, 2], dR[..., 0, 2] - dR[..., 2, 0], dR[..., 1, 0] - dR[..., 0, 1]], -1) / 2
