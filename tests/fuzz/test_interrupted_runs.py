@@ -50,10 +50,15 @@ def test_kill_during_solve_and_concurrent_solves_leave_well_formed_outputs(tmp_p
     out = folder / "gaittool"
     before = _check_outputs(out)
 
+    start = time.monotonic()
+    alone = _solve(folder)
+    alone.communicate(timeout=600)
+    alone_s = time.monotonic() - start    # one solve alone; three at once on this machine take longer each
+
     killed = _solve(folder)
     a, b = _solve(folder), _solve(folder)
     rng = np.random.default_rng(16)
-    time.sleep(float(rng.uniform(2.0, 6.0)))
+    time.sleep(float(rng.uniform(0.5, 0.8)) * alone_s)    # inside the killed solve's run, past its start-up
     killed.send_signal(signal.SIGKILL)
     killed.wait()
     assert killed.returncode == -signal.SIGKILL
