@@ -43,7 +43,7 @@ import numpy as np
 
 from gaittool._version import __version__
 from gaittool.errors import InputError
-from gaittool.io.atomic import atomic_write_bytes
+from gaittool.io.atomic import atomic_write_files, output_errors
 from gaittool.io import channel_labels as L
 from gaittool.data import Channel
 from gaittool.runs import true_runs
@@ -270,12 +270,6 @@ def mox_parts(header: Mapping, channels: Mapping[str, Channel], *, filename: str
     yield f"\t</viewer_data>\n</{ROOT}>\n"
 
 
-def mox_bytes(header: Mapping, channels: Mapping[str, Channel], *, filename: str,
-              cycle_times: Mapping | None = None, path: str | PathLike | None = None) -> bytes:
-    """The UTF-8 bytes of a schema-valid MoXie viewer file (see :func:`write_mox`)."""
-    return "".join(mox_parts(header, channels, filename=filename, cycle_times=cycle_times, path=path)).encode("utf-8")
-
-
 def write_mox(path: str | PathLike, header: Mapping, channels: Mapping[str, Channel], *,
               cycle_times: Mapping | None = None) -> Path:
     """Write channels as a MoXie viewer file, atomically.
@@ -298,7 +292,8 @@ def write_mox(path: str | PathLike, header: Mapping, channels: Mapping[str, Chan
     Path of the file written. Raises InputError for a header value the schema cannot hold.
     """
     path = Path(path)
-    atomic_write_bytes(path, mox_bytes(header, channels, filename=path.name, cycle_times=cycle_times, path=path))
+    with output_errors(path):   # streamed part by part, as the results store writes it
+        atomic_write_files([(path, mox_parts(header, channels, filename=path.name, cycle_times=cycle_times, path=path))])
     return path
 
 
