@@ -51,6 +51,8 @@ def test_unexpected_exception_is_one_sentence_with_the_debug_hint_and_exit_70(mo
     def broken(*args, **kwargs):
         raise ZeroDivisionError("float division by zero")
 
+    import gaittool.pipeline  # noqa: F401  (imported first: it binds load_session at import, and must keep the real one)
+
     monkeypatch.setattr(gaittool.session, "load_session", broken)
     assert main(["solve", "somewhere"]) == 70
     cap = capsys.readouterr()
