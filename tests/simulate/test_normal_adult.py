@@ -101,10 +101,11 @@ def test_normal_gait_within_the_schwartz_band(normal):
 
 
 #: fraction of the cycle inside the Schwartz 2008 mean +- 1 SD (the report's band), as measured for the
-#: truth of the normal stride (docs/simulate.md): issue 18 asks 0.9; these floors are what is reached
-ONE_SD_FLOOR = {"angle:HipFlex": 0.9, "angle:KneeFlex": 0.75, "angle:AnkleFlex": 0.8, "angle:PelvicTilt": 0.95,
-                "moment:HipFlex": 0.7, "moment:KneeFlex": 0.63, "moment:AnkleFlex": 0.52, "power:HipFlex": 0.7,
-                "power:KneeFlex": 0.68, "power:AnkleFlex": 0.7}
+#: truth of the normal stride (docs/simulate.md): issue 18 asks 0.9; these floors are what is reached, less
+#: one of the 101 samples (measured 94, 80, 84, 101 / 73, 67, 56 / 73, 72, 74 samples inside)
+ONE_SD_FLOOR = {"angle:HipFlex": 0.92, "angle:KneeFlex": 0.78, "angle:AnkleFlex": 0.82, "angle:PelvicTilt": 0.99,
+                "moment:HipFlex": 0.71, "moment:KneeFlex": 0.65, "moment:AnkleFlex": 0.54, "power:HipFlex": 0.71,
+                "power:KneeFlex": 0.70, "power:AnkleFlex": 0.72}
 
 
 def test_normal_gait_within_one_sd_of_the_schwartz_band(normal):
