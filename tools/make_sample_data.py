@@ -2,7 +2,10 @@
 
 ``python tools/make_sample_data.py --check SESSION...`` checks, after ``gaittool report SESSION``
 (on a copy), every valid kinetic cycle against the normal adult ranges of
-``gaittool/simulate/normal_ranges.py`` and prints the count outside them per feature.
+``gaittool/simulate/normal_ranges.py`` and prints the count outside them per feature, then the
+fraction of the cycle where the mean of the valid cycles of each side lies inside the report's
+default normative band (mean +- 1 SD) for the sagittal channels (issue 18). It reads any reported
+session, a real recording too.
 
 Writes ``OUTDIR/overground`` (static, functional hip and knee trials, two walks over three
 force plates) and ``OUTDIR/treadmill`` (static and a 60 s dual-belt treadmill walk), normal
@@ -38,6 +41,31 @@ CHANNELS = {"hip_moment": ("moment", "HipFlex"), "knee_moment": ("moment", "Knee
             "fz": ("grf", "Vertical"), "fx": ("grf", "AnteriorPosterior")}
 
 
+#: sagittal channels of the report's band check (issue 18): (report channel kind, base name)
+BAND_CHANNELS = [("angle", "PelvicTilt"), ("angle", "HipFlex"), ("angle", "KneeFlex"), ("angle", "AnkleFlex"),
+                 ("moment", "HipFlex"), ("moment", "KneeFlex"), ("moment", "AnkleFlex"),
+                 ("power", "HipFlex"), ("power", "KneeFlex"), ("power", "AnkleFlex")]
+
+
+def band_coverage(results: list, normative) -> dict[tuple[str, str, str], float]:
+    """(kind, base, side) -> fraction of the 101 samples where the mean of the side's valid cycles lies
+    within the normative mean +- 1 SD (the band the report draws)."""
+    import numpy as np
+
+    from gaittool.report.content import side_curves
+
+    out = {}
+    for kind, base in BAND_CHANNELS:
+        nc = normative.curves.get(f"{kind}:{base}")
+        for side in "LR":
+            sc = side_curves(results, kind, base, side)
+            if nc is None or sc is None:
+                continue
+            mean = np.nanmean(sc.cycles, axis=0)
+            out[kind, base, side] = float(np.mean(np.abs(mean - nc.mean) <= nc.sd))
+    return out
+
+
 def check(session: Path) -> None:
     """Print, for a reported session, the valid kinetic cycles outside the normal ranges per feature,
     and each feature's median and range."""
@@ -65,6 +93,14 @@ def check(session: Path) -> None:
         out = int(np.sum(~((v >= lo) & (v <= hi))))
         print(f"  {name} [{lo:g}, {hi:g}]: median {np.nanmedian(v):.2f}, {np.nanmin(v):.2f} to {np.nanmax(v):.2f}, "
               f"{out} outside")
+    from gaittool.gait.normative import load_default
+
+    norm = load_default()
+    cov = band_coverage(results, norm)
+    print(f"  mean curve inside {norm.name} mean +- 1 SD (fraction of the cycle, left / right):")
+    for kind, base in BAND_CHANNELS:
+        row = " / ".join(f"{cov[kind, base, side]:.2f}" if (kind, base, side) in cov else "-" for side in "LR")
+        print(f"    {kind} {base}: {row}")
 
 
 if __name__ == "__main__":
