@@ -17,16 +17,6 @@ import typer
 from gaittool._version import __version__
 from gaittool.errors import GaitError
 
-app = typer.Typer(
-    name="gaittool",
-    help="Offline clinical gait analysis with the HBM-Gait model: calibrate, solve, events, report, browse.",
-    context_settings={"help_option_names": ["-h", "--help"]},
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-    rich_markup_mode=None,  # plain help and one-line usage errors, the same in a terminal and a log
-)
-
 # Command modules, in the order `gaittool --help` lists them.
 COMMANDS = (
     "init", "inspect", "calibrate", "solve", "events", "report", "batch", "export",
@@ -40,7 +30,6 @@ def _version(value: bool):
         raise typer.Exit()
 
 
-@app.callback()
 def _main(
     version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
                                           help="Print the version and exit.")] = False,
@@ -49,12 +38,42 @@ def _main(
     """Offline clinical gait analysis with the HBM-Gait model."""
 
 
-def _register_commands() -> None:
-    for name in COMMANDS:
+def build_app(commands: tuple[str, ...] = COMMANDS) -> typer.Typer:
+    """The typer app with the given commands (all of them by default)."""
+    app = typer.Typer(
+        name="gaittool",
+        help="Offline clinical gait analysis with the HBM-Gait model: calibrate, solve, events, report, browse.",
+        context_settings={"help_option_names": ["-h", "--help"]},
+        no_args_is_help=True,
+        add_completion=False,
+        pretty_exceptions_enable=False,
+        rich_markup_mode=None,  # plain help and one-line usage errors, the same in a terminal and a log
+    )
+    app.callback()(_main)
+    for name in commands:
         importlib.import_module(f"gaittool.commands.{name}").register(app)
+    return app
 
 
-_register_commands()
+def commands_to_build(args: list[str]) -> tuple[str, ...]:
+    """The commands a command line needs: the one it names, or all of them (for the app's help, a
+    mistyped command's suggestions, or no command at all).
+
+    The app's own options (--version, --debug, -h/--help) take no value, so the first argument that
+    is not an option names the command. Typer builds every registered command's parameters before
+    it runs one, and the command modules import their libraries: one command instead of twelve
+    takes ~0.05 s off each run (docs/performance.md, "Start-up of the command line").
+    """
+    name = next((a for a in args if not a.startswith("-")), None)
+    return (name,) if name in COMMANDS else COMMANDS
+
+
+def __getattr__(name: str):
+    """``gaittool.cli.app``: the app with every command, built on first use (``main`` builds only what it runs)."""
+    if name == "app":
+        globals()["app"] = app = build_app()
+        return app
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -70,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.showwarning = _show_warning
-            app(args=args, prog_name="gaittool", standalone_mode=True)
+            build_app(commands_to_build(args))(args=args, prog_name="gaittool", standalone_mode=True)
     except SystemExit as exc:  # typer ends every run, success included, with sys.exit(code)
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     except GaitError as exc:

@@ -5,9 +5,10 @@ import ast
 from pathlib import Path
 
 import pytest
+from typer.testing import CliRunner
 
 import gaittool.session
-from gaittool.cli import main
+from gaittool.cli import COMMANDS, build_app, commands_to_build, main
 
 PACKAGE = Path(__file__).resolve().parents[1] / "gaittool"
 
@@ -90,3 +91,26 @@ def test_nothing_imports_click_directly():
             names = ([a.name for a in node.names] if isinstance(node, ast.Import)
                      else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
             assert not any(n == "click" or n.startswith("click.") for n in names), path
+
+
+@pytest.mark.parametrize("args, built", [
+    (["solve", "S", "--force"], ("solve",)),
+    (["--debug", "report", "S"], ("report",)),
+    (["normative", "build", "--help"], ("normative",)),
+    (["solv", "S"], COMMANDS),              # a mistyped command: typer suggests from all of them
+    (["--help"], COMMANDS), (["--version"], COMMANDS), ([], COMMANDS),
+])
+def test_a_command_line_builds_the_command_it_names_or_all(args, built):
+    assert commands_to_build(args) == built
+
+
+@pytest.mark.parametrize("args", [["solve", "--help"], ["solve"], ["solve", "--cutoff", "x", "S"],
+                                  ["batch", "--jobs", "0", "R"], ["normative", "import", "--help"],
+                                  ["simulate", "OUT", "--seed", "1.5"], ["export", "--help"]])
+def test_a_command_built_alone_prints_what_it_prints_in_the_whole_app(args):
+    """The help and usage mistakes of a command are the same whether its siblings are registered or not."""
+    name = args[0]
+    alone = CliRunner().invoke(build_app((name,)), args, prog_name="gaittool")
+    whole = CliRunner().invoke(build_app(), args, prog_name="gaittool")
+    assert (alone.exit_code, alone.output) == (whole.exit_code, whole.output)
+    assert whole.exit_code in (0, 2) and whole.output.count("\n") >= 3
