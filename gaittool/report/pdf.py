@@ -7,6 +7,7 @@ The file is written atomically.
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import io
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -102,33 +103,45 @@ class _PagePlots:
 
 def _draw_overlay(canv, items) -> None:
     """Draw a plot's texts, tick marks, axis lines and legend samples (``plots.Text``, ``Segment``,
-    ``Swatch``; page points) with reportlab (``plots.Area`` items are not drawn)."""
+    ``Swatch``; page points) with reportlab (``plots.Area`` items are not drawn).
+
+    The stroke and fill colour, line width and dash of tick marks and legend samples are set only where
+    they change (a plot has some hundred tick marks in one state). Each text is drawn in a saved state
+    translated to its anchor, as before: placed at its point directly instead, MuPDF puts some glyphs
+    a third of a pixel elsewhere (at 144 dpi)."""
     canv.saveState()
+    state: dict = {}
+
+    def put(key, value, setter):
+        if state.get(key, _UNSET) != value:
+            setter(_colour(value) if key in ("stroke", "fill") else value)
+            state[key] = value
+
     for it in items:
         if isinstance(it, plots.Area):
             continue
         if isinstance(it, plots.Segment):
-            canv.setStrokeColor(colors.black)
-            canv.setLineWidth(it.lw)
-            canv.setDash([])
+            put("stroke", "#000000", canv.setStrokeColor)
+            put("lw", it.lw, canv.setLineWidth)
+            put("dash", (), canv.setDash)
             canv.line(it.x0, it.y0, it.x1, it.y1)
             continue
         if isinstance(it, plots.Text):
+            dy = {"bottom": 0.2, "center": -0.35, "top": -0.8}[it.valign] * it.size
+            draw = {"start": canv.drawString, "middle": canv.drawCentredString, "end": canv.drawRightString}[it.align]
             canv.saveState()
             canv.translate(it.x, it.y)
             if it.angle:
                 canv.rotate(it.angle)
             canv.setFont(FONT, it.size)
-            canv.setFillColor(colors.HexColor(it.colour))
-            dy = {"bottom": 0.2, "center": -0.35, "top": -0.8}[it.valign] * it.size
-            {"start": canv.drawString, "middle": canv.drawCentredString, "end": canv.drawRightString}[it.align](0, dy, it.text)
+            canv.setFillColor(_colour(it.colour))
+            draw(0, dy, it.text)
             canv.restoreState()
             continue
-        colour = colors.HexColor(it.colour)
-        canv.setStrokeColor(colour)
-        canv.setFillColor(colour)
-        canv.setLineWidth(it.lw if it.kind == "line" else 0.6)
-        canv.setDash([3.7, 1.6] if it.dashed else [])
+        put("stroke", it.colour, canv.setStrokeColor)
+        put("fill", it.colour, canv.setFillColor)
+        put("lw", it.lw if it.kind == "line" else 0.6, canv.setLineWidth)
+        put("dash", (3.7, 1.6) if it.dashed else (), lambda dash: canv.setDash(list(dash)))
         if it.kind == "line":
             canv.line(it.x, it.y, it.x + it.width, it.y)
         elif it.kind == "patch":
@@ -150,6 +163,15 @@ def _draw_overlay(canv, items) -> None:
                 path.close()
                 canv.drawPath(path, stroke=1, fill=fill)
     canv.restoreState()
+
+
+_UNSET = object()
+
+
+@functools.lru_cache(maxsize=None)
+def _colour(hex_colour: str):
+    """The reportlab colour of ``#RRGGBB`` (parsed once per colour)."""
+    return colors.HexColor(hex_colour)
 
 
 class _FigureSlot(Flowable):
