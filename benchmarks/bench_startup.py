@@ -3,14 +3,19 @@
 ``gaittool solve --force`` of a short trial (the OpenSim tutorial walk where ../shared/data has it,
 else a simulated 3 s walk). Median of 5 runs each, interleaved so that load hits all alike.
 
-Run: ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/bench_startup.py``.
+Run: ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/bench_startup.py [--runs N] [--against CHECKOUT]``.
+``--against`` also times ``solve --force`` with another checkout's gaittool (e.g. a worktree of main,
+byte-compiled: ``python -m compileall -q CHECKOUT/gaittool``) in the same rounds, the two in alternating
+order, and prints the median of the per-round ratios (CPU time of the child processes too).
 Targets (issue 19): inspect <= 1.5x the floor, solve of a short trial <= 2.5x. Side by side with
 OpenSim 4.5 IK + ID + static optimisation at 107 ms/frame on this machine (bench_pipeline.py) for the
 same frames: how much faster one short trial goes through gaittool, start-up included.
 """
 from __future__ import annotations
 
+import argparse
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -47,14 +52,16 @@ def _session(tmp: Path) -> tuple[Path, Path, str, int]:
     return folder, folder / "walk01.c3d", "simulated overground walk, C3D", read_trial(folder / "walk01.c3d").n_frames
 
 
-def _time(cmd: list[str]) -> float:
-    env = dict(os.environ, PYTHONPATH=str(REPO), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-    t0 = time.perf_counter()
+def _time(cmd: list[str], repo: Path = REPO) -> tuple[float, float]:
+    """(wall, CPU) seconds of one run of ``cmd`` with ``repo``'s gaittool."""
+    env = dict(os.environ, PYTHONPATH=str(repo), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    c0, t0 = resource.getrusage(resource.RUSAGE_CHILDREN), time.perf_counter()
     subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+    c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.perf_counter() - t0, c1.ru_utime + c1.ru_stime - c0.ru_utime - c0.ru_stime
 
 
-def main(runs: int = 5) -> None:
+def main(runs: int = 5, against: Path | None = None) -> None:
     py = sys.executable
     with tempfile.TemporaryDirectory() as tmp:
         folder, trial, what, frames = _session(Path(tmp))
@@ -63,10 +70,20 @@ def main(runs: int = 5) -> None:
         cmds = {"import floor": [py, "-c", "import numpy, scipy.linalg, ezc3d, piqp"],
                 "gaittool inspect": [py, "-m", "gaittool", "inspect", str(trial)],
                 "gaittool solve --force": [py, "-m", "gaittool", "solve", "--force", str(folder)]}
+        repos = {k: REPO for k in cmds}
+        if against is not None:
+            cmds["solve --force, --against"] = cmds["gaittool solve --force"]
+            repos["solve --force, --against"] = against
         times: dict[str, list[float]] = {k: [] for k in cmds}
-        for _ in range(runs):
-            for k, c in cmds.items():
-                times[k].append(_time(c))
+        cpu: dict[str, list[float]] = {k: [] for k in cmds}
+        for i in range(runs):
+            keys = list(cmds)
+            if i % 2 and against is not None:   # the two checkouts in alternating order
+                keys[-2:] = keys[-1:-3:-1]
+            for k in keys:
+                wall, used = _time(cmds[k], repos[k])
+                times[k].append(wall)
+                cpu[k].append(used)
         floor = statistics.median(times["import floor"])
         print(f"start-up on {what} (median of {runs}):")
         for k, v in times.items():
@@ -76,8 +93,19 @@ def main(runs: int = 5) -> None:
         solve = statistics.median(times["gaittool solve --force"])
         print(f"  OpenSim IK + ID + SO of the same {frames} frames at {OPENSIM_MS_PER_FRAME:g} ms/frame: "
               f"{opensim:.1f} s; gaittool solve --force {opensim / solve:.1f}x faster, start-up included")
+        if against is not None:
+            this, other = "gaittool solve --force", "solve --force, --against"
+            for what, d in (("wall", times), ("CPU", cpu)):
+                ratio = statistics.median(x / y for x, y in zip(d[this], d[other]))
+                print(f"  solve --force, this checkout / {against}: {ratio:.3f} ({what} time, median of {runs} "
+                      f"rounds' ratios; {statistics.median(d[this]):.2f} s against {statistics.median(d[other]):.2f} s)")
+            print(f"  load average {os.getloadavg()[0]:.1f}")
         shutil.rmtree(folder, ignore_errors=True)
 
 
 if __name__ == "__main__":
-    main()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--against", type=Path, help="another checkout whose solve --force is timed in the same rounds")
+    args = ap.parse_args()
+    main(args.runs, args.against.resolve() if args.against else None)
