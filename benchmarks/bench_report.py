@@ -105,7 +105,7 @@ def cold(path: Path, out: Path, rounds: int, against: Path | None) -> None:
     for i in range(rounds):
         for k in (list(repos) if i % 2 == 0 else list(repos)[::-1]):
             env = dict(os.environ, PYTHONPATH=str(repos[k]), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
-            r = subprocess.run([sys.executable, "-c", _COLD, str(path), str(out)], env=env, check=True,
+            r = subprocess.run([sys.executable, "-c", _COLD, str(path), str(out)], env=env, cwd=repos[k], check=True,
                                capture_output=True, text=True)
             runs[k].append([float(v) for v in r.stdout.split()])
     print(f"report stage in a fresh process, CPU s, median of {rounds} (load average {os.getloadavg()[0]:.1f}):")

@@ -53,12 +53,34 @@ def _session(tmp: Path) -> tuple[Path, Path, str, int]:
 
 
 def _time(cmd: list[str], repo: Path = REPO) -> tuple[float, float]:
-    """(wall, CPU) seconds of one run of ``cmd`` with ``repo``'s gaittool."""
+    """(wall, CPU) seconds of one run of ``cmd`` with ``repo``'s gaittool (run in ``repo``: ``python -m`` and
+    ``-c`` put the working folder first on sys.path, before PYTHONPATH)."""
     env = dict(os.environ, PYTHONPATH=str(repo), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     c0, t0 = resource.getrusage(resource.RUSAGE_CHILDREN), time.perf_counter()
-    subprocess.run(cmd, check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run(cmd, check=True, env=env, cwd=repo, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     return time.perf_counter() - t0, c1.ru_utime + c1.ru_stime - c0.ru_utime - c0.ru_stime
+
+
+#: The command line's own part of a run: import gaittool.cli, build the app and parse ``solve --help``, with
+#: the libraries a solve imports anyway (and pydantic, which typer 0.29 imports for every command) loaded first.
+_CLI_PART = """
+import sys, time
+import numpy, scipy.linalg, ezc3d, piqp, typer, typer._adapters, gaittool.pipeline, gaittool.io.read
+c0 = time.process_time()
+import gaittool.cli
+try:
+    gaittool.cli.main(["solve", "--help"])
+except SystemExit:
+    pass
+sys.stderr.write(f"{time.process_time() - c0}\\n")
+"""
+
+
+def _cli_part(repo: Path) -> float:
+    env = dict(os.environ, PYTHONPATH=str(repo), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
+    r = subprocess.run([sys.executable, "-c", _CLI_PART], env=env, cwd=repo, check=True, capture_output=True, text=True)
+    return float(r.stderr.split()[-1])
 
 
 def main(runs: int = 5, against: Path | None = None) -> None:
@@ -76,6 +98,7 @@ def main(runs: int = 5, against: Path | None = None) -> None:
             repos["solve --force, --against"] = against
         times: dict[str, list[float]] = {k: [] for k in cmds}
         cpu: dict[str, list[float]] = {k: [] for k in cmds}
+        cli_part: dict[Path, list[float]] = {REPO: [], **({against: []} if against else {})}
         for i in range(runs):
             keys = list(cmds)
             if i % 2 and against is not None:   # the two checkouts in alternating order
@@ -84,6 +107,8 @@ def main(runs: int = 5, against: Path | None = None) -> None:
                 wall, used = _time(cmds[k], repos[k])
                 times[k].append(wall)
                 cpu[k].append(used)
+            for repo in (list(cli_part) if i % 2 == 0 else list(cli_part)[::-1]):
+                cli_part[repo].append(_cli_part(repo))
         floor = statistics.median(times["import floor"])
         print(f"start-up on {what} (median of {runs}):")
         for k, v in times.items():
@@ -93,6 +118,9 @@ def main(runs: int = 5, against: Path | None = None) -> None:
         solve = statistics.median(times["gaittool solve --force"])
         print(f"  OpenSim IK + ID + SO of the same {frames} frames at {OPENSIM_MS_PER_FRAME:g} ms/frame: "
               f"{opensim:.1f} s; gaittool solve --force {opensim / solve:.1f}x faster, start-up included")
+        print(f"  the command line's own part (import gaittool.cli, build, parse `solve --help`; libraries loaded "
+              f"first): {statistics.median(cli_part[REPO]):.3f} s CPU"
+              + (f" against {statistics.median(cli_part[against]):.3f} s with {against}" if against else ""))
         if against is not None:
             this, other = "gaittool solve --force", "solve --force, --against"
             for what, d in (("wall", times), ("CPU", cpu)):
