@@ -29,18 +29,28 @@ def format_decimal_lists(arrays, decimals: int) -> list[str]:
     One vectorised pass over all the arrays together, so that many short lists (a channel's
     101-point cycles) cost no more than one long one.
     """
-    d = int(decimals)
     flat = [np.asarray(a, dtype=float).ravel() for a in arrays]
-    sizes = np.array([a.size for a in flat], dtype=np.int64)
-    if not sizes.sum():
-        return ["" for _ in flat]
-    x = np.concatenate(flat)
+    text, ends = decimal_text(np.concatenate(flat) if flat else np.empty(0), decimals)
+    bounds = np.concatenate(([0], np.cumsum([a.size for a in flat], dtype=np.int64)))
+    cuts = ends[bounds].tolist()
+    return [text[a:b - 1].decode("ascii") if b > a else "" for a, b in zip(cuts[:-1], cuts[1:])]
+
+
+def decimal_text(x: np.ndarray, decimals: int) -> tuple[bytes, np.ndarray]:
+    """The ASCII text of the (finite) values of ``x``, each followed by one space, and where each
+    value's text ends: ``ends`` (n + 1,) from 0, so that values i..j-1 are ``text[ends[i]:ends[j] - 1]``."""
+    d = int(decimals)
+    x = np.asarray(x, dtype=float).ravel()
+    if not x.size:
+        return b"", np.zeros(1, dtype=np.int64)
     scaled = np.rint(x * 10.0 ** d)
     top = float(np.abs(scaled).max())
     if x.size < _SMALL or not top < _LIMIT:
         x = np.where(scaled == 0, 0.0, x)                     # no negative zero here either
-        bounds = np.cumsum(sizes)[:-1]
-        return [((f"%.{d}f " * a.size) % tuple(a.tolist()))[:-1] if a.size else "" for a in np.split(x, bounds)]
+        values = [f"%.{d}f " % v for v in x.tolist()]
+        ends = np.zeros(x.size + 1, dtype=np.int64)
+        np.cumsum([len(v) for v in values], out=ends[1:])
+        return "".join(values).encode("ascii"), ends
     n = scaled.astype(np.int64)
     magnitude = np.abs(n).astype(np.uint32 if top < 2.0 ** 32 else np.uint64)   # uint32 divides fastest
     width = max(d + 1, len(str(int(top))))                  # digit columns
@@ -62,15 +72,6 @@ def format_decimal_lists(arrays, decimals: int) -> list[str]:
     if d:
         chars[1 + whole] = _POINT
     chars[-1] = _SPACE
-    lengths = keep[0] + printed + point + 1
-    return _split(chars.T[keep.T].tobytes(), sizes, lengths)
-
-
-def _split(text: bytes, sizes: np.ndarray, lengths: np.ndarray) -> list[str]:
-    """The per-array strings of ``text`` (each value's characters and its trailing space)."""
-    value_end = np.concatenate(([0], np.cumsum(lengths)))
-    bounds = np.concatenate(([0], np.cumsum(sizes)))
-    out = []
-    for a, b in zip(bounds[:-1], bounds[1:]):
-        out.append(text[value_end[a]:value_end[b] - 1].decode("ascii") if b > a else "")
-    return out
+    ends = np.zeros(x.size + 1, dtype=np.int64)
+    np.cumsum(keep[0] + printed + point + 1, out=ends[1:])
+    return chars.T[keep.T].tobytes(), ends

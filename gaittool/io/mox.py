@@ -45,7 +45,7 @@ from gaittool._version import __version__
 from gaittool.errors import InputError
 from gaittool.io.atomic import atomic_write_files, output_errors
 from gaittool.io import channel_labels as L
-from gaittool.io.decimal_text import format_decimal_lists
+from gaittool.io.decimal_text import decimal_text, format_decimal_lists
 from gaittool.data import Channel
 from gaittool.runs import true_runs
 
@@ -192,13 +192,40 @@ def _vitc_start(header: Mapping) -> int:
         return 0
 
 
-def _vitc(t: float, start: int) -> int:
-    return start + max(0, int(round(float(t) * VITC_RATE))) if math.isfinite(t) else start
+def _boundaries(n: int, times, vitc_start: int, stored_vitc) -> list[tuple[int, int]]:
+    """The (start, end) VITC of each of a channel's n cycles: from ``times`` (s; ``vitc_start +
+    round(25 t)``, round half to even as Python's ``round``, and ``vitc_start`` where t is not finite),
+    else the VITC pairs read from a file, else consecutive fields."""
+    out = []
+    if times is not None and len(times):
+        t = np.asarray(times[:n], dtype=float).reshape(-1, 2)
+        ok = np.isfinite(t)
+        fields = vitc_start + np.maximum(0.0, np.rint(np.where(ok, t, 0.0) * VITC_RATE))   # round half even, as round()
+        out = [tuple(v) for v in np.where(ok, fields, vitc_start).astype(np.int64).tolist()]
+    for k in range(len(out), n):
+        if stored_vitc is not None and k < len(stored_vitc) and len(stored_vitc[k]) == 2:
+            out.append(tuple(max(0, int(v)) for v in stored_vitc[k]))
+        else:
+            out.append((vitc_start + k, vitc_start + k + 1))
+    return out
 
 
-def _channel_xml(ch: Channel, decimals: int, times, vitc_start: int, stored_vitc) -> str:
+def _filled_rows(cycles: np.ndarray) -> np.ndarray:
+    """:func:`_filled` of each row of a (n, m) array (the rows with a non-finite value only)."""
+    cycles = np.asarray(cycles, dtype=float)
+    bad = ~np.isfinite(cycles).all(axis=1)
+    if bad.any():
+        cycles = cycles.copy()
+        for k in np.flatnonzero(bad):
+            cycles[k] = _filled(cycles[k])
+    return cycles
+
+
+def _channel_xml(ch: Channel, decimals: int, times, vitc_start: int, stored_vitc) -> bytes:
+    """One ``viewer_channel`` element as UTF-8; all its numbers are formatted in one pass and cut
+    into the raw data, each cycle, the mean and the SD (no text is decoded and encoded again)."""
     spec = L.lookup(ch.label)
-    parts = [f"\t\t\t<channel_label>{_text(ch.label)}</channel_label>"]
+    parts = [f"\t\t<viewer_channel>\n\t\t\t<channel_label>{_text(ch.label)}</channel_label>"]
     if spec is not None:
         parts.append(f"\t\t\t<channel_anatomical_label_long>{_text(spec.description)}</channel_anatomical_label_long>")
         if spec.channel_type != "OTHER":
@@ -213,36 +240,34 @@ def _channel_xml(ch: Channel, decimals: int, times, vitc_start: int, stored_vitc
     meaningful = bool(np.isfinite(data).any()) or (has_cycles and bool(np.isfinite(ch.cycles).any()))
     if not meaningful:
         parts.append("\t\t\t<show>false</show>")
-    lists = [data]
+    values = [_filled(data)]
     if has_cycles:
         with warnings.catch_warnings():   # all-NaN columns: nanmean warns, the column is filled
             warnings.simplefilter("ignore", RuntimeWarning)
-            lists += [*np.asarray(ch.cycles, dtype=float), ch.cycles_mean, ch.cycles_sd]
-    text = format_decimal_lists([_filled(x) for x in lists], decimals)   # one pass for the channel
+            mean, sd = ch.cycles_mean, ch.cycles_sd
+        cycles = _filled_rows(np.asarray(ch.cycles, dtype=float).reshape(len(ch.cycles), -1))
+        values += [cycles.ravel(), _filled(mean), _filled(sd)]
+    text, ends = decimal_text(np.concatenate(values), decimals)   # one pass for the channel
+    out = ["\n".join(parts).encode("utf-8")]
     if len(data):
         rate = int(round(ch.rate)) if math.isfinite(ch.rate) and ch.rate > 0 else 0
-        parts.append(f"\t\t\t<raw_channel_data>\n\t\t\t\t<sampling_frequency>{rate}</sampling_frequency>\n"
-                     f"\t\t\t\t<channel_data>{text[0]}</channel_data>\n"
-                     "\t\t\t</raw_channel_data>")
+        out += [f"\n\t\t\t<raw_channel_data>\n\t\t\t\t<sampling_frequency>{rate}</sampling_frequency>\n"
+                "\t\t\t\t<channel_data>".encode(), text[:ends[len(data)] - 1],
+                b"</channel_data>\n\t\t\t</raw_channel_data>"]
     if has_cycles:
-        rows = []
-        for k, cycle_text in enumerate(text[1:-2]):
-            if times is not None and k < len(times):
-                a, b = _vitc(times[k][0], vitc_start), _vitc(times[k][1], vitc_start)
-            elif stored_vitc is not None and k < len(stored_vitc) and len(stored_vitc[k]) == 2:
-                a, b = (max(0, int(v)) for v in stored_vitc[k])
-            else:
-                a, b = vitc_start + k, vitc_start + k + 1
-            rows.append(f"\t\t\t\t<cycle>\n\t\t\t\t\t<cycle_boundaries>\n\t\t\t\t\t\t<vitc>{a}</vitc>\n"
-                        f"\t\t\t\t\t\t<vitc>{b}</vitc>\n\t\t\t\t\t</cycle_boundaries>\n"
-                        f"\t\t\t\t\t<cycle_data>{cycle_text}</cycle_data>\n"
-                        "\t\t\t\t</cycle>")
-        rows.append(f"\t\t\t\t<cycles_mean>\n\t\t\t\t\t<cycle_data>{text[-2]}"
-                    "</cycle_data>\n\t\t\t\t</cycles_mean>")
-        rows.append(f"\t\t\t\t<cycles_sd>\n\t\t\t\t\t<cycle_data>{text[-1]}"
-                    "</cycle_data>\n\t\t\t\t</cycles_sd>")
-        parts.append("\t\t\t<normalized_data>\n" + "\n".join(rows) + "\n\t\t\t</normalized_data>")
-    return "\t\t<viewer_channel>\n" + "\n".join(parts) + "\n\t\t</viewer_channel>\n"
+        n, width = cycles.shape
+        cuts = ends[len(data) + width * np.arange(n + 1)].tolist()
+        out.append(b"\n\t\t\t<normalized_data>\n")
+        for (a, b), first, last in zip(_boundaries(n, times, vitc_start, stored_vitc), cuts[:-1], cuts[1:]):
+            out += [f"\t\t\t\t<cycle>\n\t\t\t\t\t<cycle_boundaries>\n\t\t\t\t\t\t<vitc>{a}</vitc>\n"
+                    f"\t\t\t\t\t\t<vitc>{b}</vitc>\n\t\t\t\t\t</cycle_boundaries>\n"
+                    "\t\t\t\t\t<cycle_data>".encode(), text[first:last - 1], b"</cycle_data>\n\t\t\t\t</cycle>\n"]
+        mean_end = int(ends[len(data) + (n + 1) * width])
+        out += [b"\t\t\t\t<cycles_mean>\n\t\t\t\t\t<cycle_data>", text[cuts[-1]:mean_end - 1],
+                b"</cycle_data>\n\t\t\t\t</cycles_mean>\n\t\t\t\t<cycles_sd>\n\t\t\t\t\t<cycle_data>",
+                text[mean_end:-1], b"</cycle_data>\n\t\t\t\t</cycles_sd>\n\t\t\t</normalized_data>"]
+    out.append(b"\n\t\t</viewer_channel>\n")
+    return b"".join(out)
 
 
 def channel_decimals(label: str) -> int:
@@ -253,21 +278,21 @@ def channel_decimals(label: str) -> int:
 
 def mox_parts(header: Mapping, channels: Mapping[str, Channel], *, filename: str,
               cycle_times: Mapping | None = None, path: str | PathLike | None = None):
-    """The text of a schema-valid MoXie viewer file (see :func:`write_mox`) in parts, one per channel,
+    """A schema-valid MoXie viewer file (see :func:`write_mox`) as UTF-8 parts, one per channel,
     so that a long trial's file (~240 MB for 10 minutes) need not be held whole."""
     if not channels:
         raise InputError(path, "has no channels to write", "run solve first so there are results")
     yield ('<?xml version="1.0" encoding="UTF-8"?>\n'
            f'<{ROOT} xmlns="{NAMESPACE}" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
            f'xsi:schemaLocation="{NAMESPACE} {NAMESPACE}/moxie_viewer.xsd">\n'
-           + _header_xml(header, channels, filename, path) + "\t<viewer_data>\n")
+           + _header_xml(header, channels, filename, path) + "\t<viewer_data>\n").encode("utf-8")
     for label, ch in channels.items():
         if label != ch.label:
             raise ValueError(f"channel key {label!r} differs from its label {ch.label!r}")
         times = cycle_times.get(label) if cycle_times else None
         stored = ((header.get("cycles") or {}).get(label) or {}).get("vitc")
         yield _channel_xml(ch, channel_decimals(label), times, _vitc_start(header), stored)
-    yield f"\t</viewer_data>\n</{ROOT}>\n"
+    yield f"\t</viewer_data>\n</{ROOT}>\n".encode("utf-8")
 
 
 def write_mox(path: str | PathLike, header: Mapping, channels: Mapping[str, Channel], *,

@@ -104,6 +104,22 @@ def test_cycle_boundaries_are_25hz_vitc(tmp_path):
     assert header["cycles"]["Rotation RKneeFlex"]["vitc"] == [[2, 28], [28, 52], [52, 61]]   # round(25 t)
 
 
+def test_cycle_boundaries_round_half_to_even_and_fall_back(tmp_path):
+    """The VITC of all cycles at once equals Python's round(25 t) per time (ties to even), the
+    header's vitc_start for a time that is not finite, and consecutive fields past the times given."""
+    chans = _channels()
+    chans["Rotation RKneeFlex"] = Channel("Rotation RKneeFlex", "deg", "R", 100.0, chans["Rotation RKneeFlex"].data,
+                                          np.random.default_rng(3).normal(20, 5, (4, 101)), "angle")
+    times = [(0.02, 0.06), (np.nan, 0.1), (0.3, np.inf)]   # 25 t = 0.5, 1.5, 2.5: ties
+    path = write_mox(tmp_path / "t.mox", {**HEADER, "vitc_start": 100}, chans,
+                     cycle_times={"Rotation RKneeFlex": times})
+    header, _ = read_mox(path)
+    expected = [[100 + round(0.02 * 25), 100 + round(0.06 * 25)], [100, 100 + round(0.1 * 25)],
+                [100 + round(0.3 * 25), 100], [103, 104]]
+    assert expected == [[100, 102], [100, 102], [108, 100], [103, 104]]
+    assert header["cycles"]["Rotation RKneeFlex"]["vitc"] == expected
+
+
 def test_stored_mean_and_sd(tmp_path):
     chans = _channels()
     path = write_mox(tmp_path / "s.mox", HEADER, chans)
