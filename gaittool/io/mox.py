@@ -92,7 +92,9 @@ def _text(value) -> str:
 
 def missing_runs(x: np.ndarray) -> list[list[int]]:
     """Half-open index runs ``[[start, stop], ...]`` where ``x.ravel()`` is not finite."""
-    return [[a, b] for a, b in true_runs(~np.isfinite(np.asarray(x, dtype=float).ravel()))]
+    x = np.asarray(x)
+    missing = ~np.isfinite(x if x.dtype.kind == "f" else x.astype(float)).ravel()
+    return [[a, b] for a, b in true_runs(missing)] if missing.any() else []
 
 
 def restore_missing(x: np.ndarray, runs) -> np.ndarray:

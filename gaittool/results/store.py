@@ -60,6 +60,17 @@ def result_paths(path: str | PathLike) -> tuple[Path, Path]:
 
 def jsonable(obj):
     """A JSON-ready copy: dataclasses as dicts, arrays as lists, NaN/inf as None, paths as str."""
+    kind = type(obj)   # the exact built-in types first: a sidecar holds ~10,000 numbers and strings
+    if kind is str or obj is None or kind is bool or kind is int:
+        return obj
+    if kind is float:
+        return obj if math.isfinite(obj) else None
+    if kind is list or kind is tuple:
+        return [jsonable(v) for v in obj]
+    if kind is dict:
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if kind is np.ndarray and obj.dtype.kind in "fiub" and (obj.dtype.kind != "f" or np.isfinite(obj).all()):
+        return obj.tolist()   # Python floats, ints and bools: nothing left to convert
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         return {f.name: jsonable(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
     if isinstance(obj, Mapping):
@@ -243,11 +254,17 @@ def _nanstat(fn, x) -> float | None:
 
 # ----------------------------------------------------------------------------------------- writing
 
-def _cycle_times(ch: Channel, cycles) -> list | None:
+def _cycle_times(ch: Channel, cycles, chosen_by: dict) -> list | None:
+    """[[start, end], ...] of the cycles a channel is normalised on (``chosen_by``: those already
+    chosen, by kind and side; one list shared by the channels of a kind), or None when they do not
+    match its rows."""
     if ch.cycles is None or not cycles:
         return None
-    chosen = channel_cycles(ch.kind, ch.side, cycles)
-    return [[c.start, c.end] for c in chosen] if len(chosen) == len(ch.cycles) else None
+    key = (ch.kind, ch.side)
+    if key not in chosen_by:
+        chosen_by[key] = [[c.start, c.end] for c in channel_cycles(ch.kind, ch.side, cycles)]
+    chosen = chosen_by[key]
+    return chosen if len(chosen) == len(ch.cycles) else None
 
 
 def write_results(out_dir: str | PathLike, results: TrialResults) -> Path:
@@ -261,7 +278,8 @@ def write_results(out_dir: str | PathLike, results: TrialResults) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     mox_path, side_path = result_paths(out_dir / f"{results.name}.mox")
     cycles = list(results.cycles)
-    times = {label: _cycle_times(ch, cycles) for label, ch in results.channels.items()}
+    chosen_by: dict = {}
+    times = {label: _cycle_times(ch, cycles, chosen_by) for label, ch in results.channels.items()}
     digest = hashlib.sha256()
     parts = mox_parts(results.header, results.channels, filename=mox_path.name,
                       cycle_times={k: v for k, v in times.items() if v is not None}, path=mox_path)
