@@ -19,7 +19,6 @@ _LIMIT = 2.0 ** 46
 """Largest scaled magnitude formatted here: x 10^d is then within 1/128 of its true value."""
 _SMALL = 600
 """Fewer values than this are formatted by Python's ``%`` (the digit matrix's ~30 NumPy calls cost more)."""
-_POW10 = 10 ** np.arange(15, dtype=np.int64)           # 10^0 .. 10^14 (2^46 has 14 digits)
 _ZERO, _MINUS, _POINT, _SPACE = ord("0"), ord("-"), ord("."), ord(" ")
 
 
@@ -52,26 +51,34 @@ def decimal_text(x: np.ndarray, decimals: int) -> tuple[bytes, np.ndarray]:
         np.cumsum([len(v) for v in values], out=ends[1:])
         return "".join(values).encode("ascii"), ends
     n = scaled.astype(np.int64)
+    negative = n < 0
     magnitude = np.abs(n).astype(np.uint32 if top < 2.0 ** 32 else np.uint64)   # uint32 divides fastest
     width = max(d + 1, len(str(int(top))))                  # digit columns
-    # digits printed per value: all of n's, and at least d + 1 (a zero before the point)
-    printed = np.maximum(d + 1, np.searchsorted(_POW10[:width], magnitude, side="right"))
     point = 1 if d else 0
+    whole = width - d
     chars = np.empty((1 + width + point + 1, x.size), dtype=np.uint8)   # transposed: one row per column
     keep = np.ones(chars.shape, dtype=bool)
     chars[0] = _MINUS
-    keep[0] = n < 0
-    whole = width - d
+    keep[0] = negative
+    # characters per value: the sign, the digits from the units on, the point, the space, and each
+    # digit left of the units where the number reaches it
+    lengths = np.full(x.size, d + 1 + point + 1, dtype=np.uint8)
+    lengths += negative
     rest = magnitude
+    digit = np.empty_like(magnitude)
     for k in range(width - 1, -1, -1):                      # least significant digit first
         row = 1 + k + (point if k >= whole else 0)
+        if k < whole - 1:                                   # rest = n // 10^place: printed where > 0
+            np.greater(rest, 0, out=keep[row])
+            lengths += keep[row]
         quotient = rest // 10                               # scalar divisor: NumPy's libdivide
-        chars[row] = rest - 10 * quotient + _ZERO
+        np.multiply(quotient, 10, out=digit)
+        np.subtract(rest, digit, out=digit)
+        np.add(digit, _ZERO, out=chars[row], casting="unsafe")
         rest = quotient
-    keep[1:1 + whole] = np.arange(whole)[:, None] >= width - printed
     if d:
         chars[1 + whole] = _POINT
     chars[-1] = _SPACE
     ends = np.zeros(x.size + 1, dtype=np.int64)
-    np.cumsum(keep[0] + printed + point + 1, out=ends[1:])
+    np.cumsum(lengths, dtype=np.int64, out=ends[1:])
     return chars.T[keep.T].tobytes(), ends
