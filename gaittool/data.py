@@ -215,15 +215,22 @@ class Channel:
 
     @property
     def cycles_mean(self) -> np.ndarray | None:
-        """(101,) mean over cycles, or None."""
-        return None if self.cycles is None or len(self.cycles) == 0 else np.nanmean(self.cycles, axis=0)
+        """(101,) mean over cycles, ignoring NaN, or None. Gap-free cycles take ``np.mean``: the same
+        sums and divisions as ``np.nanmean`` without its NaN-replaced copy."""
+        if self.cycles is None or len(self.cycles) == 0:
+            return None
+        return np.mean(self.cycles, axis=0) if np.isfinite(self.cycles).all() else np.nanmean(self.cycles, axis=0)
 
     @property
     def cycles_sd(self) -> np.ndarray | None:
-        """(101,) SD over cycles (ddof=1 where n > 1, else zeros), or None."""
+        """(101,) SD over cycles ignoring NaN (ddof=1 where n > 1, else zeros), or None (``np.std``
+        where gap-free, as for the mean)."""
         if self.cycles is None or len(self.cycles) == 0:
             return None
-        return np.nanstd(self.cycles, axis=0, ddof=1) if len(self.cycles) > 1 else np.zeros(self.cycles.shape[1])
+        if len(self.cycles) == 1:
+            return np.zeros(self.cycles.shape[1])
+        std = np.std if np.isfinite(self.cycles).all() else np.nanstd
+        return std(self.cycles, axis=0, ddof=1)
 
 
 @dataclass(frozen=True)
