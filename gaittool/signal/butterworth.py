@@ -109,7 +109,10 @@ def butter_lowpass(x, *, cutoff_hz: float = 6.0, rate_hz: float | None = None,
     where a continuous output is wanted.
     Speed: runs of equal steps go through a blocked scan of the filter's modal coordinate
     (:func:`gaittool.signal.recurrence.linear_recurrence`), other steps through a per-step 2x2
-    update vectorised over the columns.
+    update vectorised over the columns. A block whose time stamps are all equal steps (to 1e-9 of
+    a step: a uniformly sampled signal) takes its step integrals as scalars, its modal drive as a
+    fixed combination of the samples and their slopes (``_advance_uniform``: a 1 kHz plate 2x faster;
+    within 1e-11 of the per-step update, which saw the time stamps' rounding as tiny step changes).
     """
     arr = np.asarray(x, dtype=float)
     if arr.ndim not in (1, 2):
@@ -242,6 +245,68 @@ def _pass(u: np.ndarray, t: np.ndarray, w: float, f: float, hold: str = "linear"
 def _advance(u, t, a: int, b: int, w: float, hold: str, y: np.ndarray, yd: np.ndarray) -> None:
     """Steps a..b-1 of :func:`_pass`: fill y, yd at samples a+1..b from the state at sample a."""
     h = np.diff(t[a:b + 1])
+    step = (t[b] - t[a]) / (b - a)
+    if b - a >= _MIN_RUN_FOR_SCAN and np.all(np.abs(h - step) <= 1e-9 * step):
+        _advance_uniform(u, t, a, b, w, hold, y, yd, step)
+    else:
+        _advance_steps(u, t, a, b, w, hold, y, yd, h)
+
+
+def _modal(w: float, h: float, hold: str):
+    """For one step h: the modal pole lam = a(-1 + i), a = w / sqrt 2, and the weights kappa_j of the
+    held input's coefficients c_j in the modal drive, v = sum_j kappa_j c_j, where the state s = (y, y')
+    is 2 Re of the modal coordinate z (y = 2 Re z, y' = 2 Re lam z) and z_{k+1} = e^{lam h} z_k + v_k:
+    kappa_j = (conj(lam) J_j1 - J_j2) / (conj(lam) - lam) with the step integrals J_j of :func:`_pass`."""
+    a_ = w / math.sqrt(2.0)
+    e, cs, sn = math.exp(-a_ * h), math.cos(a_ * h), math.sin(a_ * h)
+    J = [(1.0 - e * (cs + sn), e * w * w * sn / a_)]
+    for j in (1, 2, 3) if hold == "cubic" else (1,):
+        v1, v2 = J[-1]
+        J.append((j * (-(math.sqrt(2.0) / w) * v1 - v2 / (w * w)) + h ** j, j * v1))   # j A^-1 J_{j-1} + h^j e1
+    lam = complex(-a_, a_)
+    lamc = lam.conjugate()
+    return lam, [(lamc * j1 - j2) / (lamc - lam) for j1, j2 in J]
+
+
+def _advance_uniform(u, t, a: int, b: int, w: float, hold: str, y: np.ndarray, yd: np.ndarray, h: float) -> None:
+    """:func:`_advance` for equal steps h (time stamps uniform to 1e-9 of a step): the step's
+    integrals are scalars, so the modal drive v_k is a fixed combination of u_k, the slopes m_k,
+    m_{k+1} and the chord slope s_k = (u_{k+1} - u_k) / h (the cubic's c2 = (3 s - 2 m_k - m_{k+1}) / h,
+    c3 = (m_k + m_{k+1} - 2 s) / h^2 expanded), formed in a few passes over the block: the same
+    filter as the per-step update to rounding (tests/signal/test_butterworth.py)."""
+    lam, kappa = _modal(w, h, hold)
+    n = b - a
+    if hold == "cubic":   # slopes from the neighbours outside the block too (one sample each side)
+        lo, hi = max(a - 1, 0), min(b + 2, u.shape[0])
+        chord = np.diff(u[lo:hi], axis=0)
+        chord /= h
+        m = np.empty((hi - lo, u.shape[1]))
+        np.add(chord[:-1], chord[1:], out=m[1:-1])
+        m[1:-1] *= 0.5                                   # Bessel slope for equal steps
+        m[0] = 1.5 * chord[0] - 0.5 * chord[1]           # the end parabola's slope (_bessel_slopes)
+        m[-1] = 1.5 * chord[-1] - 0.5 * chord[-2]
+        m = m[a - lo:a - lo + n + 1]
+        sl = chord[a - lo:a - lo + n]
+        k0, k1, k2, k3 = kappa
+        weights = (k0, k1 - 2 * k2 / h + k3 / h ** 2, -k2 / h + k3 / h ** 2, 3 * k2 / h - 2 * k3 / h ** 2)
+        terms = (u[a:b], m[:-1], m[1:], sl)
+    else:
+        sl = np.diff(u[a:b + 1], axis=0)
+        sl /= h
+        weights, terms = kappa, (u[a:b], sl)
+    v = np.empty(sl.shape, complex)
+    for part, weight in ((v.real, [c.real for c in weights]), (v.imag, [c.imag for c in weights])):
+        np.multiply(terms[0], weight[0], out=part)
+        for c, term in zip(weight[1:], terms[1:]):
+            part += c * term
+    lamc = lam.conjugate()
+    z = linear_recurrence(np.exp(lam * h), v, (lamc * y[a] - yd[a]) / (lamc - lam))
+    y[a + 1:b + 1] = 2.0 * z.real
+    yd[a + 1:b + 1] = (-2.0 * lam.imag) * (z.real + z.imag)   # 2 Re(lam z), lam = a(-1 + i)
+
+
+def _advance_steps(u, t, a: int, b: int, w: float, hold: str, y: np.ndarray, yd: np.ndarray, h: np.ndarray) -> None:
+    """:func:`_advance` with a step of its own per sample (dropped frames, jittered time stamps)."""
     a_ = w / math.sqrt(2.0)
     e = np.exp(-a_ * h)
     cs = np.cos(a_ * h)

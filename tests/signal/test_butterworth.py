@@ -184,3 +184,26 @@ def test_refuses_cutoffs_above_20_hz_and_above_nyquist():
         butter_lowpass(x, cutoff_hz=6.0, time=np.r_[np.arange(50), np.arange(50)] / 100.0)
     with pytest.raises(InputError, match="mode"):
         butter_lowpass(x, cutoff_hz=6.0, rate_hz=100.0, mode="acausal")
+
+
+@pytest.mark.parametrize("hold", ["cubic", "linear"])
+@pytest.mark.parametrize("a, b", [(0, 499), (120, 380), (300, 499)])
+def test_equal_steps_match_the_per_step_update(hold, a, b):
+    """The equal-step path (scalar step integrals, the modal drive as a fixed combination of u and
+    its slopes) against the per-step 2x2 update it replaces, on exactly equal steps (h = 2^-10 s, so
+    both see the same h), for a block at either end of the signal and one inside it."""
+    rng = np.random.default_rng(5)
+    u = np.cumsum(rng.normal(size=(500, 3)), axis=0) + 50.0
+    t = np.arange(500) * 2.0 ** -10
+    w = 2 * math.pi * 7.5
+    out = []
+    for advance, step in ((bw._advance_uniform, 2.0 ** -10), (bw._advance_steps, np.full(b - a, 2.0 ** -10))):
+        y, yd = np.full_like(u, np.nan), np.full_like(u, np.nan)
+        y[a], yd[a] = u[a] + 0.3, np.array([1.5, -2.0, 0.25])
+        advance(u, t, a, b, w, hold, y, yd, step)
+        out.append((y[a:b + 1], yd[a:b + 1]))
+    (y1, yd1), (y2, yd2) = out
+    assert np.isfinite(y1).all() and np.abs(y1 - u[a:b + 1]).max() > 1.0   # a real filtering, not a copy
+    np.testing.assert_allclose(y1, y2, rtol=0, atol=1e-12 * np.abs(y2).max())
+    np.testing.assert_allclose(yd1, yd2, rtol=0, atol=1e-12 * np.abs(yd2).max())
+
