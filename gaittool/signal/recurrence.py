@@ -26,23 +26,28 @@ def block_length(mu: complex, n: int) -> int:
 def linear_recurrence(mu: complex, v: np.ndarray, z_before: np.ndarray) -> np.ndarray:
     """z (n, m) complex with z[k] = mu z[k-1] + v[k] and z[-1] = ``z_before`` (m,).
 
-    The same result as ``scipy.signal.lfilter([1], [1, -mu], v, axis=0, zi=mu * z_before)``."""
+    The same result as ``scipy.signal.lfilter([1], [1, -mu], v, axis=0, zi=mu * z_before)``.
+    Per block, z[b0 + j] = mu^j (S_j + mu c_b) with S_j = sum_{i<=j} mu^-i v[b0 + i] and c_b the
+    carry z[b0 - 1], formed in place in one array (a scaling, a prefix sum, an add and a scaling)."""
     v = np.asarray(v, dtype=complex)
     n, m = v.shape
     B = block_length(mu, n)
     nb = -(-n // B)
-    padded = np.zeros((nb * B, m), complex)
-    padded[:n] = v
-    blocks = padded.reshape(nb, B, m)
     j = np.arange(B)
     up = mu ** j                                     # mu^j
     down = mu ** (-j.astype(float))                  # mu^-j, at most MAX_BLOCK_GROWTH in size
-    inner = up[None, :, None] * np.cumsum(blocks * down[None, :, None], axis=1)
+    z = np.empty((nb * B, m), complex)
+    np.multiply(v, np.resize(down, n)[:, None], out=z[:n])
+    z[n:] = 0.0
+    blocks = z.reshape(nb, B, m)
+    np.cumsum(blocks, axis=1, out=blocks)            # S_j of every block
     carry = np.empty((nb, m), complex)               # z just before each block
     c = np.asarray(z_before, complex).copy()
-    muB = mu ** B
+    muB, last = mu ** B, up[-1]
     for b in range(nb):                              # n / B steps, each vectorised over the columns
         carry[b] = c
-        c = inner[b, -1] + muB * c
-    z = inner + (mu * up)[None, :, None] * carry[:, None, :]
-    return z.reshape(nb * B, m)[:n]
+        c = last * blocks[b, -1] + muB * c
+    carry *= mu
+    blocks += carry[:, None, :]
+    blocks *= up[None, :, None]
+    return z[:n]
