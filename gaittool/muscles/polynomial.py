@@ -104,18 +104,27 @@ def _products(powers: np.ndarray, exponents: np.ndarray, derivative: int | None)
 def _derivatives(powers: np.ndarray, exponents: np.ndarray) -> list[np.ndarray]:
     """The monomials' derivatives by each variable k, (T, n_terms) each, from one gather per variable:
     d/du_k prod_j u_j^e_j = (prod_{j<k} P_j)(e_k u_k^(e_k - 1))(prod_{j>k} P_j) with P_j = u_j^e_j,
-    the two partial products accumulated from either end."""
+    the two partial products accumulated from either end. The factor e u^(e - 1) comes from one table
+    of all exponents (0 for e = 0), and products with the empty partial product 1 are not formed."""
     n = powers.shape[1]
+    slopes = np.zeros_like(powers)                      # e u^(e-1), e = 0..degree
+    slopes[:, :, 1:] = powers[:, :, :-1] * np.arange(1, powers.shape[2])
     P = [powers[:, j, exponents[:, j]] for j in range(n)]
-    before = [np.ones_like(P[0])]
-    for j in range(n - 1):
+    before = [None, P[0]]                               # prod_{j<k} P_j; None stands for 1
+    for j in range(1, n - 1):
         before.append(before[-1] * P[j])
     out = [None] * n
-    after = np.ones_like(P[0])
+    after = None                                        # prod_{j>k} P_j
     for k in range(n - 1, -1, -1):
-        e = exponents[:, k]
-        out[k] = before[k] * after * np.where(e > 0, e * powers[:, k, np.maximum(e - 1, 0)], 0.0)
-        after = after * P[k]
+        factor = slopes[:, k, exponents[:, k]]
+        if before[k] is not None and after is not None:
+            out[k] = before[k] * after * factor
+        elif before[k] is not None or after is not None:
+            out[k] = (after if before[k] is None else before[k]) * factor
+        else:
+            out[k] = factor
+        if k:
+            after = P[k] if after is None else after * P[k]
     return out
 
 
