@@ -105,12 +105,12 @@ def _lowpass(x: np.ndarray, *, cutoff_hz: float | None, rate_hz: float) -> np.nd
     return out.reshape(x.shape)
 
 
-def _crossing(y0: np.ndarray, y1: np.ndarray, level: float) -> np.ndarray:
-    """Fraction in [0, 1] where the segment y0 -> y1 crosses ``level`` (linear interpolation)."""
-    d = y1 - y0
-    with np.errstate(invalid="ignore", divide="ignore"):
-        f = np.where(d != 0, (level - y0) / d, 0.5)
-    return np.clip(f, 0.0, 1.0)
+def _crossing(y0: float, y1: float, level: float) -> float:
+    """Fraction in [0, 1] where the segment y0 -> y1 crosses ``level`` (linear interpolation; 0.5 when
+    flat, NaN when y0 or y1 is): one crossing at a time, in plain floats (a NumPy call costs ~10 us)."""
+    y0, d = float(y0), float(y1) - float(y0)
+    f = (level - y0) / d if d != 0 else 0.5
+    return min(max(f, 0.0), 1.0)
 
 
 def _analog_crossing(f: np.ndarray, rate: float, t: float, level: float, *, rising: bool) -> float:
