@@ -223,9 +223,18 @@ def _filled_rows(cycles: np.ndarray) -> np.ndarray:
     return cycles
 
 
-def _channel_xml(ch: Channel, decimals: int, times, vitc_start: int, stored_vitc) -> bytes:
+def _cycle_openings(n: int, times, vitc_start: int, stored_vitc) -> list[bytes]:
+    """The UTF-8 text before each of n cycles' data: ``<cycle>`` and its VITC boundaries."""
+    return [f"\t\t\t\t<cycle>\n\t\t\t\t\t<cycle_boundaries>\n\t\t\t\t\t\t<vitc>{a}</vitc>\n"
+            f"\t\t\t\t\t\t<vitc>{b}</vitc>\n\t\t\t\t\t</cycle_boundaries>\n"
+            "\t\t\t\t\t<cycle_data>".encode() for a, b in _boundaries(n, times, vitc_start, stored_vitc)]
+
+
+def _channel_xml(ch: Channel, decimals: int, times, vitc_start: int, stored_vitc, openings: dict) -> bytes:
     """One ``viewer_channel`` element as UTF-8; all its numbers are formatted in one pass and cut
-    into the raw data, each cycle, the mean and the SD (no text is decoded and encoded again)."""
+    into the raw data, each cycle, the mean and the SD (no text is decoded and encoded again).
+    ``openings`` keeps :func:`_cycle_openings` by the cycle times' list, which the channels of one
+    kind and side share."""
     spec = L.lookup(ch.label)
     parts = [f"\t\t<viewer_channel>\n\t\t\t<channel_label>{_text(ch.label)}</channel_label>"]
     if spec is not None:
@@ -260,10 +269,15 @@ def _channel_xml(ch: Channel, decimals: int, times, vitc_start: int, stored_vitc
         n, width = cycles.shape
         cuts = ends[len(data) + width * np.arange(n + 1)].tolist()
         out.append(b"\n\t\t\t<normalized_data>\n")
-        for (a, b), first, last in zip(_boundaries(n, times, vitc_start, stored_vitc), cuts[:-1], cuts[1:]):
-            out += [f"\t\t\t\t<cycle>\n\t\t\t\t\t<cycle_boundaries>\n\t\t\t\t\t\t<vitc>{a}</vitc>\n"
-                    f"\t\t\t\t\t\t<vitc>{b}</vitc>\n\t\t\t\t\t</cycle_boundaries>\n"
-                    "\t\t\t\t\t<cycle_data>".encode(), text[first:last - 1], b"</cycle_data>\n\t\t\t\t</cycle>\n"]
+        if times is None or len(times) < n:   # some boundaries from the channel's own stored VITC
+            opened = _cycle_openings(n, times, vitc_start, stored_vitc)
+        else:   # the key holds the list itself, so its id cannot be reused while the key lives
+            key = (id(times), n)
+            if key not in openings:
+                openings[key] = (times, _cycle_openings(n, times, vitc_start, stored_vitc))
+            opened = openings[key][1]
+        for opening, first, last in zip(opened, cuts[:-1], cuts[1:]):
+            out += [opening, text[first:last - 1], b"</cycle_data>\n\t\t\t\t</cycle>\n"]
         mean_end = int(ends[len(data) + (n + 1) * width])
         out += [b"\t\t\t\t<cycles_mean>\n\t\t\t\t\t<cycle_data>", text[cuts[-1]:mean_end - 1],
                 b"</cycle_data>\n\t\t\t\t</cycles_mean>\n\t\t\t\t<cycles_sd>\n\t\t\t\t\t<cycle_data>",
@@ -288,12 +302,13 @@ def mox_parts(header: Mapping, channels: Mapping[str, Channel], *, filename: str
            f'<{ROOT} xmlns="{NAMESPACE}" xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
            f'xsi:schemaLocation="{NAMESPACE} {NAMESPACE}/moxie_viewer.xsd">\n'
            + _header_xml(header, channels, filename, path) + "\t<viewer_data>\n").encode("utf-8")
+    openings: dict = {}
     for label, ch in channels.items():
         if label != ch.label:
             raise ValueError(f"channel key {label!r} differs from its label {ch.label!r}")
         times = cycle_times.get(label) if cycle_times else None
         stored = ((header.get("cycles") or {}).get(label) or {}).get("vitc")
-        yield _channel_xml(ch, channel_decimals(label), times, _vitc_start(header), stored)
+        yield _channel_xml(ch, channel_decimals(label), times, _vitc_start(header), stored, openings)
     yield f"\t</viewer_data>\n</{ROOT}>\n".encode("utf-8")
 
 

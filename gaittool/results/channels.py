@@ -51,6 +51,13 @@ class _Builder:
         self.time, self.rate, self.gait = time, rate, gait
         self.out: dict[str, Channel] = {}
         self._samplers: dict[tuple, CycleSampler] = {}
+        self._chosen: dict[tuple, list] = {}
+
+    def _cycles(self, kind: str, side: str) -> list:
+        """:func:`channel_cycles` of the trial's cycles, found once per kind and side."""
+        if (kind, side) not in self._chosen:
+            self._chosen[kind, side] = channel_cycles(kind, side, self.gait.cycles)
+        return self._chosen[kind, side]
 
     def _normalise(self, data: np.ndarray, chosen: list) -> np.ndarray:
         """Cycles of ``data`` on ``chosen``, as float32 (:data:`CYCLE_DTYPE`); one sampler per cycle set."""
@@ -71,11 +78,11 @@ class _Builder:
         kind = spec.kind if spec else "other"
         norm = None
         if cycles and self.gait is not None and side:
-            norm = self._normalise(data, channel_cycles(kind, side, self.gait.cycles))
+            norm = self._normalise(data, self._cycles(kind, side))
         self.out[label] = Channel(label, unit, side, self.rate, data, norm, kind)
         if cycles and self.gait is not None and not side:
             for s in ("L", "R"):
-                chosen = channel_cycles(kind, s, self.gait.cycles)
+                chosen = self._cycles(kind, s)
                 norm = self._normalise(data, chosen)
                 if row_ok is not None:
                     norm[[not row_ok(c) for c in chosen]] = np.nan
@@ -135,9 +142,13 @@ def build_channels(*, kinematics: Kinematics, dynamics: Dynamics | None = None, 
     if dynamics is not None:
         valid = {s: np.asarray(dynamics.kinetics_valid.get(s, np.ones(len(time), bool)), bool) for s in ("L", "R")}
 
+        both: dict[tuple[float, float], bool] = {}   # by cycle: asked once per side-less kinetic channel
+
         def both_valid(c: Cycle) -> bool:
-            inside = (time >= c.start - 1e-9) & (time < c.end - 1e-9)   # the end frame is the next cycle's
-            return bool(np.all(valid["L"][inside] & valid["R"][inside]))
+            if (c.start, c.end) not in both:
+                inside = (time >= c.start - 1e-9) & (time < c.end - 1e-9)   # the end frame is the next cycle's
+                both[c.start, c.end] = bool(np.all(valid["L"][inside] & valid["R"][inside]))
+            return both[c.start, c.end]
 
         moments = tau_to_clinical(dynamics.tau, mass=mass)
         for dof in DOF_NAMES[6:]:
