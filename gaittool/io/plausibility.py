@@ -99,16 +99,17 @@ def marker_extent(markers: Mapping[str, np.ndarray]) -> float:
     """
     if not markers:
         return float("nan")
-    X = np.stack([np.asarray(v, dtype=float) for v in markers.values()], axis=1)  # (T, M, 3)
-    ok = np.isfinite(X).all(axis=2)
-    enough = ok.sum(axis=1) >= 3
+    X = np.stack([np.asarray(v, dtype=float) for v in markers.values()])   # (M, T, 3)
+    ok = np.isfinite(X).all(axis=2)                                        # (M, T)
+    enough = np.count_nonzero(ok, axis=0) >= 3
     if not enough.any():
         return float("nan")
-    X = X[enough]
-    ok = ok[enough][..., None]
-    hi = np.where(ok, X, -np.inf).max(axis=1)
-    lo = np.where(ok, X, np.inf).min(axis=1)
-    return float(np.median((hi - lo).max(axis=1)))
+    extent = np.zeros(X.shape[1])
+    for c in range(3):   # one coordinate at a time, reduced over the markers (rows): 3x the (T, M, 3) reduction
+        hi = np.where(ok, X[:, :, c], -np.inf).max(axis=0)
+        lo = np.where(ok, X[:, :, c], np.inf).min(axis=0)
+        np.maximum(extent, hi - lo, out=extent)
+    return float(np.median(extent[enough]))
 
 
 def check_marker_units(markers: Mapping[str, np.ndarray], source, *, unit: str, fix: str, size: bool = True) -> None:

@@ -169,6 +169,24 @@ def test_marker_extent_is_the_median_frame_range():
     assert marker_extent(m) == pytest.approx(1.0)
 
 
+
+def test_marker_extent_against_a_frame_by_frame_count():
+    """Missing markers (one NaN coordinate hides the marker) are left out of their frame, frames with
+    fewer than 3 markers left out of the median; the largest coordinate range per frame, by hand."""
+    rng = np.random.default_rng(4)
+    m = {f"m{i}": rng.normal(0, 0.4, (41, 3)) for i in range(5)}
+    m["m0"][::3] = np.nan
+    m["m1"][5:30, 1] = np.nan
+    for name in ("m2", "m3", "m4"):
+        m[name][35:] = np.nan          # frames 35.. keep at most two markers
+    per_frame = []
+    for k in range(41):
+        seen = np.array([v[k] for v in m.values() if np.isfinite(v[k]).all()])
+        if len(seen) >= 3:
+            per_frame.append(max(seen[:, c].max() - seen[:, c].min() for c in range(3)))
+    assert len(per_frame) == 35
+    assert marker_extent(m) == float(np.median(per_frame))
+
 def test_dflow_positions_times_1000_are_refused(tmp_path):
     from gaittool.io.dflow import read_dflow
 
