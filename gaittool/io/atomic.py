@@ -7,12 +7,9 @@ An OSError of the disk (full, read-only, no permission, name too long) becomes
 from __future__ import annotations
 
 import contextlib
-import ctypes
-import ctypes.util
 import errno
 import functools
 import os
-import sys
 import tempfile
 from pathlib import Path
 from typing import IO, Iterator
@@ -141,49 +138,16 @@ def atomic_write_files(files: list[tuple]) -> None:
                 os.close(fd)
 
 
-WRITEBACK_BYTES = 4 << 20
-"""A streamed file's pages are handed to the disk every this many bytes, so that its final fsync
-waits for the last of them only, not for the whole file (a 60 s trial's .mox is 24 MB)."""
-
-
-@functools.cache
-def _sync_file_range():
-    """Linux's ``sync_file_range(2)`` (start writing a byte range back, without waiting), or None."""
-    if not sys.platform.startswith("linux"):
-        return None
-    try:
-        call = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True).sync_file_range
-    except (OSError, AttributeError):
-        return None
-    call.argtypes = (ctypes.c_int, ctypes.c_int64, ctypes.c_int64, ctypes.c_uint)
-    return call
-
-
-def start_writeback(fd: int, offset: int, nbytes: int) -> None:
-    """Start writing bytes ``offset .. offset + nbytes`` of the open file ``fd`` to the disk and return
-    at once (``SYNC_FILE_RANGE_WRITE``; the fsync that follows still makes them durable). A no-op
-    where the platform has no such call; a failure is left to that fsync to report."""
-    call = _sync_file_range()
-    if call is not None:
-        call(fd, offset, nbytes, 2)
-
-
 def _temp_copy(target: Path, data, digest=None) -> Path:
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.chmod(tmp, file_mode())
     try:
         with os.fdopen(fd, "wb") as fh:
-            written = handed = 0
             for part in [data] if isinstance(data, (bytes, bytearray)) else data:
                 chunk = part.encode("utf-8") if isinstance(part, str) else part
                 fh.write(chunk)
                 if digest is not None:
                     digest.update(chunk)
-                written += len(chunk)
-                if written - handed >= WRITEBACK_BYTES:   # the disk writes while the next parts are made
-                    fh.flush()
-                    start_writeback(fd, handed, written - handed)
-                    handed = written
             fh.flush()
             os.fsync(fh.fileno())
     except BaseException:
