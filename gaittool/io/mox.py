@@ -37,7 +37,6 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from os import PathLike
 from pathlib import Path
-from xml.sax.saxutils import escape
 
 import numpy as np
 
@@ -87,7 +86,10 @@ other than tab/LF/CR, surrogates, U+FFFE and U+FFFF. They are dropped from every
 # ----------------------------------------------------------------------------------------- writing
 
 def _text(value) -> str:
-    return escape(_BAD_XML_CHARS.sub("", str(value)))
+    """Character data of an element: the XML 1.0 characters only, ``& < >`` as entity references
+    (what ``xml.sax.saxutils.escape`` does; that module imports urllib, ~0.03 s of every solve)."""
+    text = _BAD_XML_CHARS.sub("", str(value))
+    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
 
 
 def missing_runs(x: np.ndarray) -> list[list[int]]:
