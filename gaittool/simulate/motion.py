@@ -8,7 +8,8 @@ The gait pattern (``gait.py``) gives every joint angle; then (s: stance fraction
 2. **Stance feet planted.** Each stance foot follows a designed pose: fixed footprint
    (position, yaw), rolling about a heel pivot (the pattern's orientation blended on SO(3)
    to level by s = 0.2), level, then about the forefoot pivot from s = 0.55, turning back to the
-   pattern's orientation over s = 0.55-0.95 (``forefoot``
+   pattern's orientation over s = 0.55-0.95 (its foot without the subtalar's roll and pitch, turned to
+   the heading the subtalar gives: ``_rigid_foot_orientation``; ``forefoot``
    contact: forefoot pivot only). The six leg DOFs are solved exactly for that pose (Newton
    on a finite-difference Jacobian of the model's forward kinematics), joining the pattern's
    own foot path over the first and last 10 % of stance; the corrections are fitted smoothly
@@ -683,6 +684,7 @@ def _footprints_and_targets(b: _Builder, nat: dict, s_frac: dict, stance: np.nda
             cop_d[idx[sel], i] = b.cop_path(side, fp, s_frac[side][idx[sel]], pattern.contact)
 
     # designed pose of each stance foot (the pattern's own orientation at touch-down and lift-off)
+    R_ref = _rigid_foot_orientation(b, P0)
     targets = {}
     for i, side in enumerate("RL"):
         idx = np.flatnonzero(stance[:, i])
@@ -693,10 +695,33 @@ def _footprints_and_targets(b: _Builder, nat: dict, s_frac: dict, stance: np.nda
             sel = heels[:, 0] == shift
             fp = dict(footprint[side], heel=heels[sel][0])
             R_t[sel], o_t[sel] = b.foot_targets(side, fp, s_frac[side][idx[sel]], pattern.contact,
-                                                P0.R[idx[sel], FOOT_SEG[side]])
+                                                R_ref[side][idx[sel]])
         ankle_t = o_t + R_t[:, :, 0] * subject.geometry.stj_offset[side]
         targets[side] = (idx, R_t, o_t, ankle_t)
     return footprint, cop_d, targets
+
+
+def _rigid_foot_orientation(b: _Builder, P0) -> dict:
+    """The orientation (N, 3, 3) per side that the stance foot's designed pose blends to (``foot_targets``'s
+    R_pat): the pattern's foot with its subtalar joint at zero (placed by the leg and the ankle hinge alone),
+    turned about the vertical to the heading of the pattern's foot with its subtalar motion.
+
+    The rigid foot stands on its forefoot pivot line from heel off: the rearfoot's inversion in terminal
+    stance turns the foot in (the heading kept here), but rolling and pitching the whole rigid foot with it
+    would lift the pivot line off the floor, where the real forefoot stays loaded under the first rays
+    (``cop_path``). Taking the pattern's foot as it stands (the subtalar's roll and pitch too) flexed the
+    pre-swing knee and hip by 1-2 deg more (the Schwartz +-1 SD coverage of the hip angle 0.93 -> 0.88).
+    """
+    q = b.pattern_q(b.pattern)
+    for side in "RL":
+        q[:, DOF[f"{side}AnklePron"]] = 0.0
+    P_rigid = forward_kinematics(b.model, q)
+    out = {}
+    for side in "RL":
+        seg = FOOT_SEG[side]
+        turn = foot_pitch_yaw(P0.R[:, seg])[1] - foot_pitch_yaw(P_rigid.R[:, seg])[1]
+        out[side] = _rz(turn) @ P_rigid.R[:, seg]
+    return out
 
 
 def _build_stride_once(subject: Subject, pattern: GaitPattern, *, rate: float = 1000.0, plant_passes: int = 6,
