@@ -4,8 +4,8 @@
 (on a copy), every valid kinetic cycle against the normal adult ranges of
 ``gaittool/simulate/normal_ranges.py`` and prints the count outside them per feature, then the
 fraction of the cycle where the mean of the valid cycles of each side lies inside the report's
-default normative band (mean +- 1 SD) for the sagittal channels (issue 18). It reads any reported
-session, a real recording too.
+default normative band (mean +- 1 SD) for the sagittal channels (issue 18) and foot progression.
+It reads any reported session, a real recording too.
 
 Writes ``OUTDIR/overground`` (static, functional hip and knee trials, two walks over three
 force plates) and ``OUTDIR/treadmill`` (static and a 60 s dual-belt treadmill walk), normal
@@ -41,8 +41,10 @@ CHANNELS = {"hip_moment": ("moment", "HipFlex"), "knee_moment": ("moment", "Knee
             "fz": ("grf", "Vertical"), "fx": ("grf", "AnteriorPosterior")}
 
 
-#: sagittal channels of the report's band check (issue 18): (report channel kind, base name)
+#: channels of the report's band check (issue 18: the sagittal ones; fp9: foot progression, in-toeing +):
+#: (report channel kind, base name)
 BAND_CHANNELS = [("angle", "PelvicTilt"), ("angle", "HipFlex"), ("angle", "KneeFlex"), ("angle", "AnkleFlex"),
+                 ("angle", "FootProgress"),
                  ("moment", "HipFlex"), ("moment", "KneeFlex"), ("moment", "AnkleFlex"),
                  ("power", "HipFlex"), ("power", "KneeFlex"), ("power", "AnkleFlex")]
 
