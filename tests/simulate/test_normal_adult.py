@@ -102,7 +102,8 @@ def test_normal_gait_within_the_schwartz_band(normal):
 
 #: fraction of the cycle inside the Schwartz 2008 mean +- 1 SD (the report's band), as measured for the
 #: truth of the normal stride (docs/simulate.md): issue 18 asks 0.9; these floors are what is reached, less
-#: one of the 101 samples (measured 94, 80, 84, 101 / 73, 67, 56 / 73, 72, 74 samples inside)
+#: one of the 101 samples (measured 94, 80, 84, 101 / 73, 67, 56 / 73, 72, 74 samples inside; since the
+#: subtalar fix, fp9: 94, 79, 84, 101 / 74, 66, 55 / 73, 72, 74, so knee angle, knee and ankle moments sit on it)
 ONE_SD_FLOOR = {"angle:HipFlex": 0.92, "angle:KneeFlex": 0.78, "angle:AnkleFlex": 0.82, "angle:PelvicTilt": 0.99,
                 "moment:HipFlex": 0.71, "moment:KneeFlex": 0.65, "moment:AnkleFlex": 0.54, "power:HipFlex": 0.71,
                 "power:KneeFlex": 0.70, "power:AnkleFlex": 0.72}
