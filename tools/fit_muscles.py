@@ -18,7 +18,7 @@ Method
        hip_rotation_r   =  u_HipInternalRotation (=  q[RHipRot])
        knee_angle_r     = -u_KneeFlexion         (= -q[RKneeFlex]; gait2392: negative = flexion)
        ankle_angle_r    =  u_AnkleDorsiflexion   (= pi/2 - q[RAnkleFlex])
-       subtalar_angle_r = -u_Pronation           (= -q[RAnklePron]; gait2392: positive = inversion)
+       subtalar_angle_r = -u_Pronation           (= +q[RAnklePron], q is supination; gait2392: positive = inversion)
        mtp_angle_r = 0, every other coordinate 0 (the default pose).
 
    The signs are checked on the model below (``_check_signs``) from the moment arms of muscles
@@ -349,7 +349,7 @@ def main(argv=None) -> int:
             "unit": "rad",
             "from_q": "u = sign * q[MUSCLE_DOFS[side]] + offset",
             "q_dofs": ["HipFlex", "HipAbAd", "HipRot", "KneeFlex", "AnkleFlex", "AnklePron"],
-            "sign": [-1, 1, 1, 1, -1, 1],
+            "sign": [-1, 1, 1, 1, -1, -1],
             "offset": [0.0, 0.0, 0.0, 0.0, math.pi / 2, 0.0],
             "gait2392_coordinate": [c for c, _ in COORDS],
             "gait2392_sign": [s for _, s in COORDS],

@@ -15,14 +15,14 @@ ANGLE_SIGNS: dict[str, tuple[float, float]] = {
     "PelvicTilt": (1.0, 0.0), "PelvicObl": (-1.0, 0.0), "PelvicRot": (1.0, 0.0),
     "TrunkTilt": (1.0, 0.0), "TrunkFlex": (1.0, 0.0), "TrunkRot": (1.0, 0.0),
     "HipFlex": (-1.0, 0.0), "HipAbAd": (1.0, 0.0), "HipRot": (1.0, 0.0),
-    "KneeFlex": (1.0, 0.0), "AnkleFlex": (-1.0, 90.0), "AnklePron": (1.0, 0.0),
+    "KneeFlex": (1.0, 0.0), "AnkleFlex": (-1.0, 90.0), "AnklePron": (-1.0, 0.0),
 }
 
 #: sign per DOF: clinical internal moment = sign * tau (manual §5.2 list of moments).
 MOMENT_SIGNS: dict[str, float] = {
     "TrunkTilt": 1.0, "TrunkFlex": 1.0, "TrunkRot": 1.0,
     "HipFlex": 1.0, "HipAbAd": -1.0, "HipRot": -1.0,
-    "KneeFlex": -1.0, "AnkleFlex": 1.0, "AnklePron": 1.0,
+    "KneeFlex": -1.0, "AnkleFlex": 1.0, "AnklePron": -1.0,
 }
 
 def _key(dof: str) -> str:

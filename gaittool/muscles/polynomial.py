@@ -8,7 +8,7 @@ OpenSim's gait2392 model (Delp et al. 2007, CC BY 3.0) by ``tools/fit_muscles.py
 
 Internal variables ``u`` (rad) are clinical-like, one per muscle DOF of a leg (``MUSCLE_DOFS``):
 hip flexion, hip adduction, hip internal rotation, knee flexion, ankle dorsiflexion, pronation, with
-``u = sign * q + offset`` (sign -1, 1, 1, 1, -1, 1; offset pi/2 on the ankle only; docs/muscles.md).
+``u = sign * q + offset`` (sign -1, 1, 1, 1, -1, -1; offset pi/2 on the ankle only; docs/muscles.md).
 The left leg uses the same polynomials in its own (mirrored) q, which has the same meaning by
 construction of q (docs/conventions.md).
 
@@ -35,7 +35,7 @@ from gaittool.model.skeleton import Model
 VARIABLES: tuple[str, ...] = (
     "HipFlexion", "HipAdduction", "HipInternalRotation", "KneeFlexion", "AnkleDorsiflexion", "Pronation",
 )
-Q_SIGN = np.array([-1.0, 1.0, 1.0, 1.0, -1.0, 1.0])
+Q_SIGN = np.array([-1.0, 1.0, 1.0, 1.0, -1.0, -1.0])
 Q_OFFSET = np.array([0.0, 0.0, 0.0, 0.0, math.pi / 2, 0.0])
 SCALE_SEGMENTS: tuple[str, ...] = ("pelvis", "thigh", "shank", "foot")
 MAX_DEGREE = 4

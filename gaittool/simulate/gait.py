@@ -57,17 +57,13 @@ NORMAL_GRF_SINE: dict[str, list[float]] = {
     "fore_aft": [-0.0079, -0.1638, 0.0078, -0.0510, -0.0116, 0.0117, -0.0096, 0.0168, -0.0047],
 }
 
-#: Subtalar motion, right side, (percent cycle, deg) knots, anatomical sense: eversion (pronation) +5
-#: in loading, inversion (supination) -5 at pre-swing (Perry & Burnfield 2010).
+#: Subtalar motion, right side, (percent cycle, deg) knots, clinical sense (pronation +, as
+#: ``kinematics.angles``): eversion (pronation) +5 in loading, inversion (supination) -5 at pre-swing
+#: (Perry & Burnfield 2010). The model's q is a right-handed rotation about the Isman & Inman axis
+#: (forward, medial and up), i.e. supination, so the clinical sign of AnklePron is -1.
 NORMAL_KNOTS: dict[str, list[tuple[float, float]]] = {
     "AnklePron": [(0, 0), (8, 5), (20, 4), (40, 2), (55, -2), (62, -5), (75, -2), (90, 0)],
 }
-#: factor from the anatomical knots above to the model's AnklePron: a positive rotation about the
-#: Isman & Inman axis (forward, medial and up in the foot frame, ``model.skeleton.STJ_AXIS_RIGHT``)
-#: raises the medial border and turns the toes in (right-hand rule: inversion and adduction, i.e.
-#: supination), so eversion enters as a negative AnklePron. With the knots entered as they stand
-#: the simulated foot supinated in loading and pronated (everted and turned out) at push-off.
-MODEL_SUBTALAR_SIGN = {"AnklePron": -1.0}
 
 #: Per-side contributions to the trunk (deg), relative to the pelvis: value = mean + g_R(phi) + sign * g_L(phi - 1/2).
 #: A mean trunk tilt of -7 deg on the ~11.6 deg anterior pelvic tilt (lumbar lordosis) leaves the thorax
@@ -172,16 +168,16 @@ def fourier_eval(coef: np.ndarray, phase: np.ndarray, derivative: int = 0) -> np
 
 
 def subtalar_pitch(pron_deg: np.ndarray) -> np.ndarray:
-    """Pitch (deg, toes up +) of the foot's long axis that a subtalar rotation of ``pron_deg`` (the model's
-    AnklePron) adds relative to the shank: f' = R(a, theta) f for f = -Z (forward) in the foot frame and the
-    Isman & Inman axis a (Rodrigues), pitch = asin(f'_X).
+    """Pitch (deg, toes up +) of the foot's long axis that a subtalar pronation of ``pron_deg`` (clinical,
+    pronation +: the model's AnklePron q = -pron) adds relative to the shank: f' = R(a, q) f for f = -Z
+    (forward) in the foot frame and the Isman & Inman axis a (Rodrigues), pitch = asin(f'_X).
 
     Schwartz et al.'s ankle flexion is the CGM's angle between the shank and the whole foot (one rigid
     segment, no subtalar joint), so the model's ankle hinge takes that angle less this pitch: the foot's
     sagittal angle to the shank is then the measured one whatever the subtalar does."""
     a = STJ_AXIS_RIGHT / np.linalg.norm(STJ_AXIS_RIGHT)
     f = np.array([0.0, 0.0, -1.0])
-    th = np.radians(np.asarray(pron_deg, float))[..., None]
+    th = -np.radians(np.asarray(pron_deg, float))[..., None]
     rot = f * np.cos(th) + np.cross(a, f) * np.sin(th) + a * (a @ f) * (1 - np.cos(th))
     return np.degrees(np.arcsin(rot[..., 0]))
 
@@ -230,7 +226,7 @@ def make_pattern(preset: str = "normal", *, speed: float | None = None, cadence:
     n = 1000
     ph = np.arange(n) / n
     curves = {k: fourier_eval(np.asarray(c), ph) for k, c in NORMAL_FOURIER.items()}
-    curves |= {k: MODEL_SUBTALAR_SIGN[k] * _periodic(v, n) for k, v in NORMAL_KNOTS.items()}
+    curves |= {k: _periodic(v, n) for k, v in NORMAL_KNOTS.items()}
     curves["AnkleFlex"] = curves["AnkleFlex"] - subtalar_pitch(curves["AnklePron"])
     side_less = {k: curves.pop(k) for k in ("PelvicTilt", "PelvicObl", "PelvicRot")}
     if preset == "crouch":

@@ -33,9 +33,9 @@ MOMENTS_NM_PER_KG = {
                   (100, -0.05)],
     "AnklePron": [(0, 0.0), (10, -0.05), (40, -0.1), (55, -0.15), (62, 0.0), (100, 0.0)],
 }
-ANGLE_SIGN = {"HipFlex": -1, "HipAbAd": 1, "HipRot": 1, "KneeFlex": 1, "AnkleFlex": -1, "AnklePron": 1}
+ANGLE_SIGN = {"HipFlex": -1, "HipAbAd": 1, "HipRot": 1, "KneeFlex": 1, "AnkleFlex": -1, "AnklePron": -1}
 ANGLE_OFFSET = {"AnkleFlex": 90.0}
-MOMENT_SIGN = {"HipFlex": 1, "HipAbAd": -1, "HipRot": -1, "KneeFlex": -1, "AnkleFlex": 1, "AnklePron": 1}
+MOMENT_SIGN = {"HipFlex": 1, "HipAbAd": -1, "HipRot": -1, "KneeFlex": -1, "AnkleFlex": 1, "AnklePron": -1}
 
 
 def _curve(points, phase):

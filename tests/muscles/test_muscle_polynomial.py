@@ -97,8 +97,8 @@ def test_known_muscle_actions_in_model_convention(model):
     assert D[3, n("bifemsh")] > 0.01
     assert D[4, n("soleus")] > 0.03         # plantar flexor: q[AnkleFlex] increasing = plantar flexion
     assert D[4, n("tib_ant")] < -0.02
-    assert D[5, n("per_long")] > 0.005      # evertor (pronator)
-    assert D[5, n("tib_post")] < -0.005     # invertor
+    assert D[5, n("per_long")] < -0.005     # evertor (pronator): q[AnklePron] > 0 is supination
+    assert D[5, n("tib_post")] > 0.005      # invertor
 
 
 def test_nan_frames_give_nan(model):
@@ -172,5 +172,20 @@ def test_variable_map(model):
     q[0, [DOF["RHipFlex"], DOF["RHipAbAd"], DOF["RHipRot"], DOF["RKneeFlex"], DOF["RAnkleFlex"],
           DOF["RAnklePron"]]] = [0.1, 0.2, 0.3, 0.4, 1.5, 0.6]
     u = joint_variables(q, "R")[0]
-    np.testing.assert_allclose(u, [-0.1, 0.2, 0.3, 0.4, math.pi / 2 - 1.5, 0.6])
+    np.testing.assert_allclose(u, [-0.1, 0.2, 0.3, 0.4, math.pi / 2 - 1.5, -0.6])
     assert VARIABLES[4] == "AnkleDorsiflexion"
+
+
+def test_clinical_pronation_shortens_the_evertors_and_lengthens_tibialis_posterior(model):
+    """Anatomy (Perry & Burnfield 2010): the peronei evert (pronate) the foot, tibialis posterior inverts
+    it. Clinical pronation of 10 deg (kinematics.angles, manual §5.2: + pronation), through the model's q
+    and the polynomial variables, must shorten peroneus longus and brevis and lengthen tibialis
+    posterior, on both legs (a sign slip between q and u swaps them)."""
+    from gaittool.kinematics.angles import clinical_to_q
+    for side in "RL":
+        base = {f"{side}AnkleFlex": np.array([0.0, 0.0]), f"{side}AnklePron": np.array([0.0, 10.0])}
+        L = lengths(model, clinical_to_q(base))[side]
+        change = {name: L[1, model.names.index(name)] - L[0, model.names.index(name)]
+                  for name in ("per_long", "per_brev", "tib_post")}
+        assert change["per_long"] < -1e-3 and change["per_brev"] < -1e-3, change
+        assert change["tib_post"] > 1e-3, change

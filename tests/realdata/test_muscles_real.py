@@ -26,7 +26,7 @@ SO_FORCE = (*MODELS, "Tutorials", "Estimating_Joint_Reaction_Loads", "OutputRefe
 #: gait2392 coordinate -> (q DOF suffix, sign, offset): q = sign * coordinate + offset (docs/muscles.md).
 COORD_TO_Q = {"hip_flexion": ("HipFlex", -1.0, 0.0), "hip_adduction": ("HipAbAd", 1.0, 0.0),
               "hip_rotation": ("HipRot", 1.0, 0.0), "knee_angle": ("KneeFlex", -1.0, 0.0),
-              "ankle_angle": ("AnkleFlex", -1.0, math.pi / 2), "subtalar_angle": ("AnklePron", -1.0, 0.0)}
+              "ankle_angle": ("AnkleFlex", -1.0, math.pi / 2), "subtalar_angle": ("AnklePron", 1.0, 0.0)}
 MAJOR = ("soleus", "med_gas", "lat_gas", "tib_ant", "vas_lat", "vas_med", "vas_int", "rect_fem",
          "glut_med1", "glut_med2", "glut_med3", "glut_max1", "glut_max2", "semimem", "semiten", "bifemlh",
          "bifemsh", "iliacus", "psoas", "add_mag2")

@@ -132,10 +132,11 @@ def foot_progression(subject, stride, side: str) -> np.ndarray:
     return yaw[(start + np.round(PCT / 100 * stride.N).astype(int)) % stride.N]
 
 
-def test_positive_subtalar_rotation_is_supination_and_the_pattern_everts_in_loading():
-    """The model's AnklePron turns the foot about the Isman & Inman axis (forward, medial, up): + raises
-    the medial border and turns the toes in (supination). Perry & Burnfield's eversion in loading and
-    inversion at pre-swing must therefore enter with the opposite sign (docs/simulate.md, fp9)."""
+def test_clinical_pronation_everts_the_foot_and_the_pattern_pronates_in_loading():
+    """Clinical subtalar pronation (+, manual §5.2) lowers the medial border and turns the toes out on
+    both feet; the model's q about the Isman & Inman axis (forward, medial, up) is its opposite
+    (right-hand rule: supination). The pattern pronates 5 deg in loading and supinates 5 deg at
+    pre-swing (Perry & Burnfield 2010)."""
     from gaittool.kinematics.angles import clinical_to_q
     from gaittool.model.fk import forward_kinematics
     from gaittool.dofs import SEGMENT
@@ -147,11 +148,11 @@ def test_positive_subtalar_rotation_is_supination_and_the_pattern_everts_in_load
         for v in (0.0, 10.0):
             R[v] = forward_kinematics(subject.model, clinical_to_q(zero | {f"{side}AnklePron": np.array([v])})).R[0, SEGMENT[f"{side}Foot"]]
         # foot frame: Y left (medial for the right foot), -Z forward
-        assert medial * (R[10.0][2, 1] - R[0.0][2, 1]) > 0.1          # medial border up by > 5.7 deg
+        assert medial * (R[10.0][2, 1] - R[0.0][2, 1]) < -0.1         # medial border down by > 5.7 deg
         heading = {v: np.degrees(np.arctan2(-R[v][1, 2], -R[v][0, 2])) for v in R}
-        assert medial * (heading[10.0] - heading[0.0]) > 3.0           # toes in
+        assert medial * (heading[10.0] - heading[0.0]) < -3.0          # toes out
     pron = pattern.clinical(np.array([0.08, 0.62]))["RAnklePron"]
-    assert pron[0] < -4.0 and pron[1] > 4.0                             # eversion 5 in loading, inversion 5 at pre-swing
+    assert pron[0] > 4.0 and pron[1] < -4.0                             # eversion 5 in loading, inversion 5 at pre-swing
 
 
 def test_normal_foot_progression_follows_the_schwartz_band(normal):
