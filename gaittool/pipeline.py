@@ -11,6 +11,8 @@ Outputs per session: ``SUBJECT.model.json``; per walking trial ``TRIAL.mox`` +
 """
 from __future__ import annotations
 
+import functools
+import hashlib
 import json
 import warnings
 from dataclasses import dataclass, replace
@@ -220,6 +222,15 @@ def _foot_points(trial: Trial) -> dict[str, np.ndarray]:
     return {s: np.stack([trial.markers.get(f"{s}{n}", nan) for n in ("HEE", "MT2", "MT5")], axis=1) for s in "RL"}
 
 
+@functools.cache
+def muscle_model_hash() -> str:
+    """SHA-256 of the bundled muscle model (``muscles/data/gait2392_polynomials.json``): part of the
+    stage cache's key, so that cached muscle forces are not reused after the model changes."""
+    from gaittool.muscles.polynomial import DEFAULT_PATH
+
+    return hashlib.sha256(DEFAULT_PATH.read_bytes()).hexdigest()
+
+
 def _cache_path(session: Session, trial_path: Path) -> Path:
     return session.out_dir / f"{Path(trial_path).stem}.solve.npz"
 
@@ -249,7 +260,7 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
     """Solve one walking trial and write its results (module docstring).
 
     Kinematics, dynamics and muscles are reused from ``TRIAL.solve.npz`` when its key (input
-    hashes, options, version) matches; plates, events and the results files are always redone.
+    hashes, options, version, the muscle model's hash) matches; plates, events and the results files are always redone.
     ``shared_inputs`` (:func:`shared_inputs`) are the model file's and session.toml's hashes, taken
     once per run by the caller that solves several trials; hashed here when None."""
     from gaittool.gait.parameters import analyse_gait
@@ -263,7 +274,8 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
         model_hash = inputs[str(model_file)]
         solve_key = json.dumps({"inputs": inputs, "cutoff": options.cutoff_hz, "mode": options.filter_mode,
                                 "muscles": options.muscles, "belt": options.assign_plates_by_belt,
-                                "threshold": options.threshold_n, "version": __version__}, sort_keys=True)
+                                "threshold": options.threshold_n, "version": __version__,
+                                "muscle_model": muscle_model_hash() if options.muscles else None}, sort_keys=True)
         cache = _cache_path(session, trial_path)
         treadmill = trial_on_treadmill(session, trial)
         grf = _plate_loads(trial, options, treadmill=treadmill)

@@ -52,6 +52,24 @@ def test_second_solve_reuses_the_stage_cache(session):
     assert fresh.quality == reused.quality
 
 
+def test_a_changed_muscle_model_is_not_served_from_the_cache(session, tmp_path, monkeypatch):
+    """The stage cache's key holds the muscle model's hash: cached muscle forces of an older model
+    (e.g. before the subtalar sign fix of 2026-12-18) are recomputed, not reused."""
+    import shutil
+
+    import gaittool.pipeline as pipeline
+    copy = tmp_path / "s"
+    shutil.copytree(session, copy)
+    assert main(["solve", str(copy)]) == 0
+    cache = copy / "gaittool" / "walk01.solve.npz"
+    first = cache.stat().st_mtime_ns
+    assert main(["solve", str(copy)]) == 0
+    assert cache.stat().st_mtime_ns == first                        # same model: reused
+    monkeypatch.setattr(pipeline, "muscle_model_hash", lambda: "0" * 64)
+    assert main(["solve", str(copy)]) == 0
+    assert cache.stat().st_mtime_ns > first                         # another model: solved again
+
+
 def test_failed_solve_keeps_the_good_results(session, tmp_path, capsys):
     import shutil
     copy = tmp_path / "s"
