@@ -10,6 +10,7 @@ import contextlib
 import errno
 import functools
 import os
+import shutil
 import tempfile
 from pathlib import Path
 from typing import IO, Iterator
@@ -157,17 +158,37 @@ def _temp_copy(target: Path, data, digest=None) -> Path:
     return Path(tmp)
 
 
+def _backup(target: Path) -> Path | None:
+    """A second name for the target's present contents, or None when it has none.
+
+    A hard link: the target itself stays in place, so a reader or a concurrent run never finds it
+    missing (moving it aside raced with a second solve of the same session: the other run's rename
+    found no file). Where the file system has no hard links, a copy."""
+    fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent)
+    os.close(fd)
+    bak = Path(name)
+    bak.unlink()
+    try:
+        os.link(target, bak)
+    except FileNotFoundError:
+        return None
+    except OSError:
+        try:
+            shutil.copy2(target, bak)
+        except FileNotFoundError:
+            return None
+    return bak
+
+
 def _replace_all(pairs: list[tuple[Path, Path]]) -> None:
     """Rename each (temp, target) into place; on any failure restore every previous target."""
     backups: list[tuple[Path, Path]] = []
     placed: list[Path] = []
     try:
         for _, target in pairs:
-            if target.exists():
-                fd, bak = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent)
-                os.close(fd)
-                os.replace(target, bak)
-                backups.append((Path(bak), target))
+            bak = _backup(target)
+            if bak is not None:
+                backups.append((bak, target))
         for tmp, target in pairs:
             os.replace(tmp, target)
             placed.append(target)
@@ -178,7 +199,10 @@ def _replace_all(pairs: list[tuple[Path, Path]]) -> None:
                 with contextlib.suppress(FileNotFoundError):
                     target.unlink()
         for bak, target in backups:
-            os.replace(bak, target)
+            if target in placed:
+                os.replace(bak, target)
+            else:               # still the old file: its link is the same file (a rename onto it is a no-op)
+                bak.unlink(missing_ok=True)
         for tmp, _ in pairs:
             with contextlib.suppress(FileNotFoundError):
                 tmp.unlink()
