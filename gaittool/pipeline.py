@@ -12,7 +12,6 @@ Outputs per session: ``SUBJECT.model.json``; per walking trial ``TRIAL.mox`` +
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 import warnings
 from dataclasses import dataclass, replace
@@ -228,7 +227,7 @@ def muscle_model_hash() -> str:
     stage cache's key, so that cached muscle forces are not reused after the model changes."""
     from gaittool.muscles.polynomial import DEFAULT_PATH
 
-    return hashlib.sha256(DEFAULT_PATH.read_bytes()).hexdigest()
+    return file_hash(DEFAULT_PATH)
 
 
 def _cache_path(session: Session, trial_path: Path) -> Path:

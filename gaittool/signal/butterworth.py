@@ -258,14 +258,30 @@ def _modal(w: float, h: float, hold: str):
     is 2 Re of the modal coordinate z (y = 2 Re z, y' = 2 Re lam z) and z_{k+1} = e^{lam h} z_k + v_k:
     kappa_j = (conj(lam) J_j1 - J_j2) / (conj(lam) - lam) with the step integrals J_j of :func:`_pass`."""
     a_ = w / math.sqrt(2.0)
-    e, cs, sn = math.exp(-a_ * h), math.cos(a_ * h), math.sin(a_ * h)
-    J = [(1.0 - e * (cs + sn), e * w * w * sn / a_)]
-    for j in (1, 2, 3) if hold == "cubic" else (1,):
-        v1, v2 = J[-1]
-        J.append((j * (-(math.sqrt(2.0) / w) * v1 - v2 / (w * w)) + h ** j, j * v1))   # j A^-1 J_{j-1} + h^j e1
     lam = complex(-a_, a_)
     lamc = lam.conjugate()
-    return lam, [(lamc * j1 - j2) / (lamc - lam) for j1, j2 in J]
+    return lam, [(lamc * complex(j1) - complex(j2)) / (lamc - lam) for j1, j2 in _step_integrals(w, h, hold)[1]]
+
+
+def _step_integrals(w: float, h, hold: str):
+    """The step transition's entries and the held input's step integrals J_j (j = 0..3 for the cubic
+    hold, 0..1 for the linear one) of :func:`_pass`, for a step h (a scalar or per step):
+    J_0 = (1 - p11, -p21), J_j = j A^-1 J_{j-1} + h^j e1, A = [[0, 1], [-w^2, -sqrt2 w]].
+    Returns ((p11, p12, p21, p22), J)."""
+    a_ = w / math.sqrt(2.0)
+    e = np.exp(-a_ * h)
+    cs = np.cos(a_ * h)
+    sn = np.sin(a_ * h)
+    p11 = e * (cs + sn)
+    p12 = e * sn / a_
+    p21 = -e * w * w * sn / a_
+    p22 = e * (cs - sn)
+    r2 = math.sqrt(2.0)
+    J = [(1.0 - p11, -p21)]
+    for j in (1, 2, 3) if hold == "cubic" else (1,):
+        v1, v2 = J[-1]
+        J.append((j * (-(r2 / w) * v1 - v2 / (w * w)) + h ** j, j * v1))
+    return (p11, p12, p21, p22), J
 
 
 def _advance_uniform(u, t, a: int, b: int, w: float, hold: str, y: np.ndarray, yd: np.ndarray, h: float) -> None:
@@ -308,22 +324,7 @@ def _advance_uniform(u, t, a: int, b: int, w: float, hold: str, y: np.ndarray, y
 def _advance_steps(u, t, a: int, b: int, w: float, hold: str, y: np.ndarray, yd: np.ndarray, h: np.ndarray) -> None:
     """:func:`_advance` with a step of its own per sample (dropped frames, jittered time stamps)."""
     a_ = w / math.sqrt(2.0)
-    e = np.exp(-a_ * h)
-    cs = np.cos(a_ * h)
-    sn = np.sin(a_ * h)
-    p11 = e * (cs + sn)
-    p12 = e * sn / a_
-    p21 = -e * w * w * sn / a_
-    p22 = e * (cs - sn)
-    r2 = math.sqrt(2.0)
-
-    def ainv(v1, v2):  # A^-1 v for A = [[0, 1], [-w^2, -sqrt2 w]]
-        return -(r2 / w) * v1 - v2 / (w * w), v1
-
-    J = [(1.0 - p11, -p21)]
-    for j in (1, 2, 3) if hold == "cubic" else (1,):
-        q1, q2 = ainv(*J[-1])
-        J.append((j * q1 + h ** j, j * q2))
+    (p11, p12, p21, p22), J = _step_integrals(w, h, hold)
     ub = u[a:b + 1]
     du = np.diff(ub, axis=0)
     if hold == "cubic":   # slopes from the neighbours outside the block too (one sample each side)
