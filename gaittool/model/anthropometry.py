@@ -46,12 +46,13 @@ DE_LEVA: dict[str, dict[str, tuple[float, float, float, float, float]]] = {
 }
 
 #: de Leva 1996 Table 1 mean segment lengths (mm) over stature (male 1741 mm, female 1735 mm),
-#: used for the head and arm segments that HBM lumps into the thorax.
+#: used for the head and arm segments that HBM lumps into the thorax, and for the foot's heel-to-toe-tip
+#: length, which the markers do not give (:func:`foot_length`).
 _LENGTH_RATIO = {
     "male": {"head": 242.9 / 1741, "upper_arm": 281.7 / 1741, "forearm": 268.9 / 1741, "hand": 86.2 / 1741,
-             "shoulder_half_width": 0.129},
+             "foot": 258.1 / 1741, "shoulder_half_width": 0.129},
     "female": {"head": 243.7 / 1735, "upper_arm": 275.1 / 1735, "forearm": 264.3 / 1735, "hand": 78.0 / 1735,
-               "shoulder_half_width": 0.121},
+               "foot": 228.3 / 1735, "shoulder_half_width": 0.121},
 }
 
 
@@ -111,6 +112,17 @@ def segment_properties(segment: str, *, sex: str, body_mass: float, length: floa
     com = np.asarray(proximal, float) + cmperc / 100.0 * (np.asarray(distal, float) - np.asarray(proximal, float))
     inertia = m * length**2 * np.diag([rs, rt, rl]) ** 2 / 100.0**2
     return MassProperties(m, com, inertia)
+
+
+def foot_length(*, sex: str, height: float, heel_to_mt2: float) -> float:
+    """de Leva's foot length L (m), heel (HEEL) to the tip of the longest toe (TTIP), the segment his Table 4's
+    CM % (44.15 male, 40.14 female) and radii refer to: L = (L_mean / stature_mean) * height from his Table 1
+    (258.1 / 1741 mm male, 228.3 / 1735 mm female), at least the measured heel-to-MT2 distance.
+
+    The foot's markers end at the MT2 head, about 72 % of the way to the toe tip: CM % of heel-to-MT2 put the
+    foot's centre of mass ~35 mm too far back (19 instead of ~55 mm in front of the ankle of a 1.75 m man),
+    and its weight's moment about the ankle in swing at a third of the normal one (issue 18)."""
+    return max(_LENGTH_RATIO[_sex(sex)]["foot"] * float(height), float(heel_to_mt2))
 
 
 def lump(parts: list[MassProperties]) -> MassProperties:

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gaittool.errors import InputError
-from gaittool.model.anthropometry import (MassProperties, segment_properties, thorax_with_head_and_arms,
+from gaittool.model.anthropometry import (MassProperties, foot_length, segment_properties, thorax_with_head_and_arms,
                                           total_mass_fraction)
 from gaittool.dofs import N_DOF, SEGMENT_NAMES, SEGMENT_PARENT, DOF
 from gaittool.model.rotations import rot_y
@@ -226,13 +226,14 @@ def mass_properties(g: SkeletonGeometry, *, sex: str, body_mass: float, height: 
     legs = {}
     for side in "RL":
         L1, L2 = g.thigh_length[side], g.shank_length[side]
-        heel, toe = g.heel_toe[side]
+        heel, mt2 = g.heel_toe[side]
+        Lf = foot_length(sex=sex, height=height, heel_to_mt2=float(heel - mt2))
         legs[side] = (segment_properties("thigh", sex=sex, body_mass=body_mass, length=L1,
                                          proximal=np.zeros(3), distal=np.array([0, 0, -L1])),
                       segment_properties("shank", sex=sex, body_mass=body_mass, length=L2,
                                          proximal=np.zeros(3), distal=np.array([0, 0, -L2])),
-                      segment_properties("foot", sex=sex, body_mass=body_mass, length=float(heel - toe),
-                                         proximal=np.array([0, 0, heel]), distal=np.array([0, 0, toe])))
+                      segment_properties("foot", sex=sex, body_mass=body_mass, length=Lf,
+                                         proximal=np.array([0, 0, heel]), distal=np.array([0, 0, heel - Lf])))
     props += [legs["R"][0], legs["L"][0], legs["R"][1], legs["L"][1], legs["R"][2], legs["L"][2]]
     scale = 100.0 / total_mass_fraction(sex)
     return [MassProperties(p.mass * scale, p.com, p.inertia * scale) for p in props]

@@ -7,8 +7,8 @@ The gait pattern (``gait.py``) gives every joint angle; then (s: stance fraction
    equals speed x stride time.
 2. **Stance feet planted.** Each stance foot follows a designed pose: fixed footprint
    (position, yaw), rolling about a heel pivot (the pattern's orientation blended on SO(3)
-   to level by s = 0.2), level, then about the forefoot pivot from s = 0.55, turning back to the
-   pattern's orientation over s = 0.55-0.95 (its foot without the subtalar's roll and pitch, turned to
+   to level by s = S_FOOT_FLAT = 0.24), level, then about the forefoot pivot from s = S_HEEL_OFF = 0.56,
+   turning back to the pattern's orientation over HEEL_RISE = 0.35 of stance (its foot without the subtalar's roll and pitch, turned to
    the heading the subtalar gives: ``_rigid_foot_orientation``; ``forefoot``
    contact: forefoot pivot only). The six leg DOFs are solved exactly for that pose (Newton
    on a finite-difference Jacobian of the model's forward kinematics), joining the pattern's
@@ -94,18 +94,21 @@ VERTICAL_GAIN = 1.0
 #: (``spectral.smooth_fit``: a hard cut-off rang at the cut-off, 5-6 Hz ripple in the joint moments)
 CORRECTION_HARMONICS, CORRECTION_CORNER, SWING_WEIGHT = 12, 3.0, 0.2
 #: stance fractions: end of the heel rocker (foot flat) and heel off
-S_FOOT_FLAT, S_HEEL_OFF = 0.2, 0.55
+S_FOOT_FLAT, S_HEEL_OFF = 0.24, 0.56
 #: stance fraction over which the foot turns from level to the pattern's orientation after heel off
 #: (0.15 turned it within ~100 ms: a 7 Hz swing of the stance leg's angular momentum)
-HEEL_RISE = 0.4
+HEEL_RISE = 0.35
 #: vertical load shares w_s = f_s^p / sum f^p of the designed forces f (``_Builder.shares``)
-SHARE_POWER = 0.6
+SHARE_POWER = 0.68
 #: the forefoot rocker's pivot on the sole, FOREFOOT_AT of the way from the metatarsal heads to the toe
 #: tip (the rigid foot has no toe joint: a pivot under the metatarsal heads pushes the toes through
 #: the floor in terminal stance, one at the toe tip lifts the metatarsal heads)
 FOREFOOT, FOREFOOT_AT = "forefoot", 0.3
 #: how far from the metatarsal heads towards the toe tip the designed centre of pressure ends
-COP_END = 0.15
+COP_END = 0.2
+#: exponent p of the designed centre of pressure's early progression along the foot, u = 1 - (1 - s / 0.9)^p
+#: (``_Builder.cop_path``)
+COP_PROGRESSION = 1.17
 #: R0: foot frame of a level foot pointing along +X (X up, Y left, Z backwards)
 R0 = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
 
@@ -331,7 +334,7 @@ class _Builder:
         """Designed centre of pressure (n, 3) on the floor under the stance foot.
 
         Heel contact: from the heel pivot forward along the sole,
-        f(u) = (smootherstep(u) + u) / 2 with u = s / 0.9 (leaving the heel at contact: a centre of
+        f(u) = (smootherstep(u) + u) / 2 with u = 1 - (1 - s / 0.9)^COP_PROGRESSION (leaving the heel at contact: a centre of
         pressure held at the heel in loading gave a -0.6 N·m/kg dorsiflexor moment, normal -0.1 to
         -0.2), to COP_END of the way from the metatarsal heads to the toe tip (e.g. Winter 2009 ch. 5). Forefoot contact: from the forefoot pivot, smootherstep.
         Lateral in mid-stance, medial under the first rays at push-off."""
@@ -340,7 +343,7 @@ class _Builder:
         W = np.ptp(sole["outline"][:, 1])
         z_end = sole["mt"][2] + COP_END * (sole["toe"][2] - sole["mt"][2])
         if contact == "heel":
-            u = np.clip(s / 0.9, 0, 1)
+            u = 1 - (1 - np.clip(s / 0.9, 0, 1)) ** COP_PROGRESSION
             z = sole["heel"][2] + (z_end - sole["heel"][2]) * (0.5 * _smootherstep(u) + 0.5 * u)
         else:
             z = sole["mt"][2] + (z_end - sole["mt"][2]) * _smootherstep(s)
@@ -816,7 +819,7 @@ def _build_stride_once(subject: Subject, pattern: GaitPattern, *, rate: float = 
 
 
 #: stance fraction over which the foot joins (touch-down) and leaves (lift-off) the pattern's path
-S_LANDING = 0.10
+S_LANDING = 0.11
 
 
 def _landing(s):

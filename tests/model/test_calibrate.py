@@ -5,6 +5,8 @@ import pytest
 from gaittool.errors import InputError
 from gaittool.io.trial import Trial
 from gaittool.model.calibrate import calibrate_static, harrington_hip
+from gaittool.dofs import SEGMENT
+from gaittool.model.fk import forward_kinematics
 from gaittool.model.rotations import rot_z
 from tests.model.standing import SUBJECT, standing_markers, standing_trial
 
@@ -35,6 +37,22 @@ def test_masses_sum_to_body_mass():
     # de Leva Table 4: male thigh 14.16 %, female 14.78 % (before the 99.99 % renormalisation)
     assert model.mass[3] / SUBJECT["mass"] == pytest.approx(0.1416, abs=1e-4)
     assert female.mass[3] / SUBJECT["mass"] == pytest.approx(0.1478 / 0.9999, abs=1e-4)
+
+
+def test_foot_centre_of_mass_lies_at_de_levas_fraction_of_the_heel_to_toe_tip_length():
+    """de Leva 1996: the foot segment runs heel (HEEL) to toe tip (TTIP), mean length 258.1 mm at stature
+    1741 mm (male, Table 1), CM 44.15 % of it from the heel (Table 4); the markers end at MT2."""
+    m = standing_markers()
+    for sex, length, cm in (("male", 258.1 / 1741, 0.4415), ("female", 228.3 / 1735, 0.4014)):
+        model = calibrate_static(standing_trial(), {**SUBJECT, "sex": sex})
+        P = forward_kinematics(model, model.q_static[None])
+        foot = SEGMENT["RFoot"]
+        com = P.o[0, foot] + P.R[0, foot] @ model.com[foot]
+        heel_end = P.o[0, foot] + P.R[0, foot] @ np.array([0.0, 0.0, model.geometry.heel_toe["R"][0]])
+        toward_mt2 = (m["RMT2"] - m["RHEE"]) @ P.R[0, foot][:, 2] * P.R[0, foot][:, 2]
+        expect = heel_end + cm * length * SUBJECT["height"] * toward_mt2 / np.linalg.norm(toward_mt2)
+        np.testing.assert_allclose(com, expect, atol=1e-9)
+        assert np.linalg.norm(com - heel_end) > 0.09      # heel-to-MT2 alone put it ~84 mm from the heel
 
 
 def test_widths_without_medial_markers():
