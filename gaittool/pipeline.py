@@ -234,6 +234,16 @@ def _cache_path(session: Session, trial_path: Path) -> Path:
     return session.out_dir / f"{Path(trial_path).stem}.solve.npz"
 
 
+def mass_properties_hash(model: Model) -> str:
+    """SHA-256 of the model's segment masses, centres of mass and inertias as this gaittool computes them from
+    the model file's geometry: a model file of an older release (e.g. before the foot's de Leva length of
+    2026-12-25) keeps its hash while its dynamics change, so the stage cache's key holds this too."""
+    import hashlib
+
+    arrays = np.concatenate([np.ravel(model.mass), np.ravel(model.com), np.ravel(model.inertia)])
+    return hashlib.sha256(np.ascontiguousarray(arrays, dtype="<f8").tobytes()).hexdigest()
+
+
 def _save_cache(path: Path, key: str, kin: Kinematics, dyn: Dynamics | None, mus: MuscleResult | None) -> None:
     with atomic_path(path, suffix=".npz") as tmp:
         # not compressed: float noise compresses by 30 % at 30x the time (0.9 s of 60 s)
@@ -259,7 +269,7 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
     """Solve one walking trial and write its results (module docstring).
 
     Kinematics, dynamics and muscles are reused from ``TRIAL.solve.npz`` when its key (input
-    hashes, options, version, the muscle model's hash) matches; plates, events and the results files are always redone.
+    hashes, options, version, the muscle model's hash, the model's mass properties) matches; plates, events and the results files are always redone.
     ``shared_inputs`` (:func:`shared_inputs`) are the model file's and session.toml's hashes, taken
     once per run by the caller that solves several trials; hashed here when None."""
     from gaittool.gait.parameters import analyse_gait
@@ -274,7 +284,8 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
         solve_key = json.dumps({"inputs": inputs, "cutoff": options.cutoff_hz, "mode": options.filter_mode,
                                 "muscles": options.muscles, "belt": options.assign_plates_by_belt,
                                 "threshold": options.threshold_n, "version": __version__,
-                                "muscle_model": muscle_model_hash() if options.muscles else None}, sort_keys=True)
+                                "muscle_model": muscle_model_hash() if options.muscles else None,
+                                "mass_properties": mass_properties_hash(model)}, sort_keys=True)
         cache = _cache_path(session, trial_path)
         treadmill = trial_on_treadmill(session, trial)
         grf = _plate_loads(trial, options, treadmill=treadmill)

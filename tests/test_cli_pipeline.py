@@ -70,6 +70,24 @@ def test_a_changed_muscle_model_is_not_served_from_the_cache(session, tmp_path, 
     assert cache.stat().st_mtime_ns > first                         # another model: solved again
 
 
+def test_changed_mass_properties_are_not_served_from_the_cache(session, tmp_path, monkeypatch):
+    """The stage cache's key holds the model's mass properties as computed now: a model file calibrated
+    before the foot's de Leva length (2026-12-25) has the same bytes but other dynamics, so it is solved again."""
+    import shutil
+
+    import gaittool.pipeline as pipeline
+    copy = tmp_path / "s"
+    shutil.copytree(session, copy)
+    assert main(["solve", str(copy), "--no-muscles"]) == 0
+    cache = copy / "gaittool" / "walk01.solve.npz"
+    first = cache.stat().st_mtime_ns
+    assert main(["solve", str(copy), "--no-muscles"]) == 0
+    assert cache.stat().st_mtime_ns == first                        # same mass properties: reused
+    monkeypatch.setattr(pipeline, "mass_properties_hash", lambda model: "0" * 64)
+    assert main(["solve", str(copy), "--no-muscles"]) == 0
+    assert cache.stat().st_mtime_ns > first                         # other mass properties: solved again
+
+
 def test_failed_solve_keeps_the_good_results(session, tmp_path, capsys):
     import shutil
     copy = tmp_path / "s"
