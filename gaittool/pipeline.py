@@ -269,7 +269,8 @@ def solve_trial(session: Session, model: Model, model_file: Path, trial_path: Pa
     """Solve one walking trial and write its results (module docstring).
 
     Kinematics, dynamics and muscles are reused from ``TRIAL.solve.npz`` when its key (input
-    hashes, options, version, the muscle model's hash, the model's mass properties) matches; plates, events and the results files are always redone.
+    hashes, options, version, the muscle model's hash, the model's mass properties) matches; plates,
+    events and the results files are always redone.
     ``shared_inputs`` (:func:`shared_inputs`) are the model file's and session.toml's hashes, taken
     once per run by the caller that solves several trials; hashed here when None."""
     from gaittool.gait.parameters import analyse_gait

@@ -8,9 +8,9 @@ The gait pattern (``gait.py``) gives every joint angle; then (s: stance fraction
 2. **Stance feet planted.** Each stance foot follows a designed pose: fixed footprint
    (position, yaw), rolling about a heel pivot (the pattern's orientation blended on SO(3)
    to level by s = S_FOOT_FLAT = 0.24), level, then about the forefoot pivot from s = S_HEEL_OFF = 0.56,
-   turning back to the pattern's orientation over HEEL_RISE = 0.35 of stance (its foot without the subtalar's roll and pitch, turned to
-   the heading the subtalar gives: ``_rigid_foot_orientation``; ``forefoot``
-   contact: forefoot pivot only). The six leg DOFs are solved exactly for that pose (Newton
+   turning back to the pattern's orientation over HEEL_RISE = 0.35 of stance (its foot without the
+   subtalar's roll and pitch, turned to the heading the subtalar gives: ``_rigid_foot_orientation``;
+   ``forefoot`` contact: forefoot pivot only). The six leg DOFs are solved exactly for that pose (Newton
    on a finite-difference Jacobian of the model's forward kinematics), joining the pattern's
    own foot path over the first and last 10 % of stance; the corrections are fitted smoothly
    (``spectral.smooth_fit``: stance frames weighted, swing frames pulled towards no correction,
@@ -334,9 +334,10 @@ class _Builder:
         """Designed centre of pressure (n, 3) on the floor under the stance foot.
 
         Heel contact: from the heel pivot forward along the sole,
-        f(u) = (smootherstep(u) + u) / 2 with u = 1 - (1 - s / 0.9)^COP_PROGRESSION (leaving the heel at contact: a centre of
-        pressure held at the heel in loading gave a -0.6 N·m/kg dorsiflexor moment, normal -0.1 to
-        -0.2), to COP_END of the way from the metatarsal heads to the toe tip (e.g. Winter 2009 ch. 5). Forefoot contact: from the forefoot pivot, smootherstep.
+        f(u) = (smootherstep(u) + u) / 2 with u = 1 - (1 - s / 0.9)^COP_PROGRESSION (leaving the heel
+        at contact: a centre of pressure held at the heel in loading gave a -0.6 N·m/kg dorsiflexor
+        moment, normal -0.1 to -0.2), to COP_END of the way from the metatarsal heads to the toe tip
+        (e.g. Winter 2009 ch. 5). Forefoot contact: from the forefoot pivot, smootherstep.
         Lateral in mid-stance, medial under the first rays at push-off."""
         sole = self.subject.sole[side]
         sgn = 1.0 if side == "R" else -1.0

@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
+from gaittool.dofs import SEGMENT
 from gaittool.errors import InputError
 from gaittool.io.trial import Trial
 from gaittool.model.calibrate import calibrate_static, harrington_hip
-from gaittool.dofs import SEGMENT
 from gaittool.model.fk import forward_kinematics
 from gaittool.model.rotations import rot_z
 from tests.model.standing import SUBJECT, standing_markers, standing_trial
