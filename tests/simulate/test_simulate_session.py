@@ -79,6 +79,35 @@ def test_static_calibrates_to_the_true_joint_centres_within_1mm(overground):
         assert np.linalg.norm(est[k] - v) < 1e-3, k
 
 
+@pytest.mark.parametrize("hip_method", ["harrington", "functional"])
+def test_session_calibration_with_functional_trials_reads_the_true_static_pose(overground, tmp_path, hip_method):
+    """q_static is the static trial's own pose (docs/decisions.md, issue 17): 8 deg anterior pelvic
+    tilt over vertical thighs reads hip flexion -8 deg in q (8 deg clinical), knees 0, ankles 90;
+    the functional knee axes (and hip centres) of clean trials give it back exactly."""
+    import shutil
+
+    from gaittool.pipeline import calibrate_session
+
+    folder = tmp_path / "session"
+    shutil.copytree(overground, folder, ignore=shutil.ignore_patterns("gaittool"))
+    with open(folder / "session.toml", "a", encoding="utf-8") as f:
+        f.write(f'\n[options]\nhip_method = "{hip_method}"\n')
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        model, _, _ = calibrate_session(folder)
+    methods = model.calibration["methods"]
+    assert methods["Rknee"].startswith("functional") and methods["Lknee"].startswith("functional")
+    assert methods["hip"].startswith("functional") == (hip_method == "functional")
+    with np.load(folder / "static.truth.npz") as z:
+        q_true = np.median(z["q"].astype(float), axis=0)
+    assert np.degrees(q_true[[9, 10, 15, 16]]) == pytest.approx([-8.0, -8.0, 0.0, 0.0], abs=1e-3)
+    np.testing.assert_allclose(np.degrees(model.q_static[3:]), np.degrees(q_true[3:]), atol=0.01)   # deg
+    np.testing.assert_allclose(model.q_static[:3], q_true[:3], atol=1e-4)                            # m
+    est = model.calibration["joint_centres_static"]
+    for k, v in true_joint_centres(folder).items():
+        assert np.linalg.norm(np.asarray(est[k]) - v) < 1e-4, k
+
+
 def test_static_with_noise_and_artefact_calibrates_within_5mm(noisy):
     from gaittool.model.calibrate import calibrate_static, model_joint_centres_static
 
