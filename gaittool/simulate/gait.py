@@ -76,14 +76,18 @@ NORMAL_TRUNK = {
 }
 
 
+def sine_series(u: np.ndarray, coefficients) -> np.ndarray:
+    """sum_k c_k sin(k pi u), k = 1..K, at u in [0, 1] (0 outside it and at NaN)."""
+    u = np.asarray(u, float)
+    inside = np.isfinite(u) & (u >= 0) & (u <= 1)
+    c = np.asarray(coefficients, float)
+    f = np.sin(np.pi * np.multiply.outer(np.where(inside, u, 0.0), np.arange(1, len(c) + 1))) @ c
+    return np.where(inside, f, 0.0)
+
+
 def foot_grf(s: np.ndarray, component: str) -> np.ndarray:
     """Designed ground reaction of one foot per body weight at stance fractions s (0 outside [0, 1] and NaN)."""
-    s = np.asarray(s, float)
-    inside = np.isfinite(s) & (s >= 0) & (s <= 1)
-    u = np.where(inside, s, 0.0)
-    c = np.asarray(NORMAL_GRF_SINE[component])
-    f = np.sin(np.pi * np.multiply.outer(u, np.arange(1, len(c) + 1))) @ c
-    return np.where(inside, f, 0.0)
+    return sine_series(s, NORMAL_GRF_SINE[component])
 
 
 @dataclass(frozen=True)

@@ -28,8 +28,9 @@ from gaittool.simulate.spectral import spectral_derivative
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 FOOT = (SEGMENT["RFoot"], SEGMENT["LFoot"])
-#: weight of the trailing foot in taking up the centre-of-pressure difference in double support
-TRAIL_BIAS = 8.0
+#: weight of the trailing foot in taking up the centre-of-pressure difference in double support (fitted:
+#: ``tools/fit_stance_design.py``)
+TRAIL_BIAS = 40.0
 
 
 def whole_body_wrench(model: Model, q: np.ndarray, *, period: float, speed: float = 0.0) -> dict:

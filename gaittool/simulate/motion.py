@@ -7,8 +7,8 @@ The gait pattern (``gait.py``) gives every joint angle; then (s: stance fraction
    equals speed x stride time.
 2. **Stance feet planted.** Each stance foot follows a designed pose: fixed footprint
    (position, yaw), rolling about a heel pivot (the pattern's orientation blended on SO(3)
-   to level by s = S_FOOT_FLAT = 0.24), level, then about the forefoot pivot from s = S_HEEL_OFF = 0.56,
-   turning back to the pattern's orientation over HEEL_RISE = 0.35 of stance (its foot without the
+   to level by s = S_FOOT_FLAT), level, then about the forefoot pivot from s = S_HEEL_OFF,
+   turning back to the pattern's orientation over HEEL_RISE of stance (its foot without the
    subtalar's roll and pitch, turned to the heading the subtalar gives: ``_rigid_foot_orientation``;
    ``forefoot`` contact: forefoot pivot only). The six leg DOFs are solved exactly for that pose (Newton
    on a finite-difference Jacobian of the model's forward kinematics), joining the pattern's
@@ -48,6 +48,13 @@ The gait pattern (``gait.py``) gives every joint angle; then (s: stance fraction
    by the designed vertical forces' shares; the fore-aft force of each foot follows its design
    (the leading foot brakes while the trailing one propels) through an internal pair of forces
    along the line joining the two centres of pressure (``loads.split_loads``).
+8. **Fitted design.** The stance constants below and three small corrections, sine series over the
+   stance (the designed centre of pressure's forward shift ``COP_SHIFT``, each foot's fore-aft force
+   ``FORE_AFT_SHIFT``, the load moved to the landing foot in double support ``SHARE_SHIFT``), were
+   fitted by ``tools/fit_stance_design.py`` (Levenberg-Marquardt) so that the normal stride's sagittal
+   angles, moments and powers, filtered as the report filters them, lie inside Schwartz et al. 2008's
+   mean +- 1 SD with room to spare and its 14 features inside normal adult ranges
+   (``normal_ranges.py``). Every preset uses them.
 
 Everything is periodic over the stride (overground: plus the constant progression v t), so
 derivatives are spectral: d/dt <-> i w_k on the grid's FFT (exact for the trigonometric
@@ -64,7 +71,7 @@ from gaittool.errors import SolveError
 from gaittool.model.fk import forward_kinematics
 from gaittool.dofs import DOF, SEGMENT
 from gaittool.simulate.loads import centre_of_mass, split_loads, true_joint_forces, whole_body_wrench
-from gaittool.simulate.gait import GaitPattern, foot_grf, make_pattern
+from gaittool.simulate.gait import GaitPattern, foot_grf, make_pattern, sine_series
 from gaittool.simulate.spectral import lowpass, smooth_fit, spectral_derivative
 from gaittool.simulate.subject import Subject
 from gaittool.simulate.toes import toe_angles, toe_geometry
@@ -87,28 +94,39 @@ BALANCE_HARMONICS = 12
 COM_HARMONICS = 20
 #: rounds of (centre of mass, balance), and centre-of-mass passes per round
 COM_ROUNDS, COM_PASSES = 3, 2
-#: factor on the designed vertical excursion of the centre of mass
-VERTICAL_GAIN = 1.0
+#: factor on the designed vertical excursion of the centre of mass (fitted 1.239 by ``tools/fit_stance_design.py``,
+#: rounded down so that the exact truth's second vertical peak stays below 125 %BW)
+VERTICAL_GAIN = 1.2
 #: stance-leg corrections: harmonics kept, the harmonic above which they are damped as k^-4, and the
 #: weight of the swing frames (where the correction is pulled to zero) relative to the stance frames
 #: (``spectral.smooth_fit``: a hard cut-off rang at the cut-off, 5-6 Hz ripple in the joint moments)
 CORRECTION_HARMONICS, CORRECTION_CORNER, SWING_WEIGHT = 12, 3.0, 0.2
+#: fitted by ``tools/fit_stance_design.py`` (module docstring, step 8): S_FOOT_FLAT, S_HEEL_OFF, HEEL_RISE,
+#: SHARE_POWER, COP_END, COP_PROGRESSION, COP_SHIFT, FORE_AFT_SHIFT, SHARE_SHIFT, S_LANDING, VERTICAL_GAIN and
+#: loads.TRAIL_BIAS
 #: stance fractions: end of the heel rocker (foot flat) and heel off
-S_FOOT_FLAT, S_HEEL_OFF = 0.24, 0.56
+S_FOOT_FLAT, S_HEEL_OFF = 0.2031, 0.5438
 #: stance fraction over which the foot turns from level to the pattern's orientation after heel off
 #: (0.15 turned it within ~100 ms: a 7 Hz swing of the stance leg's angular momentum)
-HEEL_RISE = 0.35
+HEEL_RISE = 0.3772
 #: vertical load shares w_s = f_s^p / sum f^p of the designed forces f (``_Builder.shares``)
-SHARE_POWER = 0.68
+SHARE_POWER = 1.3
 #: the forefoot rocker's pivot on the sole, FOREFOOT_AT of the way from the metatarsal heads to the toe
 #: tip (the rigid foot has no toe joint: a pivot under the metatarsal heads pushes the toes through
 #: the floor in terminal stance, one at the toe tip lifts the metatarsal heads)
 FOREFOOT, FOREFOOT_AT = "forefoot", 0.3
 #: how far from the metatarsal heads towards the toe tip the designed centre of pressure ends
-COP_END = 0.2
+COP_END = 0.6
 #: exponent p of the designed centre of pressure's early progression along the foot, u = 1 - (1 - s / 0.9)^p
 #: (``_Builder.cop_path``)
-COP_PROGRESSION = 1.17
+COP_PROGRESSION = 1.4484
+#: the designed stance's fitted corrections (``tools/fit_stance_design.py``; module docstring, step 8): coefficients
+#: c_k of sum_k c_k sin(k pi u) for the centre of pressure's forward shift (fraction of the heel-to-toe-tip
+#: length, u the stance fraction), each foot's fore-aft force (body weights, u the stance fraction) and the load
+#: share moved to the landing foot (u its stance fraction over the double support's)
+COP_SHIFT = [-0.11016, 0.08339, 0.01864, -0.00899, 0.00864, -0.026, 0.01588, 0.00751]
+FORE_AFT_SHIFT = [0.06, 0.01049, -0.00014, 0.01749, -0.01483, 0.00268, 0.00372, -0.01521]
+SHARE_SHIFT = [-0.00778, 0.1405]
 #: R0: foot frame of a level foot pointing along +X (X up, Y left, Z backwards)
 R0 = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
 
@@ -221,24 +239,31 @@ class _Builder:
     def shares(self) -> np.ndarray:
         """(N, 2) vertical load shares of the right and left feet: w_s = f_s^p / sum f^p (p = SHARE_POWER),
         f the designed vertical force of each foot (Winter 1991, ``gait.foot_grf``): the landing foot
-        takes the load over the double support as the trailing one gives it up. p < 1 makes the
-        share rise and fall steeply at contact and toe off, so a 20 N threshold is crossed within a
-        millisecond or two of the true events, as at a real heel strike and toe off; p = 0.6 rather
-        than 0.5 moves the designed whole-body centre of pressure forward more gradually at the
-        opposite heel strike, where the body's own one lags it (with 0.5 the trailing foot's centre
-        of pressure was pulled back 9 cm, a knee moment spike)."""
+        takes the load over the double support as the trailing one gives it up; then the fitted shift
+        d(u) = sum_k c_k sin(k pi u) (``SHARE_SHIFT``) moves load to the landing foot, u its stance
+        fraction over the double support's (module docstring, step 8). ``loads.split_loads`` splits the
+        motion's total ground reaction between the feet by these shares."""
         f = np.stack([foot_grf(self.stance_fraction(s), "vertical") for s in "RL"], 1) ** SHARE_POWER
-        return f / f.sum(1, keepdims=True)
+        w = f / f.sum(1, keepdims=True)
+        # fitted shift (SHARE_SHIFT) of load to the landing foot over the double support, u = its stance
+        # fraction / the double support's (its stance fraction at the other foot's toe off)
+        s_r, s_l = self.stance_fraction("R"), self.stance_fraction("L")
+        both = np.isfinite(s_r) & np.isfinite(s_l)
+        right_lands = both & (np.where(both, s_r, 1.0) < np.where(both, s_l, 1.0))
+        u = np.where(right_lands, s_r, s_l) / ((self.to - 0.5) / self.to)
+        d = np.where(both, sine_series(u, SHARE_SHIFT), 0.0) * np.where(right_lands, 1.0, -1.0)
+        return np.clip(w + np.stack([d, -d], 1), 0.0, 1.0)
 
     def designed_grf(self) -> tuple[np.ndarray, np.ndarray]:
         """Designed ground reaction per body weight: total (N, 3) and each foot's fore-aft force (N, 2).
 
-        The vertical total is scaled to a stride mean of 1 (the centre of mass returns to its height)
-        and the fore-aft total has its mean removed (constant mean speed)."""
+        Each foot's fore-aft force is Winter's (``gait.foot_grf``) plus the fitted sum_k c_k sin(k pi s)
+        (``FORE_AFT_SHIFT``). The vertical total is scaled to a stride mean of 1 (the centre of mass
+        returns to its height) and the fore-aft total has its mean removed (constant mean speed)."""
         s = {side: self.stance_fraction(side) for side in "RL"}
         fz_foot = np.stack([foot_grf(s[side], "vertical") for side in "RL"], 1)
         fz = fz_foot.sum(1)
-        fx_foot = np.stack([foot_grf(s[side], "fore_aft") for side in "RL"], 1)
+        fx_foot = np.stack([foot_grf(s[side], "fore_aft") + sine_series(s[side], FORE_AFT_SHIFT) for side in "RL"], 1)
         fx_foot -= fx_foot.sum(1).mean() * fz_foot / fz.mean()
         total = np.stack([fx_foot.sum(1), np.zeros(self.N), fz / fz.mean()], 1)
         return total, fx_foot
@@ -337,7 +362,8 @@ class _Builder:
         f(u) = (smootherstep(u) + u) / 2 with u = 1 - (1 - s / 0.9)^COP_PROGRESSION (leaving the heel
         at contact: a centre of pressure held at the heel in loading gave a -0.6 N·m/kg dorsiflexor
         moment, normal -0.1 to -0.2), to COP_END of the way from the metatarsal heads to the toe tip
-        (e.g. Winter 2009 ch. 5). Forefoot contact: from the forefoot pivot, smootherstep.
+        (e.g. Winter 2009 ch. 5). Forefoot contact: from the forefoot pivot, smootherstep. Then moved
+        forward by the fitted L sum_k c_k sin(k pi s) (``COP_SHIFT``, L the heel-to-toe-tip length).
         Lateral in mid-stance, medial under the first rays at push-off."""
         sole = self.subject.sole[side]
         sgn = 1.0 if side == "R" else -1.0
@@ -349,6 +375,7 @@ class _Builder:
         else:
             z = sole["mt"][2] + (z_end - sole["mt"][2]) * _smootherstep(s)
         # lateral (-sgn Y) in mid-stance, medial under the first rays at push-off
+        z = z - (sole["heel"][2] - sole["toe"][2]) * sine_series(s, COP_SHIFT)
         y = -sgn * 0.08 * W * np.sin(np.pi * np.clip(s, 0, 1)) + sgn * 0.10 * W * _smootherstep((s - 0.6) / 0.4)
         local = np.stack([np.full_like(s, sole["sole_x"]), y, z], -1)
         Rflat = _rz(fp["yaw"]) @ R0
@@ -820,7 +847,7 @@ def _build_stride_once(subject: Subject, pattern: GaitPattern, *, rate: float = 
 
 
 #: stance fraction over which the foot joins (touch-down) and leaves (lift-off) the pattern's path
-S_LANDING = 0.11
+S_LANDING = 0.03
 
 
 def _landing(s):

@@ -1,0 +1,186 @@
+"""Fit the simulator's stance design to the report's normative band (issue 18).
+
+``python tools/fit_stance_design.py [ITERATIONS [RATE]]`` fits, by Levenberg-Marquardt on the normal stride
+at RATE (default 250 Hz, ~3 s a build; 1000 Hz, the samples' grid, resolves the contact transients, ~12 s;
+the Jacobian by forward differences in two processes), the stance constants of
+``gaittool/simulate/motion.py`` and ``loads.TRAIL_BIAS`` and the sine coefficients of ``COP_SHIFT``,
+``FORE_AFT_SHIFT`` and ``SHARE_SHIFT``. It starts from the values as they stand, prints the cost and the
+band coverage after each iteration and the values at the end, to be copied into the modules.
+
+Residuals, for the right cycle of the truth as the report computes it (tau, qd, the angles and the
+ground reactions through the pipeline's zero-lag 6 Hz Butterworth, applied exactly on the period:
+``as_reported`` of ``tests/simulate/test_normal_adult.py``):
+
+* each of the 101 samples of the ten sagittal channels (``tests/simulate/test_normal_adult.py``),
+  r = sqrt(sqrt(h^2 + 0.01) - 0.1), h = min(max(|z| - 0.5, 0), 1.5), z = (y - mean) / SD of the default
+  normative set (Schwartz et al. 2008): r^2 ~ h, so the cost counts the samples outside mean +- 0.5 SD by
+  how far (the curves kept off the band's edges, where the report's measurement effects would push them
+  out), up to a cap (the swing ankle moment, the foot's own weight, is out of reach of the design); and the
+  same outside mean +- 2 SD for the unfiltered truth (no transient at a contact drawn far out of the band);
+* each of the 14 features of ``gaittool/simulate/normal_ranges.py``, 10 x its distance outside its range
+  over the range's width: of those curves, in the range narrowed by MARGIN for the report's measurement
+  effects, and of the unfiltered truth (no transient at a contact pushed out of the range);
+* for the true hip, knee and ankle flexion moments, 100 x the share of the 6-12 Hz band in their spectrum
+  above MAX_RIPPLE (ripple that the report's filter would hide; without it the highest terms of the series
+  put the knee's share at 0.31).
+
+Today's values come from a sequence of runs (2026-12-25): prototypes of this tool from the constants as
+they stood, at 250 Hz, with the residuals above added one at a time as the fits exposed what they left
+unchecked (first the report's filtered curves only, then the margin of the knee moment at 45-55 % for the
+overground sample's right knee, the unfiltered truth's features and +- 2 SD band at 1000 Hz, then the
+ripple), the last run this tool's, 6 iterations. VERTICAL_GAIN was then rounded down from its fitted
+1.239 to 1.2 so that the unfiltered truth's second vertical peak stays below 125 %BW at 1000 Hz (124.8).
+A run now starts from those values, so it refines them; it does not replay the sequence.
+"""
+from __future__ import annotations
+
+import json
+import multiprocessing
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))     # the repository's tests package
+
+import gaittool.simulate.loads as loads
+import gaittool.simulate.motion as motion
+from gaittool.dofs import DOF
+from gaittool.errors import SolveError
+from gaittool.gait.normative import load_default
+from gaittool.simulate.gait import make_pattern
+from gaittool.simulate.normal_ranges import FEATURES
+from gaittool.simulate.subject import make_subject
+from tests.simulate.test_normal_adult import BAND, as_reported, band_coverage, stride_curves  # noqa: E402
+
+#: scalar constant -> (its module, step of the finite difference, low, high)
+SCALARS = {"S_LANDING": (motion, 0.015, 0.03, 0.14), "COP_PROGRESSION": (motion, 0.05, 0.9, 1.8),
+           "S_FOOT_FLAT": (motion, 0.015, 0.1, 0.4), "S_HEEL_OFF": (motion, 0.015, 0.4, 0.65),
+           "HEEL_RISE": (motion, 0.015, 0.25, 0.5), "COP_END": (motion, 0.025, 0.0, 0.6),
+           "SHARE_POWER": (motion, 0.025, 0.4, 1.3), "VERTICAL_GAIN": (motion, 0.015, 0.8, 1.3),
+           "TRAIL_BIAS": (loads, 1.0, 1.0, 40.0)}
+#: coefficient list of motion.py -> (number of terms, step, bound on each)
+SERIES = {"COP_SHIFT": (8, 0.01, 0.16), "FORE_AFT_SHIFT": (8, 0.005, 0.06), "SHARE_SHIFT": (2, 0.015, 0.3)}
+#: feature -> the range used instead of normal_ranges' (margins for the report's measurement effects: the
+#: overground sample's right knee moment at 45-55 % reads 0.15-0.2 N·m/kg more flexor than the truth, its
+#: functional knee centre moved by the thigh markers' soft-tissue artefact, docs/simulate.md)
+MARGIN = {"knee moment 45-55 %, largest |value| (N·m/kg)": (0.0, 0.1),
+          "knee extensor moment peak 5-25 % (N·m/kg)": (0.45, 0.9),
+          "ankle dorsiflexor moment 0-15 % (N·m/kg)": (-0.26, -0.05),
+          "vertical GRF first peak (%BW)": (102.0, 123.0), "vertical GRF second peak (%BW)": (102.0, 123.0),
+          "fore-aft GRF propulsive peak (%BW)": (11.0, 23.5)}
+RATE, CUTOFF_HZ, INSIDE_SD, RAW_INSIDE_SD, CAP_SD = 250.0, 6.0, 0.5, 2.0, 1.5
+#: most share of the 6-12 Hz band in the spectrum of the true hip, knee and ankle flexion moments (the ripple
+#: the report's filter hides; ``tests/simulate/test_simulate_loads.py`` allows 0.25)
+MAX_RIPPLE = 0.2
+
+SUBJECT, NORM = make_subject(), load_default()
+
+
+def current() -> np.ndarray:
+    """The constants as they stand, in the order of SCALARS then SERIES (each series padded with zeros)."""
+    x = [float(getattr(module, name)) for name, (module, *_) in SCALARS.items()]
+    for name, (n, *_) in SERIES.items():
+        c = list(getattr(motion, name))[:n]
+        x += c + [0.0] * (n - len(c))
+    return np.array(x)
+
+
+def bounds() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Finite-difference steps, low and high bounds of the parameters."""
+    rows = [(step, lo, hi) for _, step, lo, hi in SCALARS.values()]
+    for n, step, bound in SERIES.values():
+        rows += [(step, -bound, bound)] * n
+    return tuple(np.array(col) for col in zip(*rows))
+
+
+def apply(x: np.ndarray) -> None:
+    """Set the modules' constants to x (the builder reads them at each build)."""
+    for (name, (module, *_)), v in zip(SCALARS.items(), x):
+        setattr(module, name, float(v))
+    i = len(SCALARS)
+    for name, (n, *_) in SERIES.items():
+        setattr(motion, name, [float(v) for v in x[i:i + n]])
+        i += n
+
+
+def residuals(x: np.ndarray, *, with_curves: bool = False):
+    """The residual vector at x (module docstring), and the curves with ``with_curves``."""
+    apply(x)
+    motion._CACHE.clear()
+    try:
+        stride = motion.build_stride(SUBJECT, make_pattern("normal"), rate=RATE)
+    except SolveError:
+        r = np.full(2 * 101 * len(BAND) + 2 * len(FEATURES) + 3, 10.0)
+        return (r, None) if with_curves else r
+    curves = stride_curves(as_reported(stride, CUTOFF_HZ), SUBJECT.mass, "R")
+    raw = stride_curves(stride, SUBJECT.mass, "R")
+    parts = []
+    for c, inside in ((curves, INSIDE_SD), (raw, RAW_INSIDE_SD)):
+        for key, name in BAND:
+            nc = NORM.curves[key]
+            y = c["angles"][name if name == "PelvicTilt" else "R" + name] if key.startswith("angle") else c[name]
+            h = np.clip(np.abs(y - nc.mean) / nc.sd - inside, 0.0, CAP_SD)
+            parts.append(np.sqrt(np.sqrt(h**2 + 0.01) - 0.1))
+    for name, (fn, lo, hi) in FEATURES.items():
+        for c, (low, high) in ((curves, MARGIN.get(name, (lo, hi))), (raw, (lo, hi))):
+            v = float(fn(c))
+            parts.append([10.0 if not np.isfinite(v) else 10.0 * (max(0.0, low - v) + max(0.0, v - high)) / (high - low)])
+    f = np.arange(stride.N // 2 + 1) / stride.T
+    band = (f >= 6) & (f <= 12)
+    for name in ("RHipFlex", "RKneeFlex", "RAnkleFlex"):
+        spectrum = np.abs(np.fft.rfft(stride.tau[:, DOF[name]]))
+        ripple = np.sqrt((spectrum[band] ** 2).sum() / (spectrum[1:] ** 2).sum())
+        parts.append([100.0 * max(0.0, ripple - MAX_RIPPLE)])
+    r = np.concatenate([np.ravel(p) for p in parts])
+    return (r, curves) if with_curves else r
+
+
+def _shifted(args):
+    x, j, h, lo, hi = args
+    xx = x.copy()
+    xx[j] += h
+    return residuals(np.clip(xx, lo, hi))
+
+
+def show(x: np.ndarray, label: str) -> None:
+    r, curves = residuals(x, with_curves=True)
+    cov = band_coverage(NORM, curves, "R", 1.0) if curves is not None else {}
+    print(f"{label}: cost {r @ r:.3f}, inside mean +- 1 SD", {k: round(v, 2) for k, v in cov.items()}, flush=True)
+
+
+def main(iterations: int) -> None:
+    step, lo, hi = bounds()
+    x = current()
+    r = residuals(x)
+    show(x, "start")
+    lam = 1.0
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        for it in range(iterations):
+            shifted = pool.map(_shifted, [(x, j, step[j], lo, hi) for j in range(x.size)])
+            J = np.stack([(rj - r) / step[j] for j, rj in enumerate(shifted)], 1)
+            A, g = J.T @ J, J.T @ r
+            for _ in range(4):
+                dx = -np.linalg.solve(A + lam * np.diag(np.diag(A) + 1e-6), g)
+                trials = [np.clip(x + f * dx, lo, hi) for f in (1.0, 0.5)]
+                rs = pool.map(residuals, trials)
+                best = int(np.argmin([rr @ rr for rr in rs]))
+                if rs[best] @ rs[best] < r @ r:
+                    x, r, lam = trials[best], rs[best], max(lam / 3, 1e-3)
+                    break
+                lam *= 4
+            else:
+                break
+            show(x, f"iteration {it + 1}")
+    names = list(SCALARS)
+    i = len(SCALARS)
+    out = {name: round(float(v), 4) for name, v in zip(names, x)}
+    for name, (n, *_) in SERIES.items():
+        out[name] = [round(float(v), 5) for v in x[i:i + n]]
+        i += n
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    RATE = float(sys.argv[2]) if len(sys.argv) > 2 else RATE
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 15)
