@@ -125,7 +125,8 @@ def residuals(x: np.ndarray, *, with_curves: bool = False):
     for name, (fn, lo, hi) in FEATURES.items():
         for c, (low, high) in ((curves, MARGIN.get(name, (lo, hi))), (raw, (lo, hi))):
             v = float(fn(c))
-            parts.append([10.0 if not np.isfinite(v) else 10.0 * (max(0.0, low - v) + max(0.0, v - high)) / (high - low)])
+            outside = max(0.0, low - v) + max(0.0, v - high)
+            parts.append([10.0 if not np.isfinite(v) else 10.0 * outside / (high - low)])
     f = np.arange(stride.N // 2 + 1) / stride.T
     band = (f >= 6) & (f <= 12)
     for name in ("RHipFlex", "RKneeFlex", "RAnkleFlex"):

@@ -144,7 +144,8 @@ def test_normal_gait_within_one_sd_of_the_schwartz_band(normal, filtered):
     subject, stride = normal
     floor = AS_REPORTED_FLOOR if filtered else ONE_SD_FLOOR
     for side in "RL":
-        cov = band_coverage(kin, stride_curves(as_reported(stride) if filtered else stride, subject.mass, side), side, 1.0)
+        curves = stride_curves(as_reported(stride) if filtered else stride, subject.mass, side)
+        cov = band_coverage(kin, curves, side, 1.0)
         assert {k: v for k, v in cov.items() if v < floor[k]} == {}
 
 
