@@ -45,13 +45,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))     # the repositor
 
 import gaittool.simulate.loads as loads
 import gaittool.simulate.motion as motion
-from gaittool.dofs import DOF
 from gaittool.errors import SolveError
 from gaittool.gait.normative import load_default
 from gaittool.simulate.gait import make_pattern
 from gaittool.simulate.normal_ranges import FEATURES
 from gaittool.simulate.subject import make_subject
 from tests.simulate.test_normal_adult import BAND, as_reported, band_coverage, stride_curves  # noqa: E402
+from tests.simulate.test_simulate_loads import ripple_share  # noqa: E402
 
 #: scalar constant -> (its module, step of the finite difference, low, high)
 SCALARS = {"S_LANDING": (motion, 0.015, 0.03, 0.14), "COP_PROGRESSION": (motion, 0.05, 0.9, 1.8),
@@ -73,6 +73,9 @@ RATE, CUTOFF_HZ, INSIDE_SD, RAW_INSIDE_SD, CAP_SD = 250.0, 6.0, 0.5, 2.0, 1.5
 #: most share of the 6-12 Hz band in the spectrum of the true hip, knee and ankle flexion moments (the ripple
 #: the report's filter hides; ``tests/simulate/test_simulate_loads.py`` allows 0.25)
 MAX_RIPPLE = 0.2
+RIPPLE_DOFS = ("RHipFlex", "RKneeFlex", "RAnkleFlex")
+#: residuals: the band's samples (filtered and exact), the features (filtered and exact), the ripples
+N_RESIDUALS = 2 * 101 * len(BAND) + 2 * len(FEATURES) + len(RIPPLE_DOFS)
 
 SUBJECT, NORM = make_subject(), load_default()
 
@@ -94,25 +97,31 @@ def bounds() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return tuple(np.array(col) for col in zip(*rows))
 
 
-def apply(x: np.ndarray) -> None:
-    """Set the modules' constants to x (the builder reads them at each build)."""
-    for (name, (module, *_)), v in zip(SCALARS.items(), x):
-        setattr(module, name, float(v))
+def named(x: np.ndarray) -> dict:
+    """x as constant name -> value (SCALARS) or list of coefficients (SERIES)."""
+    out = {name: float(v) for name, v in zip(SCALARS, x)}
     i = len(SCALARS)
     for name, (n, *_) in SERIES.items():
-        setattr(motion, name, [float(v) for v in x[i:i + n]])
+        out[name] = [float(v) for v in x[i:i + n]]
         i += n
+    return out
 
 
-def residuals(x: np.ndarray, *, with_curves: bool = False):
-    """The residual vector at x (module docstring), and the curves with ``with_curves``."""
+def apply(x: np.ndarray) -> None:
+    """Set the modules' constants to x (the builder reads them at each build)."""
+    for name, v in named(x).items():
+        setattr(SCALARS[name][0] if name in SCALARS else motion, name, v)
+
+
+def evaluate(x: np.ndarray):
+    """The residual vector at x (module docstring) and the right cycle's curves as reported (None if the
+    stride cannot be built)."""
     apply(x)
     motion._CACHE.clear()
     try:
         stride = motion.build_stride(SUBJECT, make_pattern("normal"), rate=RATE)
     except SolveError:
-        r = np.full(2 * 101 * len(BAND) + 2 * len(FEATURES) + 3, 10.0)
-        return (r, None) if with_curves else r
+        return np.full(N_RESIDUALS, 10.0), None
     curves = stride_curves(as_reported(stride, CUTOFF_HZ), SUBJECT.mass, "R")
     raw = stride_curves(stride, SUBJECT.mass, "R")
     parts = []
@@ -127,25 +136,19 @@ def residuals(x: np.ndarray, *, with_curves: bool = False):
             v = float(fn(c))
             outside = max(0.0, low - v) + max(0.0, v - high)
             parts.append([10.0 if not np.isfinite(v) else 10.0 * outside / (high - low)])
-    f = np.arange(stride.N // 2 + 1) / stride.T
-    band = (f >= 6) & (f <= 12)
-    for name in ("RHipFlex", "RKneeFlex", "RAnkleFlex"):
-        spectrum = np.abs(np.fft.rfft(stride.tau[:, DOF[name]]))
-        ripple = np.sqrt((spectrum[band] ** 2).sum() / (spectrum[1:] ** 2).sum())
-        parts.append([100.0 * max(0.0, ripple - MAX_RIPPLE)])
-    r = np.concatenate([np.ravel(p) for p in parts])
-    return (r, curves) if with_curves else r
+    for dof in RIPPLE_DOFS:
+        parts.append([100.0 * max(0.0, ripple_share(stride, dof) - MAX_RIPPLE)])
+    return np.concatenate([np.ravel(p) for p in parts]), curves
 
 
 def _shifted(args):
     x, j, h, lo, hi = args
     xx = x.copy()
     xx[j] += h
-    return residuals(np.clip(xx, lo, hi))
+    return evaluate(np.clip(xx, lo, hi))[0]
 
 
-def show(x: np.ndarray, label: str) -> None:
-    r, curves = residuals(x, with_curves=True)
+def show(label: str, r: np.ndarray, curves) -> None:
     cov = band_coverage(NORM, curves, "R", 1.0) if curves is not None else {}
     print(f"{label}: cost {r @ r:.3f}, inside mean +- 1 SD", {k: round(v, 2) for k, v in cov.items()}, flush=True)
 
@@ -153,8 +156,8 @@ def show(x: np.ndarray, label: str) -> None:
 def main(iterations: int) -> None:
     step, lo, hi = bounds()
     x = current()
-    r = residuals(x)
-    show(x, "start")
+    r, curves = evaluate(x)
+    show("start", r, curves)
     lam = 1.0
     with multiprocessing.get_context("fork").Pool(2) as pool:
         for it in range(iterations):
@@ -164,22 +167,17 @@ def main(iterations: int) -> None:
             for _ in range(4):
                 dx = -np.linalg.solve(A + lam * np.diag(np.diag(A) + 1e-6), g)
                 trials = [np.clip(x + f * dx, lo, hi) for f in (1.0, 0.5)]
-                rs = pool.map(residuals, trials)
-                best = int(np.argmin([rr @ rr for rr in rs]))
-                if rs[best] @ rs[best] < r @ r:
-                    x, r, lam = trials[best], rs[best], max(lam / 3, 1e-3)
+                done = pool.map(evaluate, trials)
+                best = int(np.argmin([rr @ rr for rr, _ in done]))
+                if done[best][0] @ done[best][0] < r @ r:
+                    x, (r, curves), lam = trials[best], done[best], max(lam / 3, 1e-3)
                     break
                 lam *= 4
             else:
                 break
-            show(x, f"iteration {it + 1}")
-    names = list(SCALARS)
-    i = len(SCALARS)
-    out = {name: round(float(v), 4) for name, v in zip(names, x)}
-    for name, (n, *_) in SERIES.items():
-        out[name] = [round(float(v), 5) for v in x[i:i + n]]
-        i += n
-    print(json.dumps(out))
+            show(f"iteration {it + 1}", r, curves)
+    print(json.dumps({name: [round(c, 5) for c in v] if isinstance(v, list) else round(v, 4)
+                      for name, v in named(x).items()}))
 
 
 if __name__ == "__main__":

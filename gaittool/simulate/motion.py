@@ -243,13 +243,13 @@ class _Builder:
         d(u) = sum_k c_k sin(k pi u) (``SHARE_SHIFT``) moves load to the landing foot, u its stance
         fraction over the double support's (module docstring, step 8). ``loads.split_loads`` splits the
         motion's total ground reaction between the feet by these shares."""
-        f = np.stack([foot_grf(self.stance_fraction(s), "vertical") for s in "RL"], 1) ** SHARE_POWER
+        s_r, s_l = self.stance_fraction("R"), self.stance_fraction("L")
+        f = np.stack([foot_grf(s_r, "vertical"), foot_grf(s_l, "vertical")], 1) ** SHARE_POWER
         w = f / f.sum(1, keepdims=True)
         # fitted shift (SHARE_SHIFT) of load to the landing foot over the double support, u = its stance
         # fraction / the double support's (its stance fraction at the other foot's toe off)
-        s_r, s_l = self.stance_fraction("R"), self.stance_fraction("L")
         both = np.isfinite(s_r) & np.isfinite(s_l)
-        right_lands = both & (np.where(both, s_r, 1.0) < np.where(both, s_l, 1.0))
+        right_lands = both & (s_r < s_l)           # NaN compares False
         u = np.where(right_lands, s_r, s_l) / ((self.to - 0.5) / self.to)
         d = np.where(both, sine_series(u, SHARE_SHIFT), 0.0) * np.where(right_lands, 1.0, -1.0)
         return np.clip(w + np.stack([d, -d], 1), 0.0, 1.0)

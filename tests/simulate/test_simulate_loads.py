@@ -41,17 +41,23 @@ def test_smooth_fit_is_the_lowpass_without_penalty_and_recovers_a_curve_seen_on_
     np.testing.assert_allclose(smooth_fit(np.where(w > 0, y, 0.0), w, harmonics=2, corner=1e4), y, atol=1e-6)
 
 
+def ripple_share(stride, dof: str, low_hz: float = 6.0, high_hz: float = 12.0) -> float:
+    """Share of the low_hz-high_hz band in the amplitude spectrum (harmonics >= 1) of one true generalised
+    force of a periodic stride: sqrt(sum_band |X_k|^2 / sum_k>=1 |X_k|^2)."""
+    from gaittool.dofs import DOF
+
+    f = np.arange(stride.N // 2 + 1) / stride.T
+    band = (f >= low_hz) & (f <= high_hz)
+    X = np.abs(np.fft.rfft(stride.tau[:, DOF[dof]]))
+    return float(np.sqrt((X[band] ** 2).sum() / (X[1:] ** 2).sum()))
+
+
 def test_sagittal_moments_have_little_6_to_12_hz_ripple(stride):
     """Share of the 6-12 Hz band in the amplitude spectrum of the true hip, knee and ankle flexion
     moments (harmonics >= 1) at most 0.25: 0.13 / 0.20 / 0.11 now, 0.39 / 0.49 / 0.28 with the
     stance-leg corrections cut at 6 harmonics and the 100 ms heel rise (visible ripple)."""
-    from gaittool.dofs import DOF
-
-    f = np.arange(stride.N // 2 + 1) / stride.T
-    band = (f >= 6) & (f <= 12)
     for name in ("RHipFlex", "RKneeFlex", "RAnkleFlex"):
-        X = np.abs(np.fft.rfft(stride.tau[:, DOF[name]]))
-        assert np.sqrt((X[band] ** 2).sum() / (X[1:] ** 2).sum()) <= 0.25, name
+        assert ripple_share(stride, name) <= 0.25, name
 
 
 def test_standing_still_weighs_the_body_with_the_cop_under_the_centre_of_mass():
