@@ -17,9 +17,10 @@ ground reactions through the pipeline's zero-lag 6 Hz Butterworth, applied exact
   how far (the curves kept off the band's edges, where the report's measurement effects would push them
   out), up to a cap (the swing ankle moment, the foot's own weight, is out of reach of the design); and the
   same outside mean +- 2 SD for the unfiltered truth (no transient at a contact drawn far out of the band);
-* each of the 14 features of ``gaittool/simulate/normal_ranges.py``, 10 x its distance outside its range
+* each of the 14 features of ``gaittool/simulate/normal_ranges.py``, 100 x its distance outside its range
   over the range's width: of those curves, in the range narrowed by MARGIN for the report's measurement
-  effects, and of the unfiltered truth (no transient at a contact pushed out of the range);
+  effects, and of the unfiltered truth in the range narrowed by RAW_MARGIN (no transient at a contact
+  pushed out of the range);
 * for the true hip, knee and ankle flexion moments, 100 x the share of the 6-12 Hz band in their spectrum
   above MAX_RIPPLE (ripple that the report's filter would hide; without it the highest terms of the series
   put the knee's share at 0.31).
@@ -28,8 +29,9 @@ Today's values come from a sequence of runs (2026-12-25): prototypes of this too
 they stood, at 250 Hz, with the residuals above added one at a time as the fits exposed what they left
 unchecked (first the report's filtered curves only, then the margin of the knee moment at 45-55 % for the
 overground sample's right knee, the unfiltered truth's features and +- 2 SD band at 1000 Hz, then the
-ripple), the last run this tool's, 6 iterations. VERTICAL_GAIN was then rounded down from its fitted
-1.239 to 1.2 so that the unfiltered truth's second vertical peak stays below 125 %BW at 1000 Hz (124.8).
+ripple), then this tool's, 6 iterations, VERTICAL_GAIN rounded down from its fitted 1.239 to 1.2 so that the
+unfiltered truth's second vertical peak stayed below 125 %BW at 1000 Hz (124.8). LATE_STANCE_DELAY came
+in the evening: 6 iterations at 250 Hz from 0.03, S_FOOT_FLAT capped, 5 more, then 1000 Hz.
 A run now starts from those values, so it refines them; it does not replay the sequence.
 """
 from __future__ import annotations
@@ -53,12 +55,14 @@ from gaittool.simulate.subject import make_subject
 from tests.simulate.test_normal_adult import BAND, as_reported, band_coverage, stride_curves  # noqa: E402
 from tests.simulate.test_simulate_loads import ripple_share  # noqa: E402
 
-#: scalar constant -> (its module, step of the finite difference, low, high)
+#: scalar constant -> (its module, step of the finite difference, low, high). S_FOOT_FLAT at most 0.25: the foot
+#: is then within 5 % of level at s = 0.20 (the forefoot is down by 11.8 % of stance, Chiu et al. 2013, Gait
+#: Posture 37:43-48); left free to 0.4, the fit took it there for a 0.002 lower cost
 SCALARS = {"S_LANDING": (motion, 0.015, 0.03, 0.14), "COP_PROGRESSION": (motion, 0.05, 0.9, 1.8),
-           "S_FOOT_FLAT": (motion, 0.015, 0.1, 0.4), "S_HEEL_OFF": (motion, 0.015, 0.4, 0.65),
+           "S_FOOT_FLAT": (motion, 0.015, 0.1, 0.25), "S_HEEL_OFF": (motion, 0.015, 0.4, 0.65),
            "HEEL_RISE": (motion, 0.015, 0.25, 0.5), "COP_END": (motion, 0.025, 0.0, 0.6),
            "SHARE_POWER": (motion, 0.025, 0.4, 1.3), "VERTICAL_GAIN": (motion, 0.015, 0.8, 1.3),
-           "TRAIL_BIAS": (loads, 1.0, 1.0, 40.0)}
+           "TRAIL_BIAS": (loads, 1.0, 1.0, 40.0), "LATE_STANCE_DELAY": (motion, 0.01, 0.0, 0.12)}
 #: coefficient list of motion.py -> (number of terms, step, bound on each)
 SERIES = {"COP_SHIFT": (8, 0.01, 0.16), "FORE_AFT_SHIFT": (8, 0.005, 0.06), "SHARE_SHIFT": (2, 0.015, 0.3)}
 #: feature -> the range used instead of normal_ranges' (margins for the report's measurement effects: the
@@ -70,6 +74,8 @@ MARGIN = {"knee moment 45-55 %, largest |value| (N·m/kg)": (0.0, 0.1),
           "vertical GRF first peak (%BW)": (102.0, 123.0), "vertical GRF second peak (%BW)": (102.0, 123.0),
           "fore-aft GRF propulsive peak (%BW)": (11.0, 23.5)}
 RATE, CUTOFF_HZ, INSIDE_SD, RAW_INSIDE_SD, CAP_SD = 250.0, 6.0, 0.5, 2.0, 1.5
+#: the unfiltered truth's features kept this fraction of their range's width inside it
+RAW_MARGIN = 0.03
 #: most share of the 6-12 Hz band in the spectrum of the true hip, knee and ankle flexion moments (the ripple
 #: the report's filter hides; ``tests/simulate/test_simulate_loads.py`` allows 0.25)
 MAX_RIPPLE = 0.2
@@ -132,10 +138,11 @@ def evaluate(x: np.ndarray):
             h = np.clip(np.abs(y - nc.mean) / nc.sd - inside, 0.0, CAP_SD)
             parts.append(np.sqrt(np.sqrt(h**2 + 0.01) - 0.1))
     for name, (fn, lo, hi) in FEATURES.items():
-        for c, (low, high) in ((curves, MARGIN.get(name, (lo, hi))), (raw, (lo, hi))):
+        inner = RAW_MARGIN * (hi - lo)
+        for c, (low, high) in ((curves, MARGIN.get(name, (lo, hi))), (raw, (lo + inner, hi - inner))):
             v = float(fn(c))
             outside = max(0.0, low - v) + max(0.0, v - high)
-            parts.append([10.0 if not np.isfinite(v) else 10.0 * outside / (high - low)])
+            parts.append([10.0 if not np.isfinite(v) else 100.0 * outside / (high - low)])
     for dof in RIPPLE_DOFS:
         parts.append([100.0 * max(0.0, ripple_share(stride, dof) - MAX_RIPPLE)])
     return np.concatenate([np.ravel(p) for p in parts]), curves

@@ -4,7 +4,8 @@
 (on a copy), every valid kinetic cycle against the normal adult ranges of
 ``gaittool/simulate/normal_ranges.py`` and prints the count outside them per feature, then the
 fraction of the cycle where the mean of the valid cycles of each side lies inside the report's
-default normative band (mean +- 1 SD) for the sagittal channels (issue 18) and foot progression.
+default normative band (mean +- 1 SD) for the sagittal channels (issue 18) and foot progression, with
+the runs of the cycle outside it.
 It reads any reported session, a real recording too.
 
 Writes ``OUTDIR/overground`` (static, functional hip and knee trials, two walks over three
@@ -49,9 +50,8 @@ BAND_CHANNELS = [("angle", "PelvicTilt"), ("angle", "HipFlex"), ("angle", "KneeF
                  ("power", "HipFlex"), ("power", "KneeFlex"), ("power", "AnkleFlex")]
 
 
-def band_coverage(results: list, normative) -> dict[tuple[str, str, str], float]:
-    """(kind, base, side) -> fraction of the 101 samples where the mean of the side's valid cycles lies
-    within the normative mean +- 1 SD (the band the report draws)."""
+def band_z(results: list, normative) -> dict[tuple[str, str, str], "np.ndarray"]:
+    """(kind, base, side) -> (101,) z = (mean of the side's valid cycles - normative mean) / normative SD."""
     import numpy as np
 
     from gaittool.report.content import side_curves
@@ -61,11 +61,34 @@ def band_coverage(results: list, normative) -> dict[tuple[str, str, str], float]
         nc = normative.curves.get(f"{kind}:{base}")
         for side in "LR":
             sc = side_curves(results, kind, base, side)
-            if nc is None or sc is None:
-                continue
-            mean = np.nanmean(sc.cycles, axis=0)
-            out[kind, base, side] = float(np.mean(np.abs(mean - nc.mean) <= nc.sd))
+            if nc is not None and sc is not None:
+                out[kind, base, side] = (np.nanmean(sc.cycles, axis=0) - nc.mean) / nc.sd
     return out
+
+
+def band_coverage(results: list, normative) -> dict[tuple[str, str, str], float]:
+    """(kind, base, side) -> fraction of the 101 samples where the mean of the side's valid cycles lies
+    within the normative mean +- 1 SD (the band the report draws)."""
+    import numpy as np
+
+    return {key: float(np.mean(np.abs(z) <= 1.0)) for key, z in band_z(results, normative).items()}
+
+
+def outside_runs(z) -> str:
+    """The runs of samples with |z| > 1, as "first-last % (largest z)", e.g. "4-9 % (-1.9)"."""
+    import numpy as np
+
+    runs, i = [], 0
+    while i < len(z):
+        if abs(z[i]) > 1.0:
+            j = i
+            while j < len(z) and abs(z[j]) > 1.0:
+                j += 1
+            runs.append(f"{i}-{j - 1} % ({z[i + int(np.argmax(np.abs(z[i:j])))]:+.1f})")
+            i = j
+        else:
+            i += 1
+    return ", ".join(runs)
 
 
 def check(session: Path) -> None:
@@ -98,11 +121,15 @@ def check(session: Path) -> None:
     from gaittool.gait.normative import load_default
 
     norm = load_default()
-    cov = band_coverage(results, norm)
-    print(f"  mean curve inside {norm.name} mean +- 1 SD (fraction of the cycle, left / right):")
+    zs = band_z(results, norm)
+    print(f"  mean curve inside {norm.name} mean +- 1 SD (fraction of the cycle, left / right;"
+          " then the runs of the cycle outside it, z at the farthest sample):")
     for kind, base in BAND_CHANNELS:
-        row = " / ".join(f"{cov[kind, base, side]:.2f}" if (kind, base, side) in cov else "-" for side in "LR")
-        print(f"    {kind} {base}: {row}")
+        row = " / ".join(f"{np.mean(np.abs(zs[kind, base, side]) <= 1.0):.2f}" if (kind, base, side) in zs else "-"
+                         for side in "LR")
+        runs = "; ".join(f"{side} {outside_runs(zs[kind, base, side])}" for side in "LR"
+                         if (kind, base, side) in zs and outside_runs(zs[kind, base, side]))
+        print(f"    {kind} {base}: {row}" + (f"  [{runs}]" if runs else ""))
 
 
 if __name__ == "__main__":

@@ -29,8 +29,9 @@ The gait pattern (``gait.py``) gives every joint angle; then (s: stance fraction
    (``toes.py``, a kinematic toe segment hinged at the forefoot pivot line) lie on the floor from
    heel off to foot off and come back over the early swing.
 5. **Centre of mass.** The designed ground reaction of each foot over its stance (Winter 1991
-   means, ``gait.foot_grf``) sums to a total force F_d; the whole-body centre of mass must then
-   follow c'' = F_d / M + g, integrated spectrally (harmonics >= 1). The pelvis X and Z
+   means, ``gait.foot_grf``, delayed in late stance: :func:`late_stance_delay`) sums to a total
+   force F_d; the whole-body centre of mass must then follow c'' = F_d / M + g, integrated
+   spectrally (harmonics >= 1). The pelvis X and Z
    translations are corrected by the centre-of-mass error and the stance feet re-planted, a
    fixed point; the mean height is set so that the stance knees keep their pattern flexion
    on average over s = 0.2-0.85. The ground reaction that results is exactly that of the
@@ -94,21 +95,20 @@ BALANCE_HARMONICS = 12
 COM_HARMONICS = 20
 #: rounds of (centre of mass, balance), and centre-of-mass passes per round
 COM_ROUNDS, COM_PASSES = 3, 2
-#: factor on the designed vertical excursion of the centre of mass (fitted 1.239 by ``tools/fit_stance_design.py``,
-#: rounded down so that the exact truth's second vertical peak stays below 125 %BW)
-VERTICAL_GAIN = 1.2
+#: factor on the designed vertical excursion of the centre of mass (fitted by ``tools/fit_stance_design.py``)
+VERTICAL_GAIN = 1.0456
 #: stance-leg corrections: harmonics kept, the harmonic above which they are damped as k^-4, and the
 #: weight of the swing frames (where the correction is pulled to zero) relative to the stance frames
 #: (``spectral.smooth_fit``: a hard cut-off rang at the cut-off, 5-6 Hz ripple in the joint moments)
 CORRECTION_HARMONICS, CORRECTION_CORNER, SWING_WEIGHT = 12, 3.0, 0.2
 #: fitted by ``tools/fit_stance_design.py`` (module docstring, step 8): S_FOOT_FLAT, S_HEEL_OFF, HEEL_RISE,
-#: SHARE_POWER, COP_END, COP_PROGRESSION, COP_SHIFT, FORE_AFT_SHIFT, SHARE_SHIFT, S_LANDING, VERTICAL_GAIN and
-#: loads.TRAIL_BIAS
+#: SHARE_POWER, COP_END, COP_PROGRESSION, COP_SHIFT, FORE_AFT_SHIFT, SHARE_SHIFT, S_LANDING, VERTICAL_GAIN,
+#: LATE_STANCE_DELAY and loads.TRAIL_BIAS
 #: stance fractions: end of the heel rocker (foot flat) and heel off
-S_FOOT_FLAT, S_HEEL_OFF = 0.2031, 0.5438
+S_FOOT_FLAT, S_HEEL_OFF = 0.25, 0.5253
 #: stance fraction over which the foot turns from level to the pattern's orientation after heel off
 #: (0.15 turned it within ~100 ms: a 7 Hz swing of the stance leg's angular momentum)
-HEEL_RISE = 0.3772
+HEEL_RISE = 0.4209
 #: vertical load shares w_s = f_s^p / sum f^p of the designed forces f (``_Builder.shares``)
 SHARE_POWER = 1.3
 #: the forefoot rocker's pivot on the sole, FOREFOOT_AT of the way from the metatarsal heads to the toe
@@ -119,14 +119,29 @@ FOREFOOT, FOREFOOT_AT = "forefoot", 0.3
 COP_END = 0.6
 #: exponent p of the designed centre of pressure's early progression along the foot, u = 1 - (1 - s / 0.9)^p
 #: (``_Builder.cop_path``)
-COP_PROGRESSION = 1.4484
+COP_PROGRESSION = 1.5516
 #: the designed stance's fitted corrections (``tools/fit_stance_design.py``; module docstring, step 8): coefficients
 #: c_k of sum_k c_k sin(k pi u) for the centre of pressure's forward shift (fraction of the heel-to-toe-tip
 #: length, u the stance fraction), each foot's fore-aft force (body weights, u the stance fraction) and the load
 #: share moved to the landing foot (u its stance fraction over the double support's)
-COP_SHIFT = [-0.11016, 0.08339, 0.01864, -0.00899, 0.00864, -0.026, 0.01588, 0.00751]
-FORE_AFT_SHIFT = [0.06, 0.01049, -0.00014, 0.01749, -0.01483, 0.00268, 0.00372, -0.01521]
-SHARE_SHIFT = [-0.00778, 0.1405]
+COP_SHIFT = [-0.14452, 0.0814, 0.02886, 0.0015, 0.00037, -0.03889, 0.0586, 0.00526]
+FORE_AFT_SHIFT = [0.06, -0.01461, -0.00241, 0.01591, -0.02519, 0.00485, -0.01666, -0.01259]
+SHARE_SHIFT = [0.04455, 0.18098]
+#: how far Winter's per-foot ground reaction is delayed in late stance (``late_stance_delay``; fitted)
+LATE_STANCE_DELAY = 0.0558
+
+
+def late_stance_delay(s: np.ndarray) -> np.ndarray:
+    """The stance fraction of Winter's per-foot ground reaction (``gait.foot_grf``) used at stance fraction s:
+    w(s) = s - A sin^2(pi (s - 0.4) / 0.6) over s in [0.4, 1], else s (A = LATE_STANCE_DELAY; monotone for
+    A < 0.6 / pi). Winter's curve (his stance 63.6 % of the cycle) stretched over the 60 % stance has its second
+    vertical peak at 44 % and its propulsive peak at 46 % of the cycle; Schwartz et al. 2008 (free speed, toe
+    off at 59 %) at 46 % and 52 %, and the trailing foot unloading over the double support: the late stance
+    is delayed, its end kept."""
+    g = np.where((s > 0.4) & (s < 1.0), np.sin(np.pi * (s - 0.4) / 0.6) ** 2, 0.0)
+    return s - LATE_STANCE_DELAY * g
+
+
 #: R0: foot frame of a level foot pointing along +X (X up, Y left, Z backwards)
 R0 = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
 
@@ -244,7 +259,8 @@ class _Builder:
         fraction over the double support's (module docstring, step 8). ``loads.split_loads`` splits the
         motion's total ground reaction between the feet by these shares."""
         s_r, s_l = self.stance_fraction("R"), self.stance_fraction("L")
-        f = np.stack([foot_grf(s_r, "vertical"), foot_grf(s_l, "vertical")], 1) ** SHARE_POWER
+        f = np.stack([foot_grf(late_stance_delay(s_r), "vertical"), foot_grf(late_stance_delay(s_l), "vertical")],
+                     1) ** SHARE_POWER
         w = f / f.sum(1, keepdims=True)
         # fitted shift (SHARE_SHIFT) of load to the landing foot over the double support, u = its stance
         # fraction / the double support's (its stance fraction at the other foot's toe off)
@@ -261,9 +277,10 @@ class _Builder:
         (``FORE_AFT_SHIFT``). The vertical total is scaled to a stride mean of 1 (the centre of mass
         returns to its height) and the fore-aft total has its mean removed (constant mean speed)."""
         s = {side: self.stance_fraction(side) for side in "RL"}
-        fz_foot = np.stack([foot_grf(s[side], "vertical") for side in "RL"], 1)
+        w = {side: late_stance_delay(s[side]) for side in "RL"}
+        fz_foot = np.stack([foot_grf(w[side], "vertical") for side in "RL"], 1)
         fz = fz_foot.sum(1)
-        fx_foot = np.stack([foot_grf(s[side], "fore_aft") + sine_series(s[side], FORE_AFT_SHIFT) for side in "RL"], 1)
+        fx_foot = np.stack([foot_grf(w[side], "fore_aft") + sine_series(s[side], FORE_AFT_SHIFT) for side in "RL"], 1)
         fx_foot -= fx_foot.sum(1).mean() * fz_foot / fz.mean()
         total = np.stack([fx_foot.sum(1), np.zeros(self.N), fz / fz.mean()], 1)
         return total, fx_foot

@@ -82,10 +82,12 @@ def test_margins_and_clearance_match_simulator_truth(solved):
         b = np.array([r[key] for r in ref.per_cycle])
         assert np.isfinite(b).sum() >= 3
         assert np.nanmax(np.abs(a - b)) < tol, key
-    # physiological levels for a healthy adult (Hof 2005 fig. 6; Winter 1992: MTC 1-2 cm)
+    # physiological levels for a healthy adult (Hof 2005 fig. 6; Winter 1992: MTC of the toe 1-2 cm; MT2, the
+    # point measured here, passes ~17 mm above the toe tip in mid-swing: the sample's toe tip clears by 13.3 mm,
+    # its MT2 by 30.2, tests/simulate/test_swing_clearance.py)
     ml = np.nanmean([r["mos_ml_hs"] for r in ref.per_cycle])
     mtc = np.nanmean([r["mtc"] for r in ref.per_cycle])
-    assert 0.02 < ml < 0.10 and 0.005 < mtc < 0.03
+    assert 0.02 < ml < 0.10 and 0.005 < mtc < 0.035
     assert np.sqrt(np.nanmean((est.mos_ml - ref.mos_ml) ** 2)) < 0.003
 
 
