@@ -1,15 +1,17 @@
 """Fit the simulator's stance design to the report's normative band (issue 18).
 
-``python tools/fit_stance_design.py [ITERATIONS [RATE]]`` fits, by Levenberg-Marquardt on the normal stride
-at RATE (default 250 Hz, ~3 s a build; 1000 Hz, the samples' grid, resolves the contact transients, ~12 s;
-the Jacobian by forward differences in two processes), the stance constants of
-``gaittool/simulate/motion.py`` and ``loads.TRAIL_BIAS`` and the sine coefficients of ``COP_SHIFT``,
-``FORE_AFT_SHIFT`` and ``SHARE_SHIFT``. It starts from the values as they stand, prints the cost and the
-band coverage after each iteration and the values at the end, to be copied into the modules.
+``python tools/fit_stance_design.py [ITERATIONS [RATE]]`` fits, by Levenberg-Marquardt, the stance constants
+of ``gaittool/simulate/motion.py``, ``loads.TRAIL_BIAS`` and the sine coefficients of ``COP_SHIFT``,
+``FORE_AFT_SHIFT`` and ``SHARE_SHIFT``. It fits them on the normal stride and on its two stride-length variants,
+from which the sessions draw their strides (``session.STRIDE_LENGTH_STEPS``; ``VARIANTS``). RATE defaults to
+250 Hz: ~3 s a build, ~2.5 min an iteration. 1000 Hz, the samples' grid, resolves the contact transients
+(~12 s a build). The Jacobian is taken by forward differences in two processes. The tool starts from the values
+as they stand, prints the cost and the band coverage after each iteration, and prints the values at the end,
+to be copied into the modules.
 
-Residuals, for the right cycle of the truth as the report computes it (tau, qd, the angles and the
-ground reactions through the pipeline's zero-lag 6 Hz Butterworth, applied exactly on the period:
-``as_reported`` of ``tests/simulate/test_normal_adult.py``):
+Residuals, for each of the three strides: the right cycle of the truth as the report computes it (tau, qd, the
+angles and the ground reactions through the pipeline's zero-lag 6 Hz Butterworth, applied exactly on the
+period: ``as_reported`` of ``tests/simulate/test_normal_adult.py``):
 
 * each of the 101 samples of the ten sagittal channels (``tests/simulate/test_normal_adult.py``),
   r = sqrt(sqrt(h^2 + 0.01) - 0.1), h = min(max(|z| - 0.5, 0), 1.5), z = (y - mean) / SD of the default
@@ -31,7 +33,9 @@ unchecked (first the report's filtered curves only, then the margin of the knee 
 overground sample's right knee, the unfiltered truth's features and +- 2 SD band at 1000 Hz, then the
 ripple), then this tool's, 6 iterations, VERTICAL_GAIN rounded down from its fitted 1.239 to 1.2 so that the
 unfiltered truth's second vertical peak stayed below 125 %BW at 1000 Hz (124.8). LATE_STANCE_DELAY came
-in the evening: 6 iterations at 250 Hz from 0.03, S_FOOT_FLAT capped, 5 more, then 1000 Hz.
+in the evening: 6 iterations at 250 Hz from 0.03, S_FOOT_FLAT capped, 5 more, then 1000 Hz (the nominal
+stride only); then 8 iterations at 250 Hz over the three variants (their knee moment at 45-55 % had been
+0.11-0.12 N·m/kg, against the margin's 0.1).
 A run now starts from those values, so it refines them; it does not replay the sequence.
 """
 from __future__ import annotations
@@ -51,6 +55,7 @@ from gaittool.errors import SolveError
 from gaittool.gait.normative import load_default
 from gaittool.simulate.gait import make_pattern
 from gaittool.simulate.normal_ranges import FEATURES
+from gaittool.simulate.session import STRIDE_LENGTH_STEPS
 from gaittool.simulate.subject import make_subject
 from tests.simulate.test_normal_adult import BAND, as_reported, band_coverage, stride_curves  # noqa: E402
 from tests.simulate.test_simulate_loads import ripple_share  # noqa: E402
@@ -80,7 +85,9 @@ RAW_MARGIN = 0.03
 #: the report's filter hides; ``tests/simulate/test_simulate_loads.py`` allows 0.25)
 MAX_RIPPLE = 0.2
 RIPPLE_DOFS = ("RHipFlex", "RKneeFlex", "RAnkleFlex")
-#: residuals: the band's samples (filtered and exact), the features (filtered and exact), the ripples
+#: fit over the stride-length variants the sessions are made of (False: the nominal stride only)
+VARIANTS = True
+#: residuals of one stride: the band's samples (filtered and exact), the features (filtered and exact), the ripples
 N_RESIDUALS = 2 * 101 * len(BAND) + 2 * len(FEATURES) + len(RIPPLE_DOFS)
 
 SUBJECT, NORM = make_subject(), load_default()
@@ -119,15 +126,17 @@ def apply(x: np.ndarray) -> None:
         setattr(SCALARS[name][0] if name in SCALARS else motion, name, v)
 
 
-def evaluate(x: np.ndarray):
-    """The residual vector at x (module docstring) and the right cycle's curves as reported (None if the
-    stride cannot be built)."""
-    apply(x)
-    motion._CACHE.clear()
-    try:
-        stride = motion.build_stride(SUBJECT, make_pattern("normal"), rate=RATE)
-    except SolveError:
-        return np.full(N_RESIDUALS, 10.0), None
+def variant_patterns() -> list:
+    """The normal pattern at the stride lengths the sessions draw their strides from (``session.stride_variants``:
+    the same speed, the cadence divided by 1 + e), the nominal one first."""
+    p = make_pattern("normal")
+    steps = sorted(STRIDE_LENGTH_STEPS, key=abs) if VARIANTS else [0.0]
+    return [p if e == 0 else make_pattern("normal", speed=p.speed, cadence=p.cadence / (1.0 + e),
+                                          step_width=p.step_width) for e in steps]
+
+
+def stride_residuals(stride) -> tuple[np.ndarray, dict]:
+    """The residuals of one stride (module docstring) and its right cycle's curves as reported."""
     curves = stride_curves(as_reported(stride, CUTOFF_HZ), SUBJECT.mass, "R")
     raw = stride_curves(stride, SUBJECT.mass, "R")
     parts = []
@@ -146,6 +155,19 @@ def evaluate(x: np.ndarray):
     for dof in RIPPLE_DOFS:
         parts.append([100.0 * max(0.0, ripple_share(stride, dof) - MAX_RIPPLE)])
     return np.concatenate([np.ravel(p) for p in parts]), curves
+
+
+def evaluate(x: np.ndarray):
+    """The residual vector at x, the variants' one after the other, and the nominal stride's right cycle's
+    curves as reported (None if a stride cannot be built)."""
+    apply(x)
+    motion._CACHE.clear()
+    patterns = variant_patterns()
+    try:
+        done = [stride_residuals(motion.build_stride(SUBJECT, p, rate=RATE)) for p in patterns]
+    except SolveError:
+        return np.full(N_RESIDUALS * len(patterns), 10.0), None
+    return np.concatenate([r for r, _ in done]), done[0][1]
 
 
 def _shifted(args):

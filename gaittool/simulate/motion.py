@@ -96,7 +96,7 @@ COM_HARMONICS = 20
 #: rounds of (centre of mass, balance), and centre-of-mass passes per round
 COM_ROUNDS, COM_PASSES = 3, 2
 #: factor on the designed vertical excursion of the centre of mass (fitted by ``tools/fit_stance_design.py``)
-VERTICAL_GAIN = 1.0456
+VERTICAL_GAIN = 1.0573
 #: stance-leg corrections: harmonics kept, the harmonic above which they are damped as k^-4, and the
 #: weight of the swing frames (where the correction is pulled to zero) relative to the stance frames
 #: (``spectral.smooth_fit``: a hard cut-off rang at the cut-off, 5-6 Hz ripple in the joint moments)
@@ -105,10 +105,10 @@ CORRECTION_HARMONICS, CORRECTION_CORNER, SWING_WEIGHT = 12, 3.0, 0.2
 #: SHARE_POWER, COP_END, COP_PROGRESSION, COP_SHIFT, FORE_AFT_SHIFT, SHARE_SHIFT, S_LANDING, VERTICAL_GAIN,
 #: LATE_STANCE_DELAY and loads.TRAIL_BIAS
 #: stance fractions: end of the heel rocker (foot flat) and heel off
-S_FOOT_FLAT, S_HEEL_OFF = 0.25, 0.5253
+S_FOOT_FLAT, S_HEEL_OFF = 0.25, 0.5249
 #: stance fraction over which the foot turns from level to the pattern's orientation after heel off
 #: (0.15 turned it within ~100 ms: a 7 Hz swing of the stance leg's angular momentum)
-HEEL_RISE = 0.4209
+HEEL_RISE = 0.4205
 #: vertical load shares w_s = f_s^p / sum f^p of the designed forces f (``_Builder.shares``)
 SHARE_POWER = 1.3
 #: the forefoot rocker's pivot on the sole, FOREFOOT_AT of the way from the metatarsal heads to the toe
@@ -119,16 +119,16 @@ FOREFOOT, FOREFOOT_AT = "forefoot", 0.3
 COP_END = 0.6
 #: exponent p of the designed centre of pressure's early progression along the foot, u = 1 - (1 - s / 0.9)^p
 #: (``_Builder.cop_path``)
-COP_PROGRESSION = 1.5516
+COP_PROGRESSION = 1.547
 #: the designed stance's fitted corrections (``tools/fit_stance_design.py``; module docstring, step 8): coefficients
 #: c_k of sum_k c_k sin(k pi u) for the centre of pressure's forward shift (fraction of the heel-to-toe-tip
 #: length, u the stance fraction), each foot's fore-aft force (body weights, u the stance fraction) and the load
 #: share moved to the landing foot (u its stance fraction over the double support's)
-COP_SHIFT = [-0.14452, 0.0814, 0.02886, 0.0015, 0.00037, -0.03889, 0.0586, 0.00526]
-FORE_AFT_SHIFT = [0.06, -0.01461, -0.00241, 0.01591, -0.02519, 0.00485, -0.01666, -0.01259]
-SHARE_SHIFT = [0.04455, 0.18098]
+COP_SHIFT = [-0.14519, 0.08144, 0.02746, 2e-05, 0.00318, -0.04112, 0.05646, 0.00764]
+FORE_AFT_SHIFT = [0.06, -0.01459, -0.00147, 0.01594, -0.02344, 0.00455, -0.01514, -0.0122]
+SHARE_SHIFT = [0.04374, 0.16753]
 #: how far Winter's per-foot ground reaction is delayed in late stance (``late_stance_delay``; fitted)
-LATE_STANCE_DELAY = 0.0558
+LATE_STANCE_DELAY = 0.0574
 
 
 def late_stance_delay(s: np.ndarray) -> np.ndarray:

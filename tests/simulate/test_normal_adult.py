@@ -123,15 +123,15 @@ def test_normal_gait_within_the_schwartz_band(normal):
 
 #: fraction of the cycle inside the Schwartz 2008 mean +- 1 SD (the report's band), as measured for the normal
 #: stride (docs/simulate.md), less one of the 101 samples; both sides alike. Samples inside, for the exact truth:
-#: 101, 98, 98, 101 / 86, 83, 69 / 93, 83, 88 (angles hip, knee, ankle, pelvic tilt / moments / powers), and as
-#: the report filters it (``as_reported``): 101, 98, 99, 101 / 91, 98, 74 / 98, 94, 88. Issue 18 asks 0.9; the
+#: 101, 96, 98, 101 / 88, 83, 71 / 93, 84, 88 (angles hip, knee, ankle, pelvic tilt / moments / powers), and as
+#: the report filters it (``as_reported``): 101, 96, 99, 101 / 92, 99, 75 / 97, 95, 88. Issue 18 asks 0.9; the
 #: swing ankle moment, the foot's own weight, sits just outside the band's narrow swing part (-0.02 +- 0.005).
-ONE_SD_FLOOR = {"angle:HipFlex": 0.99, "angle:KneeFlex": 0.96, "angle:AnkleFlex": 0.96, "angle:PelvicTilt": 0.99,
-                "moment:HipFlex": 0.84, "moment:KneeFlex": 0.81, "moment:AnkleFlex": 0.67, "power:HipFlex": 0.91,
-                "power:KneeFlex": 0.81, "power:AnkleFlex": 0.86}
-AS_REPORTED_FLOOR = {"angle:HipFlex": 0.99, "angle:KneeFlex": 0.96, "angle:AnkleFlex": 0.97, "angle:PelvicTilt": 0.99,
-                     "moment:HipFlex": 0.89, "moment:KneeFlex": 0.96, "moment:AnkleFlex": 0.72, "power:HipFlex": 0.96,
-                     "power:KneeFlex": 0.92, "power:AnkleFlex": 0.86}
+ONE_SD_FLOOR = {"angle:HipFlex": 0.99, "angle:KneeFlex": 0.94, "angle:AnkleFlex": 0.96, "angle:PelvicTilt": 0.99,
+                "moment:HipFlex": 0.86, "moment:KneeFlex": 0.81, "moment:AnkleFlex": 0.69, "power:HipFlex": 0.91,
+                "power:KneeFlex": 0.82, "power:AnkleFlex": 0.86}
+AS_REPORTED_FLOOR = {"angle:HipFlex": 0.99, "angle:KneeFlex": 0.94, "angle:AnkleFlex": 0.97, "angle:PelvicTilt": 0.99,
+                     "moment:HipFlex": 0.90, "moment:KneeFlex": 0.97, "moment:AnkleFlex": 0.73, "power:HipFlex": 0.95,
+                     "power:KneeFlex": 0.93, "power:AnkleFlex": 0.86}
 
 
 @pytest.mark.parametrize("filtered", [False, True], ids=["truth", "as reported"])
