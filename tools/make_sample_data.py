@@ -50,8 +50,9 @@ BAND_CHANNELS = [("angle", "PelvicTilt"), ("angle", "HipFlex"), ("angle", "KneeF
                  ("power", "HipFlex"), ("power", "KneeFlex"), ("power", "AnkleFlex")]
 
 
-def band_z(results: list, normative) -> dict[tuple[str, str, str], "np.ndarray"]:
-    """(kind, base, side) -> (101,) z = (mean of the side's valid cycles - normative mean) / normative SD."""
+def band_z(results: list, normative) -> dict:
+    """(kind, base, side) -> (101,) z = (mean of the side's valid cycles - normative mean) / normative SD: inside
+    the band the report draws (mean +- 1 SD) where |z| <= 1."""
     import numpy as np
 
     from gaittool.report.content import side_curves
@@ -64,14 +65,6 @@ def band_z(results: list, normative) -> dict[tuple[str, str, str], "np.ndarray"]
             if nc is not None and sc is not None:
                 out[kind, base, side] = (np.nanmean(sc.cycles, axis=0) - nc.mean) / nc.sd
     return out
-
-
-def band_coverage(results: list, normative) -> dict[tuple[str, str, str], float]:
-    """(kind, base, side) -> fraction of the 101 samples where the mean of the side's valid cycles lies
-    within the normative mean +- 1 SD (the band the report draws)."""
-    import numpy as np
-
-    return {key: float(np.mean(np.abs(z) <= 1.0)) for key, z in band_z(results, normative).items()}
 
 
 def outside_runs(z) -> str:
@@ -125,10 +118,9 @@ def check(session: Path) -> None:
     print(f"  mean curve inside {norm.name} mean +- 1 SD (fraction of the cycle, left / right;"
           " then the runs of the cycle outside it, z at the farthest sample):")
     for kind, base in BAND_CHANNELS:
-        row = " / ".join(f"{np.mean(np.abs(zs[kind, base, side]) <= 1.0):.2f}" if (kind, base, side) in zs else "-"
-                         for side in "LR")
-        runs = "; ".join(f"{side} {outside_runs(zs[kind, base, side])}" for side in "LR"
-                         if (kind, base, side) in zs and outside_runs(zs[kind, base, side]))
+        z = {side: zs[kind, base, side] for side in "LR" if (kind, base, side) in zs}
+        row = " / ".join(f"{np.mean(np.abs(z[side]) <= 1.0):.2f}" if side in z else "-" for side in "LR")
+        runs = "; ".join(f"{side} {outside_runs(v)}" for side, v in z.items() if outside_runs(v))
         print(f"    {kind} {base}: {row}" + (f"  [{runs}]" if runs else ""))
 
 
