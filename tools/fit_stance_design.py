@@ -3,7 +3,7 @@
 ``python tools/fit_stance_design.py [ITERATIONS [RATE]]`` fits, by Levenberg-Marquardt, the stance constants
 of ``gaittool/simulate/motion.py``, ``loads.TRAIL_BIAS`` and the sine coefficients of ``COP_SHIFT``,
 ``FORE_AFT_SHIFT`` and ``SHARE_SHIFT``. It fits them on the normal stride and on its two stride-length variants,
-from which the sessions draw their strides (``session.STRIDE_LENGTH_STEPS``; ``VARIANTS``). RATE defaults to
+from which the sessions draw their strides (``session.stride_variants``; ``VARIANTS``). RATE defaults to
 250 Hz: ~3 s a build, ~2.5 min an iteration. 1000 Hz, the samples' grid, resolves the contact transients
 (~12 s a build). The Jacobian is taken by forward differences in two processes. The tool starts from the values
 as they stand, prints the cost and the band coverage after each iteration, and prints the values at the end,
@@ -55,7 +55,7 @@ from gaittool.errors import SolveError
 from gaittool.gait.normative import load_default
 from gaittool.simulate.gait import make_pattern
 from gaittool.simulate.normal_ranges import FEATURES
-from gaittool.simulate.session import STRIDE_LENGTH_STEPS
+from gaittool.simulate.session import STRIDE_LENGTH_STEPS, stride_variants
 from gaittool.simulate.subject import make_subject
 from tests.simulate.test_normal_adult import BAND, as_reported, band_coverage, stride_curves  # noqa: E402
 from tests.simulate.test_simulate_loads import ripple_share  # noqa: E402
@@ -126,15 +126,6 @@ def apply(x: np.ndarray) -> None:
         setattr(SCALARS[name][0] if name in SCALARS else motion, name, v)
 
 
-def variant_patterns() -> list:
-    """The normal pattern at the stride lengths the sessions draw their strides from (``session.stride_variants``:
-    the same speed, the cadence divided by 1 + e), the nominal one first."""
-    p = make_pattern("normal")
-    steps = sorted(STRIDE_LENGTH_STEPS, key=abs) if VARIANTS else [0.0]
-    return [p if e == 0 else make_pattern("normal", speed=p.speed, cadence=p.cadence / (1.0 + e),
-                                          step_width=p.step_width) for e in steps]
-
-
 def stride_residuals(stride) -> tuple[np.ndarray, dict]:
     """The residuals of one stride (module docstring) and its right cycle's curves as reported."""
     curves = stride_curves(as_reported(stride, CUTOFF_HZ), SUBJECT.mass, "R")
@@ -162,11 +153,11 @@ def evaluate(x: np.ndarray):
     curves as reported (None if a stride cannot be built)."""
     apply(x)
     motion._CACHE.clear()
-    patterns = variant_patterns()
+    steps = sorted(STRIDE_LENGTH_STEPS, key=abs) if VARIANTS else [0.0]     # the nominal stride first
     try:
-        done = [stride_residuals(motion.build_stride(SUBJECT, p, rate=RATE)) for p in patterns]
+        done = [stride_residuals(st) for st in stride_variants(SUBJECT, make_pattern("normal"), steps, rate=RATE)]
     except SolveError:
-        return np.full(N_RESIDUALS * len(patterns), 10.0), None
+        return np.full(N_RESIDUALS * len(steps), 10.0), None
     return np.concatenate([r for r, _ in done]), done[0][1]
 
 

@@ -120,7 +120,7 @@ def check(session: Path) -> None:
     for kind, base in BAND_CHANNELS:
         z = {side: zs[kind, base, side] for side in "LR" if (kind, base, side) in zs}
         row = " / ".join(f"{np.mean(np.abs(z[side]) <= 1.0):.2f}" if side in z else "-" for side in "LR")
-        runs = "; ".join(f"{side} {outside_runs(v)}" for side, v in z.items() if outside_runs(v))
+        runs = "; ".join(f"{side} {r}" for side, v in z.items() if (r := outside_runs(v)))
         print(f"    {kind} {base}: {row}" + (f"  [{runs}]" if runs else ""))
 
 

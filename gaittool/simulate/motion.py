@@ -142,6 +142,12 @@ def late_stance_delay(s: np.ndarray) -> np.ndarray:
     return s - LATE_STANCE_DELAY * g
 
 
+def designed_foot_grf(s: np.ndarray, component: str) -> np.ndarray:
+    """Designed ground reaction of one foot per body weight at stance fractions s: Winter's
+    (``gait.foot_grf``) at the delayed stance fraction (:func:`late_stance_delay`)."""
+    return foot_grf(late_stance_delay(s), component)
+
+
 #: R0: foot frame of a level foot pointing along +X (X up, Y left, Z backwards)
 R0 = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
 
@@ -259,8 +265,7 @@ class _Builder:
         fraction over the double support's (module docstring, step 8). ``loads.split_loads`` splits the
         motion's total ground reaction between the feet by these shares."""
         s_r, s_l = self.stance_fraction("R"), self.stance_fraction("L")
-        f = np.stack([foot_grf(late_stance_delay(s_r), "vertical"), foot_grf(late_stance_delay(s_l), "vertical")],
-                     1) ** SHARE_POWER
+        f = np.stack([designed_foot_grf(s_r, "vertical"), designed_foot_grf(s_l, "vertical")], 1) ** SHARE_POWER
         w = f / f.sum(1, keepdims=True)
         # fitted shift (SHARE_SHIFT) of load to the landing foot over the double support, u = its stance
         # fraction / the double support's (its stance fraction at the other foot's toe off)
@@ -277,10 +282,10 @@ class _Builder:
         (``FORE_AFT_SHIFT``). The vertical total is scaled to a stride mean of 1 (the centre of mass
         returns to its height) and the fore-aft total has its mean removed (constant mean speed)."""
         s = {side: self.stance_fraction(side) for side in "RL"}
-        w = {side: late_stance_delay(s[side]) for side in "RL"}
-        fz_foot = np.stack([foot_grf(w[side], "vertical") for side in "RL"], 1)
+        fz_foot = np.stack([designed_foot_grf(s[side], "vertical") for side in "RL"], 1)
         fz = fz_foot.sum(1)
-        fx_foot = np.stack([foot_grf(w[side], "fore_aft") + sine_series(s[side], FORE_AFT_SHIFT) for side in "RL"], 1)
+        fx_foot = np.stack([designed_foot_grf(s[side], "fore_aft") + sine_series(s[side], FORE_AFT_SHIFT)
+                            for side in "RL"], 1)
         fx_foot -= fx_foot.sum(1).mean() * fz_foot / fz.mean()
         total = np.stack([fx_foot.sum(1), np.zeros(self.N), fz / fz.mean()], 1)
         return total, fx_foot

@@ -182,14 +182,14 @@ def functional_q(subject: Subject, kind: str, side: str, t: np.ndarray) -> np.nd
     return q
 
 
-def stride_variants(subject: Subject, pattern, steps=STRIDE_LENGTH_STEPS) -> list[Stride]:
+def stride_variants(subject: Subject, pattern, steps=STRIDE_LENGTH_STEPS, *, rate: float = ANALOG_RATE) -> list[Stride]:
     """Strides of the pattern solved at stride lengths (1 + e) L for e in ``steps``: the same speed, the
-    cadence divided by 1 + e (``build_stride``; e = 0 is the pattern itself)."""
+    cadence divided by 1 + e (``build_stride`` on a grid of ``rate`` Hz; e = 0 is the pattern itself)."""
     out = []
     for e in steps:
         p = pattern if e == 0 else make_pattern(pattern.name, speed=pattern.speed, cadence=pattern.cadence / (1.0 + e),
                                                 asymmetry=pattern.asymmetry, step_width=pattern.step_width)
-        out.append(build_stride(subject, p))
+        out.append(build_stride(subject, p, rate=rate))
     return out
 
 
